@@ -1,0 +1,37 @@
+# The two commands of the README do all the set-up: `make run` and `make test`.
+PYTHON ?= python3.11
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+PIPELINE ?= pipelines/village.toml
+OUT    ?= runs/village
+ARGS   ?=
+
+.PHONY: run test test-all bench install clean
+
+$(BIN)/vcc: pyproject.toml
+	@command -v $(PYTHON) >/dev/null || { echo "need $(PYTHON) (set PYTHON=/path/to/python3.11)"; exit 1; }
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	@touch $(BIN)/vcc
+
+install: $(BIN)/vcc
+
+## Run the default pipeline (Village) into $(OUT).
+run: $(BIN)/vcc
+	$(BIN)/vcc run $(PIPELINE) --out $(OUT) $(ARGS)
+
+## Run the fast test suite.
+test: $(BIN)/vcc
+	$(BIN)/python -m pytest -q $(ARGS)
+
+## Run every test, the slow end-to-end ones included.
+test-all: $(BIN)/vcc
+	$(BIN)/python -m pytest -q -m "slow or not slow" $(ARGS)
+
+bench: $(BIN)/vcc
+	$(BIN)/python benchmarks/bench_visibility.py
+	$(BIN)/python benchmarks/bench_village.py
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache *.egg-info

@@ -1,0 +1,32 @@
+"""vcc-pipeline: cover C-free with few convex sets by Visibility Clique Cover."""
+
+from .backends import STAGES, Backend
+from .checker import CollisionChecker
+from .context import RunContext
+from .errors import ConfigError, InputError, PluginError, SceneError, StageError, VccError
+from .geometry import CoverageEstimate, Ellipsoid, Region, in_any_region
+from .hookspecs import hookimpl, hookspec
+from .params import NoParams, param
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "STAGES",
+    "Backend",
+    "CollisionChecker",
+    "RunContext",
+    "ConfigError",
+    "InputError",
+    "PluginError",
+    "SceneError",
+    "StageError",
+    "VccError",
+    "CoverageEstimate",
+    "Ellipsoid",
+    "Region",
+    "in_any_region",
+    "hookimpl",
+    "hookspec",
+    "NoParams",
+    "param",
+]

@@ -1,0 +1,319 @@
+"""Pipeline files: TOML loading, ``--set`` overrides and full validation.
+
+Everything is checked before any work starts: sections, keys, types, ranges, backend
+names, backend compatibility and cross-stage rules. Every problem is one
+:class:`~vcc_pipeline.errors.ConfigError` naming the file, the key path, the bad value
+and the allowed values.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import tomllib
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .backends import STAGES
+from .errors import ConfigError, PluginError
+from .params import param, params_as_dict, parse_params
+from .registry import RegisteredBackend, Registry, load_registry
+
+__all__ = [
+    "PipelineParams",
+    "StageChoice",
+    "PipelineConfig",
+    "load_pipeline",
+    "parse_override",
+    "DEFAULT_BACKENDS",
+]
+
+#: Backends used when a stage's section (or its ``backend`` key) is left out.
+DEFAULT_BACKENDS: dict[str, str] = {
+    "sampler": "uniform",
+    "clique_cover": "greedy",
+    "ellipsoid": "mvee",
+    "coverage": "monte-carlo",
+}
+
+SECTIONS = ("pipeline", "scene", *STAGES, "trace")
+
+
+@dataclass(frozen=True)
+class PipelineParams:
+    """The ``[pipeline]`` section."""
+
+    name: str = param("", "run name; defaults to the pipeline file's stem")
+    seed: int = param(0, "random seed: same pipeline and seed give the same regions", ge=0)
+    coverage_threshold: float = param(0.8, "alpha: stop once this fraction of C-free is covered", gt=0, le=1)
+    max_iterations: int = param(50, "stop after this many Algorithm-1 iterations", ge=1)
+    time_limit_s: float | None = param(None, "stop after this wall time (checked between iterations)", gt=0)
+
+
+@dataclass(frozen=True)
+class StageChoice:
+    """The backend chosen for one stage and its validated parameters."""
+
+    stage: str
+    backend: str
+    params: Any
+    registered: RegisteredBackend
+
+    @property
+    def origin(self) -> str:
+        return self.registered.origin
+
+    def instantiate(self) -> object:
+        return self.registered.spec.factory(self.params)
+
+
+@dataclass(frozen=True)
+class PipelineConfig:
+    """A fully validated pipeline."""
+
+    source: Path | None
+    pipeline: PipelineParams
+    scene_file: Path
+    scene_options: Any
+    stages: dict[str, StageChoice]
+    trace: dict[str, Any]
+
+    @property
+    def name(self) -> str:
+        return self.pipeline.name
+
+    @property
+    def seed(self) -> int:
+        return self.pipeline.seed
+
+    @property
+    def coverage_threshold(self) -> float:
+        return self.pipeline.coverage_threshold
+
+    def resolved(self) -> dict[str, Any]:
+        """The configuration with every default filled in, as plain values."""
+        out: dict[str, Any] = {
+            "pipeline": params_as_dict(self.pipeline),
+            "scene": {"file": str(self.scene_file), **params_as_dict(self.scene_options)},
+        }
+        for stage in STAGES:
+            choice = self.stages[stage]
+            out[stage] = {"backend": choice.backend, **params_as_dict(choice.params)}
+        if self.trace:
+            out["trace"] = dict(self.trace)
+        return out
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """``"a.b=VALUE"`` -> (["a", "b"], value): VALUE is read as a TOML value where it
+    parses as one, otherwise kept as a plain string."""
+    if "=" not in text:
+        raise ConfigError(
+            f"override {text!r} is not KEY=VALUE", key="--set", allowed="KEY.PATH=VALUE"
+        )
+    key, raw = text.split("=", 1)
+    path = key.strip().split(".")
+    if not all(path):
+        raise ConfigError(f"bad key path {key!r} in override", key="--set", allowed="KEY.PATH=VALUE")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return path, value
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError("pipeline file not found", file=path) from None
+    except IsADirectoryError:
+        raise ConfigError("is a directory, expected a pipeline TOML file", file=path) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"not valid TOML: {exc}", file=path) from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"not a UTF-8 text file: {exc}", file=path) from None
+
+
+def _apply_override(data: dict, path: list[str], value: Any, file: Path | None) -> None:
+    node = data
+    for i, part in enumerate(path[:-1]):
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise ConfigError(
+                "cannot set a key below a value that is not a table",
+                file=file,
+                key=".".join(path[: i + 1]),
+                value=child,
+            )
+        node = child
+    node[path[-1]] = value
+
+
+def load_pipeline(
+    path: Path | str,
+    overrides: Iterable[str] = (),
+    *,
+    seed: int | None = None,
+    registry: Registry | None = None,
+) -> PipelineConfig:
+    """Read, override and validate a pipeline file (does not load the scene)."""
+    path = Path(path)
+    data = _read_toml(path)
+    cwd_keys: set[str] = set()
+    for text in overrides:
+        key_path, value = parse_override(text)
+        _apply_override(data, key_path, value, path)
+        cwd_keys.add(".".join(key_path))
+    if seed is not None:
+        data.setdefault("pipeline", {})
+        if isinstance(data["pipeline"], dict):
+            data["pipeline"]["seed"] = seed
+    return validate_pipeline(data, file=path, cwd_keys=frozenset(cwd_keys), registry=registry)
+
+
+def validate_pipeline(
+    data: dict[str, Any],
+    *,
+    file: Path | None,
+    cwd_keys: frozenset[str] = frozenset(),
+    registry: Registry | None = None,
+) -> PipelineConfig:
+    """Validate a pipeline given as a dict (what a TOML file parses to)."""
+    data = copy.deepcopy(data)
+    registry = registry if registry is not None else load_registry()
+    base_dir = (file.parent if file is not None else Path.cwd()).resolve()
+
+    for section, value in data.items():
+        if section not in SECTIONS:
+            raise ConfigError("unknown section", file=file, key=section, allowed=SECTIONS)
+        if not isinstance(value, dict):
+            raise ConfigError(
+                "expected a table", file=file, key=section, value=value,
+                allowed=f"a [{section}] table",
+            )
+
+    pipeline = parse_params(
+        PipelineParams, data.get("pipeline", {}), file=file, section="pipeline",
+        base_dir=base_dir, cwd_keys=cwd_keys,
+    )
+    if not pipeline.name:
+        stem = file.stem if file is not None else "pipeline"
+        pipeline = dataclasses.replace(pipeline, name=stem)
+
+    stages = {
+        stage: _choose_backend(stage, data.get(stage, {}), registry, file, base_dir, cwd_keys)
+        for stage in STAGES
+    }
+
+    scene = data.get("scene")
+    if scene is None:
+        raise ConfigError("required section is missing", file=file, key="scene",
+                          allowed="a [scene] table with file = PATH")
+    scene_file = parse_params(
+        _SceneFile, {"file": scene["file"]} if "file" in scene else {}, file=file,
+        section="scene", base_dir=base_dir, cwd_keys=cwd_keys,
+    ).file
+    if not scene_file.is_file():
+        raise ConfigError(
+            "scene file not found" if not scene_file.exists() else "scene file is not a file",
+            file=file, key="scene.file", value=str(scene_file),
+        )
+    visibility = stages["visibility"].registered.spec
+    scene_options = parse_params(
+        visibility.scene_params, scene, file=file, section="scene", base_dir=base_dir,
+        cwd_keys=cwd_keys, ignore=frozenset({"file"}),
+    )
+
+    _check_requirements(stages, registry, file)
+    _check_cross_stage(stages, file)
+
+    trace = data.get("trace", {})
+    for key in trace:
+        raise ConfigError(
+            "no installed plugin handles this trace key; the tracer plugin "
+            "(vcc_rerun) may not be installed",
+            file=file, key=f"trace.{key}", value=trace[key],
+        )
+
+    return PipelineConfig(
+        source=file.resolve() if file is not None else None,
+        pipeline=pipeline,
+        scene_file=scene_file,
+        scene_options=scene_options,
+        stages=stages,
+        trace=trace,
+    )
+
+
+@dataclass(frozen=True)
+class _SceneFile:
+    file: Path = param(help="the scene: a polytope scene TOML, or a URDF/SDF")
+
+
+def _choose_backend(
+    stage: str,
+    table: dict[str, Any],
+    registry: Registry,
+    file: Path | None,
+    base_dir: Path,
+    cwd_keys: frozenset[str],
+) -> StageChoice:
+    name = table.get("backend", DEFAULT_BACKENDS.get(stage))
+    if name is None:
+        raise ConfigError(
+            "required key is missing", file=file, key=f"{stage}.backend",
+            allowed=registry.choices(stage) or ["(no backend installed)"],
+        )
+    if not isinstance(name, str):
+        raise ConfigError("expected a backend name", file=file, key=f"{stage}.backend",
+                          value=name, allowed=registry.choices(stage))
+    try:
+        registered = registry.get(stage, name)
+    except PluginError as exc:
+        raise ConfigError(
+            str(exc), file=file, key=f"{stage}.backend", value=name,
+            allowed=registry.choices(stage) or ["(no backend installed)"],
+        ) from None
+    params = parse_params(
+        registered.spec.params, table, file=file, section=stage, base_dir=base_dir,
+        cwd_keys=cwd_keys, ignore=frozenset({"backend"}),
+    )
+    return StageChoice(stage, name, params, registered)
+
+
+def _check_requirements(stages: dict[str, StageChoice], registry: Registry, file) -> None:
+    provided = stages["visibility"].registered.spec.provides
+    checker = stages["visibility"].backend
+    for stage, choice in stages.items():
+        missing = choice.registered.spec.requires - provided
+        if not missing:
+            continue
+        compatible = [
+            rb.spec.name for rb in registry.by_stage(stage) if rb.spec.requires <= provided
+        ]
+        providers = [
+            rb.spec.name for rb in registry.by_stage("visibility")
+            if choice.registered.spec.requires <= rb.spec.provides
+        ]
+        raise ConfigError(
+            f"{stage} backend {choice.backend!r} needs a checker with "
+            f"{', '.join(sorted(missing))}, which visibility backend {checker!r} does not "
+            f"provide (visibility backends that do: {', '.join(providers) or 'none installed'})",
+            file=file, key=f"{stage}.backend", value=choice.backend,
+            allowed=compatible or ["(none compatible)"],
+        )
+
+
+def _check_cross_stage(stages: dict[str, StageChoice], file) -> None:
+    k = getattr(stages["sampler"].params, "num_samples", None)
+    s_min = getattr(stages["clique_cover"].params, "min_clique_size", None)
+    if k is not None and s_min is not None and k < s_min:
+        raise ConfigError(
+            f"K (sampler.num_samples) is smaller than s_min (clique_cover.min_clique_size "
+            f"= {s_min}): no clique could ever be kept",
+            file=file, key="sampler.num_samples", value=k, allowed=f">= {s_min}",
+        )

@@ -1,0 +1,88 @@
+"""The run context handed to every stage and observer."""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .backends import STAGES
+
+if TYPE_CHECKING:
+    from .checker import CollisionChecker
+    from .config import PipelineConfig
+
+log = logging.getLogger("vcc_pipeline")
+
+__all__ = ["RunContext", "Warning_"]
+
+
+@dataclass(frozen=True)
+class Warning_:
+    """A recorded, non-fatal problem (e.g. a clique that could not be inflated)."""
+
+    iteration: int
+    stage: str
+    backend: str
+    message: str
+
+    def as_dict(self) -> dict:
+        return {
+            "iteration": self.iteration,
+            "stage": self.stage,
+            "backend": self.backend,
+            "message": self.message,
+        }
+
+
+@dataclass
+class RunContext:
+    """What stages may use: configuration, checker, random streams, warnings.
+
+    ``iteration`` counts from 0 and is advanced by the runner. Random streams are
+    derived from (seed, iteration, stage), so a stage's draws do not depend on how
+    much randomness other stages used: same pipeline and seed give the same regions.
+    """
+
+    config: PipelineConfig
+    checker: CollisionChecker
+    iteration: int = 0
+    started_at: float = field(default_factory=time.monotonic)
+    warnings: list[Warning_] = field(default_factory=list)
+
+    @property
+    def seed(self) -> int:
+        return self.config.seed
+
+    @property
+    def dimension(self) -> int:
+        return self.checker.dimension
+
+    @property
+    def coverage_threshold(self) -> float:
+        return self.config.coverage_threshold
+
+    def rng(self, stage: str, *stream: int) -> np.random.Generator:
+        """A generator for ``stage`` in the current iteration; ``stream`` adds keys
+        for independent sub-streams (e.g. one per clique)."""
+        key = [self.config.seed, self.iteration, STAGES.index(stage), *stream]
+        return np.random.default_rng(np.random.SeedSequence(key))
+
+    def run_rng(self, stage: str, *stream: int) -> np.random.Generator:
+        """A generator for ``stage`` that does not depend on the iteration (for draws
+        made once per run, such as a fixed set of coverage samples)."""
+        key = [self.config.seed, 2**31 - 1, STAGES.index(stage), *stream]
+        return np.random.default_rng(np.random.SeedSequence(key))
+
+    def elapsed(self) -> float:
+        return time.monotonic() - self.started_at
+
+    def warn(self, stage: str, message: str) -> None:
+        """Record a non-fatal problem; it goes to the log and to ``summary.json``."""
+        backend = self.config.stages[stage].backend if stage in self.config.stages else ""
+        w = Warning_(self.iteration, stage, backend, message)
+        self.warnings.append(w)
+        log.warning("iteration %d, %s (%s): %s", self.iteration, stage, backend, message)

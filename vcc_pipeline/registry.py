@@ -1,0 +1,184 @@
+"""Plugin discovery and the registry of backends by (stage, name).
+
+Every plugin module, built-in or third-party, is found through the entry-point group
+``vcc_pipeline`` and implements ``vcc_register_backends``. :func:`load_registry` loads
+them all into a registration PluginManager, calls ``check_pending()`` and collects the
+declared backends, remembering where each came from.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata as md
+import logging
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from types import ModuleType
+
+import pluggy
+
+from . import hookspecs
+from .backends import STAGES, Backend
+from .errors import PluginError
+
+log = logging.getLogger("vcc_pipeline")
+
+ENTRY_POINT_GROUP = "vcc_pipeline"
+
+__all__ = ["Registry", "RegisteredBackend", "BrokenPlugin", "load_registry"]
+
+
+@dataclass(frozen=True)
+class RegisteredBackend:
+    """A declared backend and the plugin it came from."""
+
+    spec: Backend
+    origin: str
+
+    @property
+    def key(self) -> tuple[str, str]:
+        return (self.spec.stage, self.spec.name)
+
+
+@dataclass(frozen=True)
+class BrokenPlugin:
+    """An entry point that failed to load; reported, not fatal."""
+
+    entry_point: str
+    distribution: str
+    error: str
+
+
+@dataclass
+class Registry:
+    """All backends known to this process, by stage and name."""
+
+    backends: dict[tuple[str, str], RegisteredBackend] = field(default_factory=dict)
+    broken: list[BrokenPlugin] = field(default_factory=list)
+
+    def add(self, spec: Backend, origin: str) -> None:
+        key = (spec.stage, spec.name)
+        if key in self.backends:
+            other = self.backends[key].origin
+            raise PluginError(
+                f"backend {spec.stage}.{spec.name!r} is declared twice: by {other} "
+                f"and by {origin}; uninstall one of them"
+            )
+        self.backends[key] = RegisteredBackend(spec, origin)
+
+    def names(self, stage: str) -> list[str]:
+        return sorted(name for (s, name) in self.backends if s == stage)
+
+    def by_stage(self, stage: str) -> list[RegisteredBackend]:
+        return [self.backends[(stage, n)] for n in self.names(stage)]
+
+    def get(self, stage: str, name: str) -> RegisteredBackend:
+        """The backend ``name`` of ``stage``, or a PluginError listing the choices."""
+        try:
+            return self.backends[(stage, name)]
+        except KeyError:
+            raise PluginError(self.unknown_message(stage, name)) from None
+
+    def choices(self, stage: str) -> list[str]:
+        """``name (origin)`` for every backend of ``stage``."""
+        return [f"{r.spec.name} ({r.origin})" for r in self.by_stage(stage)]
+
+    def unknown_message(self, stage: str, name: str) -> str:
+        msg = f"unknown {stage} backend {name!r}"
+        if self.broken:
+            names = ", ".join(f"{b.entry_point} from {b.distribution}" for b in self.broken)
+            msg += f"; plugins that failed to load (it may be one of them): {names}"
+        else:
+            msg += "; the plugin providing it may not be installed"
+        return msg
+
+
+def _distribution_of(ep: md.EntryPoint) -> str:
+    dist = getattr(ep, "dist", None)
+    if dist is None:
+        return "unknown distribution"
+    return f"{dist.metadata['Name']} {dist.version}"
+
+
+def make_registration_manager() -> pluggy.PluginManager:
+    pm = pluggy.PluginManager(hookspecs.PROJECT)
+    pm.add_hookspecs(hookspecs)
+    return pm
+
+
+def load_registry(
+    extra_plugins: Iterable[tuple[ModuleType | object, str]] = (),
+    *,
+    entry_points: bool = True,
+) -> Registry:
+    """Discover plugins and collect their backends.
+
+    ``extra_plugins`` are (plugin object, origin) pairs registered in addition to the
+    entry points (tests and embedding applications use it). A plugin that fails to
+    import is recorded in ``Registry.broken`` and skipped.
+    """
+    pm = make_registration_manager()
+    registry = Registry()
+    origins: dict[str, str] = {}
+    if entry_points:
+        eps = sorted(md.entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name)
+        for ep in eps:
+            dist = _distribution_of(ep)
+            try:
+                module = ep.load()
+            except Exception as exc:  # any import failure: report and go on
+                registry.broken.append(BrokenPlugin(ep.name, dist, f"{type(exc).__name__}: {exc}"))
+                log.warning("plugin %s from %s failed to load: %s", ep.name, dist, exc)
+                continue
+            if pm.is_registered(module):
+                continue
+            name = f"{ep.name}"
+            pm.register(module, name=name)
+            origins[name] = f"{dist} (entry point {ep.name} = {ep.value})"
+    for i, (plugin, origin) in enumerate(extra_plugins):
+        name = f"extra-{i}-{origin}"
+        pm.register(plugin, name=name)
+        origins[name] = origin
+    try:
+        pm.check_pending()
+    except pluggy.PluginValidationError as exc:
+        raise PluginError(f"a plugin implements an unknown hook: {exc}") from exc
+    # Call each plugin's registration hook separately so every backend keeps its origin.
+    for impl in reversed(pm.hook.vcc_register_backends.get_hookimpls()):
+        origin = origins.get(impl.plugin_name, impl.plugin_name)
+        try:
+            specs = impl.function()
+        except Exception as exc:
+            registry.broken.append(BrokenPlugin(impl.plugin_name, origin, repr(exc)))
+            log.warning("plugin %s failed to declare its backends: %s", origin, exc)
+            continue
+        for spec in specs or []:
+            if not isinstance(spec, Backend):
+                raise PluginError(
+                    f"plugin {origin}: vcc_register_backends returned {spec!r}, "
+                    "expected vcc_pipeline.Backend objects"
+                )
+            registry.add(spec, origin)
+    return registry
+
+
+def describe(registry: Registry) -> list[dict]:
+    """Every backend as a plain dict (the ``vcc plugins --json`` format)."""
+    from .params import describe_params
+
+    rows = []
+    for stage in STAGES:
+        for rb in registry.by_stage(stage):
+            s = rb.spec
+            rows.append(
+                {
+                    "stage": stage,
+                    "name": s.name,
+                    "origin": rb.origin,
+                    "description": s.description,
+                    "params": [p.as_dict() for p in describe_params(s.params)],
+                    "scene_params": [p.as_dict() for p in describe_params(s.scene_params)],
+                    "requires": sorted(s.requires),
+                    "provides": sorted(s.provides),
+                }
+            )
+    return rows

@@ -106,7 +106,7 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
 
     checker = PolytopeChecker(random_boxes(rng, args.boxes))
-    compare(f"random boxes in [0, 10]^3", checker, free_samples(checker, rng, args.points),
+    compare("random boxes in [0, 10]^3", checker, free_samples(checker, rng, args.points),
             args.repeat)
 
     village = PolytopeChecker(load_scene(args.village))

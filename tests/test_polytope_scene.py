@@ -77,13 +77,13 @@ def test_village_structure():
         lo, hi = np.array(o["lower"]), np.array(o["upper"])
         if o["name"].endswith("-trunk"):
             np.testing.assert_allclose(hi[:2] - lo[:2], [0.2, 0.2])
-            assert lo[2] == 0.0 and 1.0 <= hi[2] <= 4.0
+            assert lo[2] == 0.0 and 0.5 <= hi[2] <= 8.0 - 1.0
         elif o["name"].endswith("-foliage"):
             np.testing.assert_allclose(hi - lo, [1.0, 1.0, 1.0])
         elif o["name"].startswith("bush"):
             w = (hi[0] - lo[0]) / 2
             assert 0.1 <= w <= 0.35
-            assert hi[2] - lo[2] == pytest.approx(4 * w)
+            assert lo[2] == 0.0 and hi[2] == pytest.approx(4 * w)
     trees = sum(n.endswith("-trunk") for n in names)
     bushes = sum(n.startswith("bush") for n in names)
     free_cells = 20 * 20 - len(cells)

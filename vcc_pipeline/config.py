@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import importlib.metadata
 import tomllib
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -19,7 +20,7 @@ from typing import Any
 from .backends import STAGES
 from .errors import ConfigError, PluginError
 from .params import param, params_as_dict, parse_params
-from .registry import RegisteredBackend, Registry, load_registry
+from .registry import DISABLE_AUTOLOAD_ENV, RegisteredBackend, Registry, load_registry
 
 __all__ = [
     "PipelineParams",
@@ -50,6 +51,9 @@ class PipelineParams:
     coverage_threshold: float = param(0.8, "alpha: stop once this fraction of C-free is covered", gt=0, le=1)
     max_iterations: int = param(50, "stop after this many Algorithm-1 iterations", ge=1)
     time_limit_s: float | None = param(None, "stop after this wall time (checked between iterations)", gt=0)
+    required_plugins: tuple[str, ...] = param(
+        (), "plugin distributions the pipeline needs, as requirements (e.g. \"vcc-qmc-sampler>=0.1\")"
+    )
 
 
 @dataclass(frozen=True)
@@ -204,6 +208,8 @@ def validate_pipeline(
         stem = file.stem if file is not None else "pipeline"
         pipeline = dataclasses.replace(pipeline, name=stem)
 
+    _check_required_plugins(pipeline.required_plugins, registry, file)
+
     stages = {
         stage: _choose_backend(stage, data.get(stage, {}), registry, file, base_dir, cwd_keys)
         for stage in STAGES
@@ -306,6 +312,37 @@ def _check_requirements(stages: dict[str, StageChoice], registry: Registry, file
             file=file, key=f"{stage}.backend", value=choice.backend,
             allowed=compatible or ["(none compatible)"],
         )
+
+
+def _check_required_plugins(requirements: tuple[str, ...], registry: Registry, file) -> None:
+    from packaging.requirements import InvalidRequirement, Requirement
+
+    for i, text in enumerate(requirements):
+        key = f"pipeline.required_plugins[{i}]"
+        try:
+            req = Requirement(text)
+        except InvalidRequirement as exc:
+            raise ConfigError(f"not a requirement: {exc}", file=file, key=key, value=text,
+                              allowed="a distribution name with an optional version, e.g. 'name>=1.0'") from None
+        hint = f"install it with: pip install '{text}'"
+        try:
+            version = importlib.metadata.version(req.name)
+        except importlib.metadata.PackageNotFoundError:
+            raise ConfigError(f"required plugin {req.name!r} is not installed; {hint}",
+                              file=file, key=key, value=text) from None
+        if req.specifier and not req.specifier.contains(version, prereleases=True):
+            raise ConfigError(f"required plugin {req.name!r} is installed at version {version}; {hint}",
+                              file=file, key=key, value=text)
+        canonical = {d.lower().replace("_", "-") for d in registry.distributions}
+        if req.name.lower().replace("_", "-") not in canonical:
+            why = next((f"it failed to load: {b.error}" for b in registry.broken
+                        if b.distribution.split(" ")[0].lower() == req.name.lower()), None)
+            if why is None and registry.disabled:
+                why = f"plugin autoloading is disabled ({DISABLE_AUTOLOAD_ENV} is set)"
+            raise ConfigError(
+                f"required plugin {req.name!r} {version} is installed but its plugins are "
+                f"not loaded: {why or 'it declares no vcc_pipeline entry point'}",
+                file=file, key=key, value=text)
 
 
 def _check_cross_stage(stages: dict[str, StageChoice], file) -> None:

@@ -8,8 +8,10 @@ declared backends, remembering where each came from.
 
 from __future__ import annotations
 
+import importlib
 import importlib.metadata as md
 import logging
+import os
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from types import ModuleType
@@ -23,6 +25,12 @@ from .errors import PluginError
 log = logging.getLogger("vcc_pipeline")
 
 ENTRY_POINT_GROUP = "vcc_pipeline"
+#: The distribution whose entry points are the built-in plugins.
+BUILTIN_DISTRIBUTION = "vcc-pipeline"
+#: Set to 1 to load no third-party entry points (the built-ins still load).
+DISABLE_AUTOLOAD_ENV = "VCC_DISABLE_PLUGIN_AUTOLOAD"
+#: Comma-separated plugin modules to load explicitly (also when autoload is disabled).
+PLUGINS_ENV = "VCC_PLUGINS"
 
 __all__ = ["Registry", "RegisteredBackend", "BrokenPlugin", "load_registry"]
 
@@ -54,6 +62,10 @@ class Registry:
 
     backends: dict[tuple[str, str], RegisteredBackend] = field(default_factory=dict)
     broken: list[BrokenPlugin] = field(default_factory=list)
+    #: entry points skipped because VCC_DISABLE_PLUGIN_AUTOLOAD is set
+    disabled: list[str] = field(default_factory=list)
+    #: distributions whose plugins loaded
+    distributions: set[str] = field(default_factory=set)
 
     def add(self, spec: Backend, origin: str) -> None:
         key = (spec.stage, spec.name)
@@ -87,22 +99,32 @@ class Registry:
         if self.broken:
             names = ", ".join(f"{b.entry_point} from {b.distribution}" for b in self.broken)
             msg += f"; plugins that failed to load (it may be one of them): {names}"
+        elif self.disabled:
+            msg += (
+                f"; {DISABLE_AUTOLOAD_ENV} is set, so these plugins were not loaded: "
+                + ", ".join(self.disabled)
+            )
         else:
             msg += "; the plugin providing it may not be installed"
         return msg
 
 
-def _distribution_of(ep: md.EntryPoint) -> str:
+def _distribution_of(ep: md.EntryPoint) -> tuple[str, str]:
     dist = getattr(ep, "dist", None)
     if dist is None:
-        return "unknown distribution"
-    return f"{dist.metadata['Name']} {dist.version}"
+        return "unknown distribution", ""
+    return dist.metadata["Name"], dist.version
 
 
 def make_registration_manager() -> pluggy.PluginManager:
     pm = pluggy.PluginManager(hookspecs.PROJECT)
     pm.add_hookspecs(hookspecs)
     return pm
+
+
+def autoload_disabled() -> bool:
+    """True when ``VCC_DISABLE_PLUGIN_AUTOLOAD`` is set to a non-empty value other than 0."""
+    return os.environ.get(DISABLE_AUTOLOAD_ENV, "") not in ("", "0")
 
 
 def load_registry(
@@ -112,17 +134,24 @@ def load_registry(
 ) -> Registry:
     """Discover plugins and collect their backends.
 
-    ``extra_plugins`` are (plugin object, origin) pairs registered in addition to the
-    entry points (tests and embedding applications use it). A plugin that fails to
-    import is recorded in ``Registry.broken`` and skipped.
+    Loads, in this order: the entry points of the ``vcc_pipeline`` group (only
+    vcc-pipeline's own built-ins when ``VCC_DISABLE_PLUGIN_AUTOLOAD=1``), the modules
+    named in ``VCC_PLUGINS`` (comma-separated import paths), then ``extra_plugins``,
+    (plugin object, origin) pairs given by tests and embedding applications. A plugin
+    that fails to import is recorded in ``Registry.broken`` and skipped.
     """
     pm = make_registration_manager()
     registry = Registry()
     origins: dict[str, str] = {}
     if entry_points:
+        only_builtins = autoload_disabled()
         eps = sorted(md.entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name)
         for ep in eps:
-            dist = _distribution_of(ep)
+            dist_name, version = _distribution_of(ep)
+            if only_builtins and dist_name != BUILTIN_DISTRIBUTION:
+                registry.disabled.append(f"{ep.name} from {dist_name} {version}".strip())
+                continue
+            dist = f"{dist_name} {version}".strip()
             try:
                 module = ep.load()
             except Exception as exc:  # any import failure: report and go on
@@ -131,9 +160,20 @@ def load_registry(
                 continue
             if pm.is_registered(module):
                 continue
-            name = f"{ep.name}"
+            name = f"{dist_name}:{ep.name}"
             pm.register(module, name=name)
             origins[name] = f"{dist} (entry point {ep.name} = {ep.value})"
+            registry.distributions.add(dist_name)
+    for module_name in filter(None, (m.strip() for m in os.environ.get(PLUGINS_ENV, "").split(","))):
+        try:
+            module = importlib.import_module(module_name)
+        except Exception as exc:
+            registry.broken.append(BrokenPlugin(module_name, f"{PLUGINS_ENV}", f"{type(exc).__name__}: {exc}"))
+            log.warning("plugin module %s (from %s) failed to load: %s", module_name, PLUGINS_ENV, exc)
+            continue
+        if not pm.is_registered(module):
+            pm.register(module, name=f"env:{module_name}")
+            origins[f"env:{module_name}"] = f"module {module_name} (from {PLUGINS_ENV})"
     for i, (plugin, origin) in enumerate(extra_plugins):
         name = f"extra-{i}-{origin}"
         pm.register(plugin, name=name)

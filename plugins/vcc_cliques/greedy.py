@@ -20,9 +20,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 
 from vcc_pipeline import param
+
+from .cover import CoverParams, CoverState, dense_adjacency, truncated_cover
+from .holes import repair_clique
 
 __all__ = [
     "GreedyCliqueCover",
@@ -35,28 +37,13 @@ __all__ = [
 
 
 @dataclass(frozen=True)
-class GreedyCliqueCoverParams:
-    min_clique_size: int = param(
-        10, "s_min: stop when the largest clique found has fewer vertices", ge=1
-    )
+class GreedyCliqueCoverParams(CoverParams):
     restarts: int = param(
         64,
         "extra greedy runs per clique, each started at the highest-degree vertex not "
         "yet in a clique found for it (0: the plain greedy from the whole graph only)",
         ge=0,
     )
-
-
-def dense_adjacency(graph) -> np.ndarray:
-    """A dense symmetric boolean adjacency with an empty diagonal from a scipy sparse
-    matrix or an array (an edge given in one direction only counts both ways)."""
-    adj = graph.toarray() if sp.issparse(graph) else np.asarray(graph)
-    if adj.ndim != 2 or adj.shape[0] != adj.shape[1]:
-        raise ValueError(f"adjacency must be square, got shape {adj.shape}")
-    adj = adj.astype(bool)
-    adj = adj | adj.T
-    np.fill_diagonal(adj, False)
-    return adj
 
 
 def greedy_max_clique(
@@ -166,29 +153,44 @@ def multistart_max_clique(
 
 
 def greedy_clique_cover(
-    adj: np.ndarray, min_clique_size: int, restarts: int = 0
+    adj: np.ndarray,
+    min_clique_size: int,
+    restarts: int = 0,
+    *,
+    mode: str = "partition",
+    max_cliques: int | None = None,
+    points: np.ndarray | None = None,
+    hole_aware: bool = False,
+    hole_tolerance: float = 1e-9,
 ) -> list[np.ndarray]:
     """Truncated clique cover: greedy maximum cliques (multi-start when ``restarts``
-    > 0), each removed from the graph, until the clique found has fewer than
-    ``min_clique_size`` vertices."""
-    remaining = np.ones(adj.shape[0], dtype=bool)
-    degrees = np.count_nonzero(adj, axis=1)  # inside the remaining graph
+    > 0), each removed from the graph as ``mode`` says (see :mod:`vcc_cliques.cover`),
+    until the clique found has fewer than ``min_clique_size`` vertices or
+    ``max_cliques`` were found. ``hole_aware`` (needs ``points``) repairs each clique
+    with :func:`vcc_cliques.holes.repair_clique` before it is kept."""
+    if hole_aware and points is None:
+        raise ValueError("hole_aware needs the points")
     cache: dict[int, np.ndarray] = {}
-    cliques = []
-    while remaining.sum() >= min_clique_size:
+
+    def find(state: CoverState) -> np.ndarray:
+        # Start cliques that lost a vertex or an edge are recomputed when next needed.
+        if state.cliques:
+            last = state.cliques[-1]
+            for v in list(cache):
+                c = cache[v]
+                if not state.candidates[c].all() or np.isin(c, last).sum() >= 2:
+                    del cache[v]
         if restarts > 0:
-            clique = multistart_max_clique(adj, remaining, restarts, degrees, cache)
+            clique = multistart_max_clique(
+                state.work, state.candidates, restarts, state.degrees, cache
+            )
         else:
-            clique = greedy_max_clique(adj, remaining, degrees)
-        if clique.size < min_clique_size:
-            break
-        cliques.append(clique)
-        remaining[clique] = False
-        degrees = degrees - np.count_nonzero(adj[:, clique], axis=1)
-        # Start cliques that lost a vertex are recomputed when next needed.
-        for v in [v for v, c in cache.items() if not remaining[c].all()]:
-            del cache[v]
-    return cliques
+            clique = greedy_max_clique(state.work, state.candidates, state.degrees)
+        if hole_aware:
+            clique = repair_clique(points, state.adj, clique, hole_tolerance)
+        return clique
+
+    return truncated_cover(adj, find, min_clique_size, mode, max_cliques)
 
 
 class GreedyCliqueCover:
@@ -199,5 +201,15 @@ class GreedyCliqueCover:
         self.params = params
 
     def cover(self, ctx, graph, points) -> list[np.ndarray]:
+        p = self.params
         adj = dense_adjacency(graph)
-        return greedy_clique_cover(adj, self.params.min_clique_size, self.params.restarts)
+        return greedy_clique_cover(
+            adj,
+            p.min_clique_size,
+            p.restarts,
+            mode=p.mode,
+            max_cliques=p.max_cliques,
+            points=None if points is None else np.asarray(points, dtype=float),
+            hole_aware=p.hole_aware,
+            hole_tolerance=p.hole_tolerance,
+        )

@@ -13,9 +13,10 @@ axes; the domain is ``[-0.5, side + 0.5]^2 x [0, height]``.
   ``[i - 0.5, i + 0.5] x [j - 0.5, j + 0.5] x [0, height]`` (full height);
 - vegetation: every other cell, with probability ``density``, gets a tree or a bush
   (equally likely). A tree is a trunk ``0.2 x 0.2`` from the ground up to a unit foliage
-  cube whose bottom is uniform in ``[1, height / 2]``; a bush is a square box centred on
-  the cell, half-width uniform in ``[0.1, 0.35]`` and height four times its half-width,
-  standing on the ground slab.
+  cube whose centre height is uniform in ``[1, height - 0.5]``; a bush is a square box
+  centred on the cell, half-width uniform in ``[0.1, 0.35]`` and height (from the
+  ground) four times its half-width. (Tree and bush sizes follow Marcucci et al.'s
+  village, the source of the paper's scene.)
 
 The same seed gives the same scene (one ``numpy.random.Generator``, draws in a fixed
 order).
@@ -91,24 +92,24 @@ def generate_village(
             if rng.random() >= density:
                 continue
             if rng.random() < 0.5:
-                z = float(rng.uniform(1.0, height / 2.0))
+                z = float(rng.uniform(1.0, height - 0.5))  # foliage centre
                 obstacles.append({
                     "name": f"tree{ntree}-trunk",
                     "lower": [i - TRUNK_HALF, j - TRUNK_HALF, 0.0],
-                    "upper": [i + TRUNK_HALF, j + TRUNK_HALF, z],
+                    "upper": [i + TRUNK_HALF, j + TRUNK_HALF, z - 0.5],
                 })
                 obstacles.append({
                     "name": f"tree{ntree}-foliage",
-                    "lower": [i - 0.5, j - 0.5, z],
-                    "upper": [i + 0.5, j + 0.5, z + 1.0],
+                    "lower": [i - 0.5, j - 0.5, z - 0.5],
+                    "upper": [i + 0.5, j + 0.5, z + 0.5],
                 })
                 ntree += 1
             else:
                 w = float(rng.uniform(*BUSH_HALF))
                 obstacles.append({
                     "name": f"bush{nbush}",
-                    "lower": [i - w, j - w, GROUND],
-                    "upper": [i + w, j + w, GROUND + 4.0 * w],
+                    "lower": [i - w, j - w, 0.0],
+                    "upper": [i + w, j + w, 4.0 * w],
                 })
                 nbush += 1
     return lower, upper, obstacles

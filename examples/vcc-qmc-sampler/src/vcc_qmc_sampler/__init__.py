@@ -1,0 +1,1 @@
+"""A low-discrepancy sampler plugin for vcc-pipeline."""

@@ -1,0 +1,1 @@
+"""Drake backends: robot scenes, the drake checker, IRIS-NP / IRIS-ZO / IRIS-NP2."""

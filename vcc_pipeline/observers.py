@@ -80,15 +80,18 @@ class ProgressDisplay:
         self._regions = 0
         self._coverage: float | None = None
 
-    def _show(self, stage: str) -> None:
+    def _show(self, stage: str, running: bool = True) -> None:
+        """``running``: a stage of iteration ``ctx.iteration`` (shown 1-based) is under
+        way; otherwise show the number of finished iterations."""
         if not self.enabled or self._ctx is None:
             return
         ctx = self._ctx
+        shown = ctx.iteration + 1 if running else ctx.iteration
         alpha = ctx.coverage_threshold
         cov = "   -  " if self._coverage is None else f"{self._coverage:6.3f}"
         line = (
-            f"iter {ctx.iteration:3d}/{ctx.config.pipeline.max_iterations} | "
-            f"{stage:<12} | regions {self._regions:4d} | coverage {cov} / {alpha:.3f} | "
+            f"iter {shown:3d}/{ctx.config.pipeline.max_iterations} | "
+            f"{stage:<15} | regions {self._regions:4d} | coverage {cov} / {alpha:.3f} | "
             f"{ctx.elapsed():7.1f} s"
         )
         self.stream.write("\r\x1b[2K" + line)
@@ -101,7 +104,7 @@ class ProgressDisplay:
     @hookimpl
     def vcc_run_start(self, ctx):
         self._ctx = ctx
-        self._show("start")
+        self._show("start", running=False)
 
     @hookimpl(wrapper=True)
     def vcc_sample(self):
@@ -131,14 +134,14 @@ class ProgressDisplay:
     def vcc_iteration_end(self, ctx, record, regions):
         self._regions = record.num_regions
         self._coverage = record.coverage.fraction
-        self._show("done")
+        self._show("done", running=False)
 
     @hookimpl
     def vcc_run_end(self, ctx, result):
         if result.coverage is not None:
             self._coverage = result.coverage.fraction
         self._regions = len(result.regions)
-        self._show(result.terminated_by)
+        self._show(result.terminated_by, running=False)
         if self.enabled:
             self.stream.write("\n")
             self.stream.flush()

@@ -62,6 +62,7 @@ __all__ = [
     "MaxCliqueResult",
     "complement_clique_cover",
     "core_vertices",
+    "degeneracy_order",
     "cpsat_clique_cover",
     "cpsat_max_clique",
 ]
@@ -161,6 +162,69 @@ def complement_clique_cover(adj: np.ndarray) -> list[np.ndarray]:
     return out
 
 
+def degeneracy_order(adj: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """``vertices`` in smallest-last order: repeatedly take the vertex of least degree
+    among those left (ties: lowest index). Each vertex then has at most the graph's
+    degeneracy neighbours later in the order."""
+    vertices = np.asarray(vertices, dtype=np.intp)
+    sub = adj[np.ix_(vertices, vertices)]
+    deg = sub.sum(axis=1, dtype=np.int64)
+    big = np.int64(1) << 40
+    out = np.empty(vertices.size, dtype=np.intp)
+    for i in range(vertices.size):
+        v = int(deg.argmin())
+        out[i] = v
+        deg -= sub[v]
+        deg[v] = big
+    return vertices[out]
+
+
+def _solve_subproblem(cp_model, adj, verts, target, hint, limit, workers, seed, det,
+                      wall_factor, cuts):
+    """CP-SAT on the subgraph ``verts``: a clique of at least ``target`` vertices,
+    as large as possible. Returns (clique or None, bound, status name, det. time)."""
+    sub = adj[np.ix_(verts, verts)]
+    sets = complement_clique_cover(sub)
+    model = cp_model.CpModel()
+    b = [model.new_bool_var(f"b{int(v)}") for v in verts]
+    for st in sets:
+        if st.size > 1:
+            model.add_at_most_one(b[i] for i in st)
+    pos = {int(v): i for i, v in enumerate(verts)}
+    for s_vert, t_vert in cuts:
+        s_in = [pos[int(v)] for v in s_vert if int(v) in pos]
+        if len(s_in) < len(s_vert):
+            continue  # a support vertex is outside the model: the cut holds already
+        t_in = [pos[int(v)] for v in t_vert if int(v) in pos]
+        model.add(sum(b[i] for i in s_in) - sum(b[i] for i in t_in) <= len(s_in) - 1)
+    model.add(sum(b) >= int(target))
+    model.maximize(sum(b))
+    if hint is not None and hint.size >= target and np.isin(hint, verts).all():
+        hs = set(hint.tolist())
+        for i, v in enumerate(verts):
+            model.add_hint(b[i], int(v) in hs)
+    solver = cp_model.CpSolver()
+    prm = solver.parameters
+    prm.num_workers = int(workers)
+    prm.random_seed = int(seed) % (2**31 - 1)
+    if det:
+        prm.interleave_search = True
+        prm.max_deterministic_time = float(limit)
+        prm.max_time_in_seconds = float(limit) * float(wall_factor)
+    else:
+        prm.max_time_in_seconds = float(limit)
+    status = solver.solve(model)
+    name = solver.status_name(status)
+    if status == cp_model.INFEASIBLE:
+        return None, int(target) - 1, name, solver.deterministic_time, len(sets)
+    if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+        found = np.sort(verts[[i for i in range(len(b)) if solver.boolean_value(b[i])]])
+        bound = found.size if status == cp_model.OPTIMAL else int(
+            np.floor(solver.best_objective_bound + 1e-6))
+        return found.astype(np.intp), bound, name, solver.deterministic_time, len(sets)
+    return None, int(verts.size), name, solver.deterministic_time, len(sets)
+
+
 def cpsat_max_clique(
     adj: np.ndarray,
     candidates: np.ndarray | None = None,
@@ -172,17 +236,21 @@ def cpsat_max_clique(
     deterministic: bool = True,
     wall_factor: float = 3.0,
     cuts: list[tuple[np.ndarray, np.ndarray]] = (),
-    prune: bool = True,
 ) -> MaxCliqueResult:
     """A maximum clique of ``adj`` inside ``candidates`` (mask or indices; all when
     ``None``) by CP-SAT, see the module note.
 
-    ``hint`` is a known clique (warm start; with ``prune`` the solver only sees the
-    core that could hold a larger one, and the hint is returned when nothing larger
-    exists). ``cuts`` are extra constraints ``sum_{S} b - sum_{T} b <= |S| - 1`` given
-    as pairs (S, T) of vertex arrays (vertices outside the model count as 0). When the
-    limit stops the solve, the best clique found (or the hint, if larger) is returned
-    with ``optimal = False`` and CP-SAT's bound.
+    ``hint`` is a known clique (lower bound and warm start). The problem is split by
+    the smallest-last order ``v_1, ..., v_m``: the maximum clique is the largest of
+    ``{v_i}`` plus a maximum clique of ``v_i``'s later neighbours, and a subproblem
+    goes to CP-SAT only when the core of those neighbours that could hold a clique
+    larger than the best so far is not empty (most are pruned without a solve). Each
+    solve asks for a clique one larger than the best (so a subproblem that cannot
+    improve ends with a quick infeasibility proof) and maximises its size. ``cuts``
+    are extra constraints ``sum_{S} b - sum_{T} b <= |S| - 1``, pairs (S, T) of vertex
+    arrays. ``time_limit_s`` bounds all solves together; when it is reached, the best
+    clique found is returned with ``optimal = False`` and the bound (the largest that
+    an unsolved subproblem could still give).
     """
     from ortools.sat.python import cp_model
 
@@ -192,69 +260,64 @@ def cpsat_max_clique(
     else:
         c = np.asarray(candidates)
         cand = np.flatnonzero(c) if c.dtype == bool else np.unique(c.astype(np.intp))
-    hint = np.zeros(0, dtype=np.intp) if hint is None else np.sort(np.asarray(hint, np.intp))
-    lb = int(hint.size)
-    verts = core_vertices(adj, cand, lb) if (prune and lb > 0) else cand
-    if verts.size <= lb:  # nothing larger than the hint can exist
-        return MaxCliqueResult(hint, lb, True, info={"model_vertices": int(verts.size)})
-    sub = adj[np.ix_(verts, verts)]
-    t0 = time.perf_counter()
-    sets = complement_clique_cover(sub)
-    t_cover = time.perf_counter() - t0
-    model = cp_model.CpModel()
-    b = [model.new_bool_var(f"b{int(v)}") for v in verts]
-    for s in sets:
-        model.add_at_most_one(b[i] for i in s)
-    pos = {int(v): i for i, v in enumerate(verts)}
-    for s_vert, t_vert in cuts:
-        s_in = [pos[int(v)] for v in s_vert if int(v) in pos]
-        if len(s_in) < len(s_vert):
-            continue  # a support vertex is outside the model: the cut holds already
-        t_in = [pos[int(v)] for v in t_vert if int(v) in pos]
-        model.add(sum(b[i] for i in s_in) - sum(b[i] for i in t_in) <= len(s_in) - 1)
-    model.maximize(sum(b))
-    in_model = np.isin(hint, verts)
-    if hint.size and in_model.all():
-        hint_set = set(hint.tolist())
-        for i, v in enumerate(verts):
-            model.add_hint(b[i], int(v) in hint_set)
-    solver = cp_model.CpSolver()
-    prm = solver.parameters
-    prm.num_workers = int(num_workers)
-    prm.random_seed = int(seed) % (2**31 - 1)
-    if deterministic:
-        prm.interleave_search = True
-        prm.max_deterministic_time = float(time_limit_s)
-        prm.max_time_in_seconds = float(time_limit_s) * float(wall_factor)
-    else:
-        prm.max_time_in_seconds = float(time_limit_s)
-    t1 = time.perf_counter()
-    status = solver.solve(model)
-    wall = time.perf_counter() - t1
+    best = np.zeros(0, dtype=np.intp) if hint is None else np.sort(np.asarray(hint, np.intp))
+    if best.size == 0 and cand.size:
+        best = cand[:1].copy()
+    t_start = time.perf_counter()
+    verts = core_vertices(adj, cand, best.size)  # degree >= |best| to beat it
+    order = degeneracy_order(adj, verts)
+    rank = np.full(k, -1, dtype=np.intp)
+    rank[order] = np.arange(order.size)
+    later_sets = []
+    for i, v in enumerate(order):
+        later = order[i + 1:][adj[v, order[i + 1:]]]
+        if later.size >= best.size:
+            later_sets.append((int(v), np.sort(later)))
+    # Most promising (largest neighbourhoods) first: a larger best prunes the rest.
+    later_sets.sort(key=lambda t: (-t[1].size, t[0]))
+    used = 0.0
+    unsolved_bound = 0
+    solves = infeasible = 0
+    ams = 0
+    for v, later in later_sets:
+        if later.size < best.size:
+            continue
+        core = core_vertices(adj, later, best.size - 1)  # clique of |best| in it
+        if core.size < best.size:
+            continue
+        left = time_limit_s - used
+        if left <= 1e-3:
+            unsolved_bound = max(unsolved_bound, 1 + int(core.size))
+            continue
+        sub_hint = None
+        if best.size and v in best:
+            sub_hint = best[best != v]
+        found, bound, status, dtime, n_sets = _solve_subproblem(
+            cp_model, adj, core, best.size, sub_hint, left, num_workers,
+            seed + solves, deterministic, wall_factor, cuts,
+        )
+        solves += 1
+        ams += n_sets
+        used += dtime if deterministic else 0.0
+        if not deterministic:
+            used = time.perf_counter() - t_start
+        if found is not None and found.size + 1 > best.size:
+            best = np.sort(np.append(found, v)).astype(np.intp)
+        if status == "INFEASIBLE":
+            infeasible += 1
+        elif status != "OPTIMAL":
+            unsolved_bound = max(unsolved_bound, 1 + int(bound))
+    bound = max(int(best.size), unsolved_bound)
     info = {
         "model_vertices": int(verts.size),
-        "at_most_ones": len(sets),
-        "cover_time_s": t_cover,
-        "status": solver.status_name(status),
-        "deterministic_time": solver.deterministic_time,
+        "subproblems": len(later_sets),
+        "solves": solves,
+        "infeasible": infeasible,
+        "at_most_ones": ams,
+        "deterministic_time": used if deterministic else None,
     }
-    best = hint
-    bound = k
-    optimal = False
-    if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
-        found = verts[[i for i in range(len(b)) if solver.boolean_value(b[i])]]
-        if found.size > best.size:
-            best = np.sort(found).astype(np.intp)
-        bound = int(np.floor(solver.best_objective_bound + 1e-6))
-        optimal = status == cp_model.OPTIMAL
-    elif status == cp_model.INFEASIBLE:  # only through cuts: the hint stands
-        bound, optimal = lb, True
-    else:
-        bound = int(np.floor(solver.best_objective_bound + 1e-6)) if b else lb
-    bound = max(bound, int(best.size))
-    if optimal:
-        bound = int(best.size)
-    return MaxCliqueResult(best, bound, optimal, wall, info=info)
+    wall = time.perf_counter() - t_start
+    return MaxCliqueResult(best, bound, bound == best.size, wall, info=info)
 
 
 def cpsat_clique_cover(

@@ -1,9 +1,10 @@
-"""Registers the ``greedy`` clique cover."""
+"""Registers the ``greedy`` and ``cpsat`` clique covers."""
 
 from __future__ import annotations
 
 import vcc_pipeline
 
+from .cpsat import CpsatCliqueCover, CpsatCliqueCoverParams
 from .greedy import GreedyCliqueCover, GreedyCliqueCoverParams
 
 
@@ -19,6 +20,17 @@ def vcc_register_backends():
                 "repeated greedy maximum clique (highest degree inside the candidate "
                 "set, best of several spread-out starts), each clique removed, until one "
                 "is smaller than min_clique_size"
+            ),
+        ),
+        vcc_pipeline.Backend(
+            stage="clique_cover",
+            name="cpsat",
+            factory=CpsatCliqueCover,
+            params=CpsatCliqueCoverParams,
+            description=(
+                "repeated exact maximum clique (OR-Tools CP-SAT on the paper's integer "
+                "program with clique inequalities of the complement, greedy warm start, "
+                "time limit per clique with the gap reported)"
             ),
         ),
     ]

@@ -1,10 +1,104 @@
-"""Registers the Drake backends."""
+"""Registers the Drake backends (entry point ``drake = vcc_drake.plugin``).
+
+- visibility ``drake``: robot scenes (URDF/SDF) on Drake's SceneGraphCollisionChecker;
+  provides the ``drake-scene`` capability;
+- inflators ``iris-np``, ``iris-zo``, ``iris-np2`` (require ``drake-scene``).
+
+pydrake is imported only when a scene is loaded or a region inflated, so listing the
+plugins stays cheap.
+"""
 
 from __future__ import annotations
 
+import pathlib
+from dataclasses import dataclass
+
 import vcc_pipeline
+from vcc_pipeline import Backend, param
+
+from .inflators import (
+    IrisNp2Inflator,
+    IrisNp2Params,
+    IrisNpInflator,
+    IrisNpParams,
+    IrisZoInflator,
+    IrisZoParams,
+)
+from .scene import DrakeSceneOptions
+
+__all__ = ["DrakeVisibilityParams", "DrakeVisibility", "vcc_register_backends"]
+
+
+@dataclass(frozen=True)
+class DrakeVisibilityParams:
+    """The ``[visibility]`` table of the ``drake`` backend."""
+
+    edge_step: float = param(
+        0.05,
+        "segments are checked at steps of at most this length (Euclidean in "
+        "configuration space: radians / metres)",
+        gt=0,
+    )
+    num_threads: int = param(0, "threads for batched point / segment checks (0: every core)", ge=0)
+
+
+class DrakeVisibility:
+    """Visibility backend ``drake``: loads a URDF/SDF robot scene into a
+    :class:`~vcc_drake.checker.DrakeChecker`."""
+
+    def __init__(self, params: DrakeVisibilityParams | None = None) -> None:
+        self.params = params if params is not None else DrakeVisibilityParams()
+
+    def load_scene(self, file: pathlib.Path, options: DrakeSceneOptions | None = None):
+        from .checker import DrakeChecker
+
+        return DrakeChecker(
+            file,
+            options if options is not None else DrakeSceneOptions(),
+            edge_step=self.params.edge_step,
+            num_threads=self.params.num_threads,
+        )
 
 
 @vcc_pipeline.hookimpl
-def vcc_register_backends():
-    return []
+def vcc_register_backends() -> list[Backend]:
+    return [
+        Backend(
+            stage="visibility",
+            name="drake",
+            factory=DrakeVisibility,
+            params=DrakeVisibilityParams,
+            scene_params=DrakeSceneOptions,
+            provides={"drake-scene"},
+            description="robot scenes (URDF/SDF: robot + fixed obstacles) on Drake's "
+            "SceneGraphCollisionChecker: batched parallel point and edge checks, "
+            "visibility graph by pydrake.planning.VisibilityGraph",
+        ),
+        Backend(
+            stage="inflator",
+            name="iris-np",
+            factory=IrisNpInflator,
+            params=IrisNpParams,
+            requires={"drake-scene"},
+            description="Drake's IrisNp seeded with each clique's ellipsoid, one iteration "
+            "(the paper's inflator); cliques in parallel worker processes",
+        ),
+        Backend(
+            stage="inflator",
+            name="iris-zo",
+            factory=IrisZoInflator,
+            params=IrisZoParams,
+            requires={"drake-scene"},
+            description="Drake's IrisZo (zero-order, collision checks only) seeded with "
+            "each clique's ellipsoid, one iteration by default",
+        ),
+        Backend(
+            stage="inflator",
+            name="iris-np2",
+            factory=IrisNp2Inflator,
+            params=IrisNp2Params,
+            requires={"drake-scene"},
+            description="Drake's IrisNp2 seeded with each clique's ellipsoid, one "
+            "iteration by default",
+        ),
+    ]

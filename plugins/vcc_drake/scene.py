@@ -15,7 +15,9 @@ Conventions (DESIGN.md "Scene files"):
 - collision meshes: Drake reads .obj; a .stl (or .STL) mesh is replaced by an .obj twin
   beside it when there is one, otherwise converted with trimesh into a cache
   (``mesh_cache`` or ``$VCC_CACHE_DIR/meshes`` or ``~/.cache/vcc_pipeline/meshes``).
-  The model file is never edited; a rewritten copy is parsed from memory.
+  The model file is never edited; a rewritten copy is parsed from memory;
+- ``package://NAME/...`` resolves through a ``package.xml`` above the file, or, when NAME
+  is an installed Python package (``pybullet_data``), to that package's folder.
 """
 
 from __future__ import annotations
@@ -160,7 +162,7 @@ def _rewrite_meshes(text: str, base: Path, options: DrakeSceneOptions, package_m
         twin = path.with_suffix(".obj")
         obj = twin if twin.is_file() else _convert_stl(path, cache)
         changed = True
-        return f"{m.group('pre')}{obj.resolve()}{m.group('post')}"
+        return f"{m.group('pre')}file://{obj.resolve()}{m.group('post')}"
 
     new = _MESH_RE.sub(repl, text)
     if not changed:
@@ -169,13 +171,28 @@ def _rewrite_meshes(text: str, base: Path, options: DrakeSceneOptions, package_m
     # Make the remaining relative paths absolute: the text is parsed from memory.
     def absolute(m: re.Match) -> str:
         uri = m.group("path").strip()
-        if "://" in uri or Path(uri).is_absolute():
+        if "://" in uri:
             return m.group(0)
+        if Path(uri).is_absolute():
+            return f"{m.group('pre')}file://{uri}{m.group('post')}"
         if not re.search(r"\.(obj|vtk|gltf|glb|dae|png|jpg|mtl|sdf|urdf)$", uri, re.I):
             return m.group(0)
-        return f"{m.group('pre')}{(base / uri).resolve()}{m.group('post')}"
+        return f"{m.group('pre')}file://{(base / uri).resolve()}{m.group('post')}"
 
     return _MESH_RE.sub(absolute, new)
+
+
+def _add_python_packages(text: str, package_map) -> None:
+    """``package://NAME/...`` with NAME unknown to Drake but an installed Python package
+    (e.g. ``pybullet_data``): map NAME to that package's folder."""
+    import importlib.util
+
+    for name in sorted(set(re.findall(r"package://([A-Za-z0-9_.\-]+)/", text))):
+        if package_map.Contains(name):
+            continue
+        spec = importlib.util.find_spec(name) if name.isidentifier() else None
+        if spec is not None and spec.submodule_search_locations:
+            package_map.Add(name, str(Path(list(spec.submodule_search_locations)[0]).resolve()))
 
 
 def _rpy_transform(values):
@@ -231,6 +248,7 @@ def build_scene(
         text = file.read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise SceneError(f"{file}: cannot read the model file: {exc}") from None
+    _add_python_packages(text, parser.package_map())
     rewritten = _rewrite_meshes(text, file.resolve().parent, options, parser.package_map())
     try:
         if rewritten is None:
@@ -273,7 +291,8 @@ def build_scene(
             if bi != world.index() and bi not in children:
                 roots.append(body)
     for body in roots:
-        X = plant.GetDefaultFreeBodyPose(body)
+        getter = getattr(plant, "GetDefaultFloatingBaseBodyPose", None) or plant.GetDefaultFreeBodyPose
+        X = getter(body)
         plant.WeldFrames(world.body_frame(), body.body_frame(), X)
     if options.base_link is not None:
         names = [plant.get_body(b).name() for m in models for b in plant.GetBodyIndices(m)]

@@ -1,0 +1,331 @@
+"""Inflators on Drake: ``iris-np``, ``iris-zo``, ``iris-np2``.
+
+Each clique's ellipsoid ``{x : (x-c)^T E (x-c) <= 1}`` is the starting ellipse
+(``Hyperellipsoid(A, c)`` with ``A^T A = E``) and its centre the seed; the domain is
+the checker's joint-limit box (the ``[scene]`` overrides included). The paper runs one
+IRIS iteration per clique, so every inflator defaults to one iteration (IrisZo's and
+IrisNp2's own default is 3).
+
+Parallelism. With ``num_workers > 1`` the cliques are inflated in worker processes
+(spawned once per inflator and reused across iterations); each worker rebuilds the
+scene from the scene file and the ``[scene]`` options, since Drake objects do not
+pickle. With ``num_workers = 1`` everything runs in this process on the run's checker
+(IrisZo and IrisNp2 then use ``num_threads`` threads inside one region).
+
+Determinism. The solver seed of clique ``i`` is drawn from ``ctx.rng("inflator", i)``;
+results are gathered in clique order; so a pipeline and seed give the same regions
+whatever ``num_workers`` is.
+
+Failures. A clique whose inflation throws (seed in collision or within the
+configuration-space margin of an obstacle, solver failure) or whose region misses its
+seed is reported with ``ctx.warn("inflator", ...)`` and skipped.
+"""
+
+from __future__ import annotations
+
+import atexit
+import multiprocessing
+import os
+import weakref
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+from typing import Literal
+
+import numpy as np
+
+from vcc_pipeline import Ellipsoid, Region, StageError, param
+
+from .checker import DrakeChecker, resolve_threads
+
+__all__ = [
+    "IrisNpParams",
+    "IrisZoParams",
+    "IrisNp2Params",
+    "DrakeInflator",
+    "IrisNpInflator",
+    "IrisZoInflator",
+    "IrisNp2Inflator",
+    "inflate_one",
+]
+
+
+# -- parameters -------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Common:
+    num_workers: int = param(
+        1, "worker processes inflating cliques in parallel (0: one per core; 1: in this process)", ge=0
+    )
+    configuration_space_margin: float = param(
+        0.01, "keep regions this far (radians / metres) from the collisions found", ge=0
+    )
+    containment_tolerance: float = param(
+        1e-6, "a region must contain its seed within this tolerance, else it is dropped", ge=0
+    )
+
+
+@dataclass(frozen=True)
+class IrisNpParams(_Common):
+    """``iris-np``: Drake's IrisNp (nonlinear programs find the collisions)."""
+
+    iteration_limit: int = param(1, "IRIS iterations per clique (the paper: 1)", ge=1)
+    num_collision_infeasible_samples: int = param(
+        5, "random restarts of the collision search per obstacle pair", ge=1
+    )
+    termination_threshold: float = param(0.02, "stop when volume grows less than this", ge=0)
+    relative_termination_threshold: float = param(1e-3, "relative version of the above", ge=0)
+    require_sample_point_is_contained: bool = param(True, "the region must contain the seed")
+    mixing_steps: int = param(10, "hit-and-run mixing steps for the random initial guesses", ge=1)
+
+
+@dataclass(frozen=True)
+class _Sampled(_Common):
+    max_iterations: int = param(1, "IRIS iterations per clique (the paper: 1; Drake's default 3)", ge=1)
+    num_particles: int = param(1000, "particles per separating-plane round", ge=1)
+    tau: float = param(0.5, "decision threshold of the probabilistic test", gt=0, lt=1)
+    delta: float = param(0.05, "admissible uncertainty (1 - confidence)", gt=0, lt=1)
+    epsilon: float = param(0.01, "admissible fraction of the region in collision", gt=0, lt=1)
+    max_iterations_separating_planes: int = param(20, "rounds of plane placement per iteration", ge=1)
+    max_separating_planes_per_iteration: int = param(10, "planes added per round (-1: all)", ge=-1)
+    mixing_steps: int = param(50, "hit-and-run mixing steps", ge=1)
+    num_threads: int = param(
+        0, "threads inside one region when num_workers = 1 (0: every core); workers use 1", ge=0
+    )
+    require_sample_point_is_contained: bool = param(True, "the region must contain the seed")
+
+
+@dataclass(frozen=True)
+class IrisZoParams(_Sampled):
+    """``iris-zo``: Drake's IrisZo (zero-order: only collision checks)."""
+
+    bisection_steps: int = param(10, "bisection steps towards each collision found", ge=1)
+
+
+@dataclass(frozen=True)
+class IrisNp2Params(_Sampled):
+    """``iris-np2``: Drake's IrisNp2 (sampled, nonlinear programs place the planes)."""
+
+    sampling_strategy: Literal["greedy", "ray"] = param(
+        "greedy", "how particles in collision are turned into planes"
+    )
+
+
+# -- the work of one clique -------------------------------------------------------------
+def _starting_ellipse(center: np.ndarray, matrix: np.ndarray):
+    from pydrake.geometry.optimization import Hyperellipsoid
+
+    E = 0.5 * (matrix + matrix.T)
+    w, U = np.linalg.eigh(E)
+    w = np.maximum(w, max(float(w.max()), 1e-12) * 1e-10)
+    A = (U * np.sqrt(w)) @ U.T  # symmetric square root: A^T A = E
+    return Hyperellipsoid(np.asfortranarray(A), center)
+
+
+def _sampled_options(opts, p: _Sampled, seed: int, threads: int):
+    from pydrake.common import Parallelism
+
+    s = opts.sampled_iris_options
+    s.max_iterations = p.max_iterations
+    s.num_particles = p.num_particles
+    s.tau = p.tau
+    s.delta = p.delta
+    s.epsilon = p.epsilon
+    s.max_iterations_separating_planes = p.max_iterations_separating_planes
+    s.max_separating_planes_per_iteration = p.max_separating_planes_per_iteration
+    s.mixing_steps = p.mixing_steps
+    s.configuration_space_margin = p.configuration_space_margin
+    s.require_sample_point_is_contained = p.require_sample_point_is_contained
+    s.random_seed = int(seed)
+    s.parallelism = Parallelism(threads)
+    s.verbose = False
+    opts.sampled_iris_options = s
+    return opts
+
+
+def inflate_one(checker: DrakeChecker, kind: str, p, center, matrix, seed: int, threads: int):
+    """One region (A, b) around ``center`` in ``checker``'s scene; raises on failure."""
+    from pydrake.geometry.optimization import HPolyhedron
+
+    center = np.asarray(center, dtype=float)
+    domain = HPolyhedron.MakeBox(checker.lower, checker.upper)
+    ellipse = _starting_ellipse(center, np.asarray(matrix, dtype=float))
+    if kind == "iris-np":
+        from pydrake.geometry.optimization import IrisNp, IrisOptions
+
+        scene = checker.scene
+        opts = IrisOptions()
+        opts.iteration_limit = p.iteration_limit
+        opts.configuration_space_margin = p.configuration_space_margin
+        opts.num_collision_infeasible_samples = p.num_collision_infeasible_samples
+        opts.termination_threshold = p.termination_threshold
+        opts.relative_termination_threshold = p.relative_termination_threshold
+        opts.require_sample_point_is_contained = p.require_sample_point_is_contained
+        opts.mixing_steps = p.mixing_steps
+        opts.random_seed = int(seed)
+        opts.starting_ellipse = ellipse
+        opts.bounding_region = domain
+        context = scene.diagram.CreateDefaultContext()
+        plant_context = scene.plant.GetMyMutableContextFromRoot(context)
+        scene.plant.SetPositions(plant_context, center)
+        region = IrisNp(scene.plant, plant_context, opts)
+    elif kind == "iris-zo":
+        from pydrake.planning import IrisZo, IrisZoOptions
+
+        opts = _sampled_options(IrisZoOptions(), p, seed, threads)
+        opts.bisection_steps = p.bisection_steps
+        region = IrisZo(checker.drake_checker, ellipse, domain, opts)
+    elif kind == "iris-np2":
+        from pydrake.planning import IrisNp2, IrisNp2Options
+
+        opts = _sampled_options(IrisNp2Options(), p, seed, threads)
+        opts.sampling_strategy = p.sampling_strategy
+        region = IrisNp2(checker.drake_checker, ellipse, domain, opts)
+    else:  # pragma: no cover
+        raise ValueError(kind)
+    return np.array(region.A(), dtype=float), np.array(region.b(), dtype=float)
+
+
+# -- worker processes -------------------------------------------------------------------
+_WORKER_CHECKER: DrakeChecker | None = None
+
+
+def _worker_init(file: str, options, edge_step: float) -> None:
+    global _WORKER_CHECKER
+    _WORKER_CHECKER = DrakeChecker(file, options, edge_step=edge_step, num_threads=1)
+
+
+def _worker_task(args):
+    kind, p, index, center, matrix, seed = args
+    try:
+        return index, inflate_one(_WORKER_CHECKER, kind, p, center, matrix, seed, 1), None
+    except Exception as exc:  # reported by the parent, never fatal
+        return index, None, f"{type(exc).__name__}: {_first_line(exc)}"
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+_POOLS: "weakref.WeakSet[DrakeInflator]" = weakref.WeakSet()
+
+
+@atexit.register
+def _shutdown_pools() -> None:  # pragma: no cover - interpreter exit
+    for inflator in list(_POOLS):
+        inflator.close()
+
+
+class DrakeInflator:
+    """Common driver of the three Drake inflators (``kind`` names the algorithm)."""
+
+    kind = ""
+    params_type: type = _Common
+
+    def __init__(self, params=None) -> None:
+        self.params = params if params is not None else self.params_type()
+        self._pool: ProcessPoolExecutor | None = None
+        self._pool_key: tuple | None = None
+
+    # ---------------------------------------------------------------------------------
+    def inflate(self, ctx, ellipsoids: list[Ellipsoid], points: np.ndarray, regions: list[Region]) -> list[Region]:
+        checker = ctx.checker
+        if not isinstance(checker, DrakeChecker):
+            raise StageError(
+                "inflator", self.kind,
+                f"needs a Drake scene (visibility backend 'drake'), got {type(checker).__name__}",
+            )
+        if not ellipsoids:
+            return []
+        p = self.params
+        centers = [np.asarray(e.center, dtype=float) for e in ellipsoids]
+        seeds = [int(ctx.rng("inflator", i).integers(0, 2**31 - 1)) for i in range(len(ellipsoids))]
+        free = checker.check_points(np.array(centers))
+        tasks = []
+        for i, (e, ok) in enumerate(zip(ellipsoids, free)):
+            if not ok:
+                ctx.warn("inflator", f"clique {i}: seed {np.round(centers[i], 4).tolist()} is in "
+                         "collision or outside the joint limits; no region grown")
+                continue
+            tasks.append((self.kind, p, i, centers[i], np.asarray(e.matrix, dtype=float), seeds[i]))
+        workers = resolve_threads(p.num_workers) if p.num_workers != 1 else 1
+        workers = min(workers, len(tasks))
+        results: dict[int, tuple] = {}
+        if workers <= 1:
+            threads = resolve_threads(getattr(p, "num_threads", 1))
+            for kind, pp, i, c, m, s in tasks:
+                try:
+                    results[i] = (inflate_one(checker, kind, pp, c, m, s, threads), None)
+                except Exception as exc:
+                    results[i] = (None, f"{type(exc).__name__}: {_first_line(exc)}")
+        else:
+            pool = self._get_pool(checker, workers)
+            for i, ab, err in pool.map(_worker_task, tasks):
+                results[i] = (ab, err)
+        out: list[Region] = []
+        for i in sorted(results):
+            ab, err = results[i]
+            c = centers[i]
+            if err is not None:
+                ctx.warn("inflator", f"clique {i}: {self.kind} failed at seed "
+                         f"{np.round(c, 4).tolist()}: {err}")
+                continue
+            A, b = ab
+            if A.shape[0] == 0 or not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
+                ctx.warn("inflator", f"clique {i}: {self.kind} returned an empty or non-finite region")
+                continue
+            if not np.all(A @ c <= b + p.containment_tolerance):
+                ctx.warn("inflator", f"clique {i}: the {self.kind} region misses its seed; dropped")
+                continue
+            out.append(Region(A, b, seed=c.copy(), iteration=ctx.iteration))
+        return out
+
+    # ---------------------------------------------------------------------------------
+    def _get_pool(self, checker: DrakeChecker, workers: int) -> ProcessPoolExecutor:
+        key = (checker.rebuild_args(), workers)
+        if self._pool is not None and self._pool_key != key:
+            self.close()
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(
+                max_workers=workers,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=_worker_init,
+                initargs=checker.rebuild_args(),
+            )
+            self._pool_key = key
+            _POOLS.add(self)
+        return self._pool
+
+    def close(self) -> None:
+        """Stop the worker processes (they are also stopped at interpreter exit)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+            self._pool_key = None
+
+    def __del__(self) -> None:  # pragma: no cover
+        try:
+            if self._pool is not None:
+                self._pool.shutdown(wait=False, cancel_futures=True)
+        except Exception:
+            pass
+
+
+class IrisNpInflator(DrakeInflator):
+    """``iris-np``: IrisNp seeded with each clique's ellipsoid, one iteration."""
+
+    kind = "iris-np"
+    params_type = IrisNpParams
+
+
+class IrisZoInflator(DrakeInflator):
+    """``iris-zo``: IrisZo seeded with each clique's ellipsoid, one iteration."""
+
+    kind = "iris-zo"
+    params_type = IrisZoParams
+
+
+class IrisNp2Inflator(DrakeInflator):
+    """``iris-np2``: IrisNp2 seeded with each clique's ellipsoid, one iteration."""
+
+    kind = "iris-np2"
+    params_type = IrisNp2Params

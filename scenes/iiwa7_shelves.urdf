@@ -1,0 +1,33 @@
+<?xml version="1.0"?>
+<!--
+  KUKA LBR iiwa 7 between two shelves (the VCC paper's 7-DOF environment).
+  Kinematics and joint limits: those of pybullet_data's kuka_iiwa/model.urdf; collision
+  meshes are referenced from the installed pybullet_data package (package://pybullet_data/
+  is resolved to the installed Python package by the drake backend; the .stl files are
+  read through their .obj twins). Shelves: primitive boxes welded to the world.
+-->
+<robot name="iiwa7_shelves">
+  <link name="world"/>
+  <link name="iiwa_link_0"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial><collision><geometry><mesh filename="package://pybullet_data/kuka_iiwa/meshes/link_0.stl"/></geometry></collision></link>
+  <link name="iiwa_link_1"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial><collision><geometry><mesh filename="package://pybullet_data/kuka_iiwa/meshes/link_1.stl"/></geometry></collision></link>
+  <link name="iiwa_link_2"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial><collision><geometry><mesh filename="package://pybullet_data/kuka_iiwa/meshes/link_2.stl"/></geometry></collision></link>
+  <link name="iiwa_link_3"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial><collision><geometry><mesh filename="package://pybullet_data/kuka_iiwa/meshes/link_3.stl"/></geometry></collision></link>
+  <link name="iiwa_link_4"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial><collision><geometry><mesh filename="package://pybullet_data/kuka_iiwa/meshes/link_4.stl"/></geometry></collision></link>
+  <link name="iiwa_link_5"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial><collision><geometry><mesh filename="package://pybullet_data/kuka_iiwa/meshes/link_5.stl"/></geometry></collision></link>
+  <link name="iiwa_link_6"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial><collision><geometry><mesh filename="package://pybullet_data/kuka_iiwa/meshes/link_6.stl"/></geometry></collision></link>
+  <link name="iiwa_link_7"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial><collision><geometry><mesh filename="package://pybullet_data/kuka_iiwa/meshes/link_7.stl"/></geometry></collision></link>
+  <joint name="iiwa_base_weld" type="fixed"><parent link="world"/><child link="iiwa_link_0"/></joint>
+  <joint name="iiwa_joint_1" type="revolute"><parent link="iiwa_link_0"/><child link="iiwa_link_1"/><origin rpy="0 0 0" xyz="0 0 0.1575"/><axis xyz="0 0 1"/><limit lower="-2.96705972839" upper="2.96705972839" effort="300" velocity="10"/></joint>
+  <joint name="iiwa_joint_2" type="revolute"><parent link="iiwa_link_1"/><child link="iiwa_link_2"/><origin rpy="1.57079632679 0 3.14159265359" xyz="0 0 0.2025"/><axis xyz="0 0 1"/><limit lower="-2.09439510239" upper="2.09439510239" effort="300" velocity="10"/></joint>
+  <joint name="iiwa_joint_3" type="revolute"><parent link="iiwa_link_2"/><child link="iiwa_link_3"/><origin rpy="1.57079632679 0 3.14159265359" xyz="0 0.2045 0"/><axis xyz="0 0 1"/><limit lower="-2.96705972839" upper="2.96705972839" effort="300" velocity="10"/></joint>
+  <joint name="iiwa_joint_4" type="revolute"><parent link="iiwa_link_3"/><child link="iiwa_link_4"/><origin rpy="1.57079632679 0 0" xyz="0 0 0.2155"/><axis xyz="0 0 1"/><limit lower="-2.09439510239" upper="2.09439510239" effort="300" velocity="10"/></joint>
+  <joint name="iiwa_joint_5" type="revolute"><parent link="iiwa_link_4"/><child link="iiwa_link_5"/><origin rpy="-1.57079632679 3.14159265359 0" xyz="0 0.1845 0"/><axis xyz="0 0 1"/><limit lower="-2.96705972839" upper="2.96705972839" effort="300" velocity="10"/></joint>
+  <joint name="iiwa_joint_6" type="revolute"><parent link="iiwa_link_5"/><child link="iiwa_link_6"/><origin rpy="1.57079632679 0 0" xyz="0 0 0.2155"/><axis xyz="0 0 1"/><limit lower="-2.09439510239" upper="2.09439510239" effort="300" velocity="10"/></joint>
+  <joint name="iiwa_joint_7" type="revolute"><parent link="iiwa_link_6"/><child link="iiwa_link_7"/><origin rpy="-1.57079632679 3.14159265359 0" xyz="0 0.081 0"/><axis xyz="0 0 1"/><limit lower="-3.05432619099" upper="3.05432619099" effort="300" velocity="10"/></joint>
+  <link name="shelf_left"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial><collision><origin xyz="0.000 0.900 0.550"/><geometry><box size="0.700 0.020 1.100"/></geometry></collision><collision><origin xyz="0.350 0.725 0.550"/><geometry><box size="0.020 0.350 1.100"/></geometry></collision><collision><origin xyz="-0.350 0.725 0.550"/><geometry><box size="0.020 0.350 1.100"/></geometry></collision><collision><origin xyz="0.000 0.725 0.250"/><geometry><box size="0.700 0.350 0.020"/></geometry></collision><collision><origin xyz="0.000 0.725 0.600"/><geometry><box size="0.700 0.350 0.020"/></geometry></collision><collision><origin xyz="0.000 0.725 1.100"/><geometry><box size="0.700 0.350 0.020"/></geometry></collision></link>
+  <joint name="shelf_left_weld" type="fixed"><parent link="world"/><child link="shelf_left"/></joint>
+  <link name="shelf_right"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial><collision><origin xyz="0.000 -0.900 0.550"/><geometry><box size="0.700 0.020 1.100"/></geometry></collision><collision><origin xyz="0.350 -0.725 0.550"/><geometry><box size="0.020 0.350 1.100"/></geometry></collision><collision><origin xyz="-0.350 -0.725 0.550"/><geometry><box size="0.020 0.350 1.100"/></geometry></collision><collision><origin xyz="0.000 -0.725 0.250"/><geometry><box size="0.700 0.350 0.020"/></geometry></collision><collision><origin xyz="0.000 -0.725 0.600"/><geometry><box size="0.700 0.350 0.020"/></geometry></collision><collision><origin xyz="0.000 -0.725 1.100"/><geometry><box size="0.700 0.350 0.020"/></geometry></collision></link>
+  <joint name="shelf_right_weld" type="fixed"><parent link="world"/><child link="shelf_right"/></joint>
+  <link name="floor"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial><collision><origin xyz="0.000 0.000 -0.030"/><geometry><box size="2.500 2.500 0.040"/></geometry></collision></link>
+  <joint name="floor_weld" type="fixed"><parent link="world"/><child link="floor"/></joint>
+</robot>

@@ -1,0 +1,104 @@
+"""iris-np, iris-zo, iris-np2 on flipper3: regions contain their seed, their interior is
+(nearly) collision-free, results are deterministic, failures are warnings."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pydrake")
+
+from vcc_pipeline import Ellipsoid  # noqa: E402
+from vcc_pipeline.config import load_pipeline  # noqa: E402
+from vcc_pipeline.context import RunContext  # noqa: E402
+from vcc_drake.checker import DrakeChecker  # noqa: E402
+from vcc_drake.inflators import (  # noqa: E402
+    IrisNp2Inflator,
+    IrisNp2Params,
+    IrisNpInflator,
+    IrisNpParams,
+    IrisZoInflator,
+    IrisZoParams,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+FLIPPER = ROOT / "scenes" / "flipper3.urdf"
+PIPELINE = ROOT / "pipelines" / "flipper3.toml"
+
+INFLATORS = {
+    "iris-np": (IrisNpInflator, IrisNpParams(num_workers=1), 0.97),
+    "iris-zo": (IrisZoInflator, IrisZoParams(num_workers=1, num_threads=2), 0.9),
+    "iris-np2": (IrisNp2Inflator, IrisNp2Params(num_workers=1, num_threads=2), 0.9),
+}
+
+
+@pytest.fixture(scope="module")
+def ctx():
+    cfg = load_pipeline(PIPELINE, ["visibility.num_threads=2"])
+    return RunContext(config=cfg, checker=DrakeChecker(FLIPPER, num_threads=2))
+
+
+def _ellipsoids(checker, count=2, seed=0):
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(checker.lower, checker.upper, size=(200, 3))
+    pts = pts[checker.check_points(pts)][:count]
+    return [Ellipsoid(center=p, matrix=np.eye(3) * 100.0) for p in pts]
+
+
+def _interior(region, lower, upper, rng, count=300):
+    pts = rng.uniform(lower, upper, size=(count * 100, lower.shape[0]))
+    return pts[region.contains(pts)][:count]
+
+
+@pytest.mark.parametrize("name", sorted(INFLATORS))
+def test_regions_contain_seed_and_are_free(ctx, name):
+    cls, params, min_free = INFLATORS[name]
+    ells = _ellipsoids(ctx.checker)
+    regions = cls(params).inflate(ctx, ells, np.zeros((0, 3)), [])
+    assert len(regions) == len(ells)
+    rng = np.random.default_rng(5)
+    for r, e in zip(regions, ells):
+        assert r.contains(e.center, tol=1e-6).all()
+        np.testing.assert_array_equal(r.seed, e.center)
+        pts = _interior(r, ctx.checker.lower, ctx.checker.upper, rng)
+        assert len(pts) > 20
+        assert ctx.checker.check_points(pts).mean() >= min_free
+
+
+def test_deterministic_for_a_seed(ctx):
+    ells = _ellipsoids(ctx.checker, count=2, seed=3)
+    inf = IrisZoInflator(IrisZoParams(num_workers=1, num_threads=2))
+    a = inf.inflate(ctx, ells, np.zeros((0, 3)), [])
+    b = inf.inflate(ctx, ells, np.zeros((0, 3)), [])
+    for r, s in zip(a, b):
+        np.testing.assert_array_equal(r.A, s.A)
+        np.testing.assert_array_equal(r.b, s.b)
+
+
+def test_seed_in_collision_is_a_warning(ctx):
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(ctx.checker.lower, ctx.checker.upper, size=(200, 3))
+    bad = pts[~ctx.checker.check_points(pts)][0]
+    good = _ellipsoids(ctx.checker, count=1)[0]
+    before = len(ctx.warnings)
+    out = IrisNpInflator(IrisNpParams()).inflate(
+        ctx, [Ellipsoid(center=bad, matrix=np.eye(3)), good], np.zeros((0, 3)), []
+    )
+    assert len(out) == 1
+    assert len(ctx.warnings) == before + 1 and "clique 0" in ctx.warnings[-1].message
+
+
+def test_worker_processes_match_in_process(ctx):
+    ells = _ellipsoids(ctx.checker, count=2, seed=4)
+    local = IrisNpInflator(IrisNpParams(num_workers=1)).inflate(ctx, ells, np.zeros((0, 3)), [])
+    inf = IrisNpInflator(IrisNpParams(num_workers=2))
+    try:
+        pooled = inf.inflate(ctx, ells, np.zeros((0, 3)), [])
+    finally:
+        inf.close()
+    assert len(local) == len(pooled) == 2
+    for r, s in zip(local, pooled):
+        np.testing.assert_allclose(r.A, s.A, atol=1e-9)
+        np.testing.assert_allclose(r.b, s.b, atol=1e-9)

@@ -144,3 +144,19 @@ def test_pipeline_loads_checker():
     cfg = load_pipeline(PIPELINE, ["visibility.num_threads=1"])
     c = load_checker(cfg)
     assert isinstance(c, DrakeChecker) and c.edge_step == 0.05
+
+
+@pytest.mark.parametrize("scene,dof", [("iiwa7_shelves.urdf", 7), ("ur3_shelf.urdf", 5)])
+def test_robot_scenes_load(scene, dof):
+    pytest.importorskip("pybullet_data") if scene.startswith("iiwa") else None
+    c = DrakeChecker(ROOT / "scenes" / scene, num_threads=1)
+    assert c.dimension == dof
+    rng = np.random.default_rng(0)
+    free = c.check_points(rng.uniform(c.lower, c.upper, size=(200, dof)))
+    assert 0.1 < free.mean() < 0.95
+
+
+@pytest.mark.parametrize("name", ["flipper3", "ur3-5dof", "iiwa7"])
+def test_robot_pipelines_validate(name):
+    cfg = load_pipeline(ROOT / "pipelines" / f"{name}.toml")
+    assert cfg.stages["visibility"].backend == "drake"

@@ -1,6 +1,6 @@
 """vcc-pipeline: cover C-free with few convex sets by Visibility Clique Cover."""
 
-from .backends import STAGES, Backend
+from .backends import STAGES, Backend, Tracer
 from .checker import CollisionChecker
 from .context import RunContext
 from .errors import ConfigError, InputError, PluginError, SceneError, StageError, VccError
@@ -13,6 +13,7 @@ __version__ = "0.1.0"
 __all__ = [
     "STAGES",
     "Backend",
+    "Tracer",
     "CollisionChecker",
     "RunContext",
     "ConfigError",

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from .hookspecs import hookimpl
 from .params import NoParams
 
-__all__ = ["Backend", "STAGES", "STAGE_HOOKS", "adapter_for"]
+__all__ = ["Backend", "Tracer", "STAGES", "STAGE_HOOKS", "adapter_for"]
 
 #: Stages in Algorithm-1 order; each is a TOML section of the pipeline file.
 STAGES: tuple[str, ...] = (
@@ -72,6 +72,22 @@ class Backend:
             raise ValueError(f"unknown stage {self.stage!r}; stages: {', '.join(STAGES)}")
         object.__setattr__(self, "requires", frozenset(self.requires))
         object.__setattr__(self, "provides", frozenset(self.provides))
+
+
+@dataclass(frozen=True)
+class Tracer:
+    """An observer that a pipeline switches on from its ``[trace]`` section.
+
+    ``params`` is a frozen dataclass holding a field named ``name`` (e.g. ``rerun``: the
+    output path); the tracer is on when that key is set. Its other fields are further
+    ``[trace]`` keys, by convention prefixed ``<name>_``. ``factory(params)`` returns a
+    pluggy plugin object (hook wrappers and lifecycle hooks) registered in each run.
+    """
+
+    name: str
+    factory: Callable[..., object]
+    params: type
+    description: str = ""
 
 
 class _Adapter:

@@ -103,7 +103,8 @@ def _run(args) -> int:
     out = args.out or Path("runs") / f"{config.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
-        result = Run(config, [ProgressDisplay(), ResultsWriter(out)], checker=checker).execute()
+        run = Run(config, [ProgressDisplay(), ResultsWriter(out)], checker=checker, run_id=out.name)
+        result = run.execute()
     except VccError as exc:
         print(f"vcc: run failed: {exc}\nvcc: what was computed is in {out}", file=sys.stderr)
         return EXIT_FAILURE

@@ -20,11 +20,18 @@ from typing import Any
 from .backends import STAGES
 from .errors import ConfigError, PluginError
 from .params import param, params_as_dict, parse_params
-from .registry import DISABLE_AUTOLOAD_ENV, RegisteredBackend, Registry, load_registry
+from .registry import (
+    DISABLE_AUTOLOAD_ENV,
+    RegisteredBackend,
+    RegisteredTracer,
+    Registry,
+    load_registry,
+)
 
 __all__ = [
     "PipelineParams",
     "StageChoice",
+    "TraceChoice",
     "PipelineConfig",
     "load_pipeline",
     "parse_override",
@@ -74,6 +81,18 @@ class StageChoice:
 
 
 @dataclass(frozen=True)
+class TraceChoice:
+    """A tracer switched on by the ``[trace]`` section, with its validated parameters."""
+
+    name: str
+    params: Any
+    registered: RegisteredTracer
+
+    def instantiate(self) -> object:
+        return self.registered.spec.factory(self.params)
+
+
+@dataclass(frozen=True)
 class PipelineConfig:
     """A fully validated pipeline."""
 
@@ -82,7 +101,7 @@ class PipelineConfig:
     scene_file: Path
     scene_options: Any
     stages: dict[str, StageChoice]
-    trace: dict[str, Any]
+    trace: dict[str, TraceChoice]
 
     @property
     def name(self) -> str:
@@ -106,7 +125,9 @@ class PipelineConfig:
             choice = self.stages[stage]
             out[stage] = {"backend": choice.backend, **params_as_dict(choice.params)}
         if self.trace:
-            out["trace"] = dict(self.trace)
+            out["trace"] = {
+                k: v for t in self.trace.values() for k, v in params_as_dict(t.params).items()
+            }
         return out
 
 
@@ -237,13 +258,7 @@ def validate_pipeline(
     _check_requirements(stages, registry, file)
     _check_cross_stage(stages, file)
 
-    trace = data.get("trace", {})
-    for key in trace:
-        raise ConfigError(
-            "no installed plugin handles this trace key; the tracer plugin "
-            "(vcc_rerun) may not be installed",
-            file=file, key=f"trace.{key}", value=trace[key],
-        )
+    trace = _parse_trace(data.get("trace", {}), registry, file, base_dir, cwd_keys)
 
     return PipelineConfig(
         source=file.resolve() if file is not None else None,
@@ -289,6 +304,37 @@ def _choose_backend(
         cwd_keys=cwd_keys, ignore=frozenset({"backend"}),
     )
     return StageChoice(stage, name, params, registered)
+
+
+def _parse_trace(
+    table: dict[str, Any], registry: Registry, file, base_dir: Path, cwd_keys: frozenset[str]
+) -> dict[str, TraceChoice]:
+    owner = {
+        f.name: name
+        for name, rt in registry.tracers.items()
+        for f in dataclasses.fields(rt.spec.params)
+    }
+    for key, value in table.items():
+        if key not in owner:
+            hint = "" if owner else (
+                "; no tracer plugin is installed (the Rerun tracer, vcc_rerun, may not be installed)"
+            )
+            raise ConfigError(f"unknown trace key{hint}", file=file, key=f"trace.{key}",
+                              value=value, allowed=sorted(owner) or None)
+    active = {}
+    for name, rt in sorted(registry.tracers.items()):
+        own = {k: v for k, v in table.items() if owner[k] == name}
+        if not own:
+            continue
+        if name not in own:
+            extra = next(iter(own))
+            raise ConfigError(f"has no effect unless trace.{name} is set", file=file,
+                              key=f"trace.{extra}", value=own[extra])
+        params = parse_params(rt.spec.params, own, file=file, section="trace",
+                              base_dir=base_dir, cwd_keys=cwd_keys)
+        if getattr(params, name) is not None:
+            active[name] = TraceChoice(name, params, rt)
+    return active
 
 
 def _check_requirements(stages: dict[str, StageChoice], registry: Registry, file) -> None:

@@ -49,6 +49,7 @@ class RunContext:
 
     config: PipelineConfig
     checker: CollisionChecker
+    run_id: str = ""
     iteration: int = 0
     started_at: float = field(default_factory=time.monotonic)
     warnings: list[Warning_] = field(default_factory=list)

@@ -39,7 +39,9 @@ def vcc_register_backends() -> list[Backend]:
     Called once when plugins are discovered, on every module loaded from the
     ``vcc_pipeline`` entry-point group (built-ins included). Returns a list of
     :class:`~vcc_pipeline.backends.Backend` declarations (stage, name, factory,
-    parameter schema, requirements). A (stage, name) pair declared twice is an error.
+    parameter schema, requirements) and :class:`~vcc_pipeline.backends.Tracer`
+    declarations (observers switched on from ``[trace]``). A (stage, name) pair, or a
+    tracer name, declared twice is an error.
     """
 
 

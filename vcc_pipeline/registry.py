@@ -19,7 +19,7 @@ from types import ModuleType
 import pluggy
 
 from . import hookspecs
-from .backends import STAGES, Backend
+from .backends import STAGES, Backend, Tracer
 from .errors import PluginError
 
 log = logging.getLogger("vcc_pipeline")
@@ -48,6 +48,14 @@ class RegisteredBackend:
 
 
 @dataclass(frozen=True)
+class RegisteredTracer:
+    """A declared tracer and the plugin it came from."""
+
+    spec: Tracer
+    origin: str
+
+
+@dataclass(frozen=True)
 class BrokenPlugin:
     """An entry point that failed to load; reported, not fatal."""
 
@@ -61,6 +69,7 @@ class Registry:
     """All backends known to this process, by stage and name."""
 
     backends: dict[tuple[str, str], RegisteredBackend] = field(default_factory=dict)
+    tracers: dict[str, RegisteredTracer] = field(default_factory=dict)
     broken: list[BrokenPlugin] = field(default_factory=list)
     #: entry points skipped because VCC_DISABLE_PLUGIN_AUTOLOAD is set
     disabled: list[str] = field(default_factory=list)
@@ -76,6 +85,15 @@ class Registry:
                 f"and by {origin}; uninstall one of them"
             )
         self.backends[key] = RegisteredBackend(spec, origin)
+
+    def add_tracer(self, spec: Tracer, origin: str) -> None:
+        if spec.name in self.tracers:
+            other = self.tracers[spec.name].origin
+            raise PluginError(
+                f"tracer {spec.name!r} is declared twice: by {other} and by {origin}; "
+                "uninstall one of them"
+            )
+        self.tracers[spec.name] = RegisteredTracer(spec, origin)
 
     def names(self, stage: str) -> list[str]:
         return sorted(name for (s, name) in self.backends if s == stage)
@@ -192,12 +210,15 @@ def load_registry(
             log.warning("plugin %s failed to declare its backends: %s", origin, exc)
             continue
         for spec in specs or []:
-            if not isinstance(spec, Backend):
+            if isinstance(spec, Backend):
+                registry.add(spec, origin)
+            elif isinstance(spec, Tracer):
+                registry.add_tracer(spec, origin)
+            else:
                 raise PluginError(
                     f"plugin {origin}: vcc_register_backends returned {spec!r}, "
-                    "expected vcc_pipeline.Backend objects"
+                    "expected vcc_pipeline.Backend or vcc_pipeline.Tracer objects"
                 )
-            registry.add(spec, origin)
     return registry
 
 
@@ -221,4 +242,18 @@ def describe(registry: Registry) -> list[dict]:
                     "provides": sorted(s.provides),
                 }
             )
+    for name in sorted(registry.tracers):
+        rt = registry.tracers[name]
+        rows.append(
+            {
+                "stage": "trace",
+                "name": name,
+                "origin": rt.origin,
+                "description": rt.spec.description,
+                "params": [p.as_dict() for p in describe_params(rt.spec.params)],
+                "scene_params": [],
+                "requires": [],
+                "provides": [],
+            }
+        )
     return rows

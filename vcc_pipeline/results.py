@@ -92,10 +92,13 @@ def load_regions_yaml(path: Path) -> dict[str, Region]:
     return out
 
 
-def summary_dict(config: PipelineConfig, result: RunResult, dimension: int) -> dict[str, Any]:
+def summary_dict(
+    config: PipelineConfig, result: RunResult, dimension: int, run_id: str = ""
+) -> dict[str, Any]:
     cov = result.coverage
     out = {
         "name": config.name,
+        "run_id": run_id,
         "num_regions": len(result.regions),
         "coverage": None if cov is None else cov.fraction,
         "coverage_lower_bound": None if cov is None else cov.lower_bound,
@@ -136,5 +139,5 @@ class ResultsWriter:
     @hookimpl
     def vcc_run_end(self, ctx, result):
         write_regions_yaml(self.out_dir / "regions.yaml", result.regions)
-        summary = summary_dict(ctx.config, result, ctx.dimension)
+        summary = summary_dict(ctx.config, result, ctx.dimension, ctx.run_id)
         atomic_write_text(self.out_dir / "summary.json", json.dumps(summary, indent=2) + "\n")

@@ -10,6 +10,7 @@ stops, ``vcc_run_end`` is called with everything computed so far.
 from __future__ import annotations
 
 import time
+import uuid
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
@@ -96,9 +97,10 @@ def load_checker(config: PipelineConfig) -> CollisionChecker:
 class Run:
     """One run of a validated pipeline.
 
-    ``observers`` are extra pluggy plugins (progress display, result writer, tracers)
-    registered beside the stage backends. ``checker`` may be given to reuse a loaded
-    scene.
+    ``observers`` are extra pluggy plugins (progress display, result writer) registered
+    beside the stage backends and the tracers the pipeline's ``[trace]`` switches on.
+    ``checker`` may be given to reuse a loaded scene; ``run_id`` names the run (a
+    random hex id by default).
     """
 
     def __init__(
@@ -106,15 +108,17 @@ class Run:
         config: PipelineConfig,
         observers: Iterable[object] = (),
         checker: CollisionChecker | None = None,
+        run_id: str | None = None,
     ) -> None:
         self.config = config
         self.observers = list(observers)
         self.checker = checker
+        self.run_id = run_id or uuid.uuid4().hex
 
     def execute(self) -> RunResult:
         config = self.config
         checker = self.checker if self.checker is not None else load_checker(config)
-        ctx = RunContext(config=config, checker=checker)
+        ctx = RunContext(config=config, checker=checker, run_id=self.run_id)
         timer = StageTimer()
         pm = pluggy.PluginManager(hookspecs.PROJECT)
         pm.add_hookspecs(hookspecs)
@@ -123,6 +127,8 @@ class Run:
             backend = choice.instantiate() if stage != "visibility" else None
             pm.register(adapter_for(stage, backend, choice.backend), name=f"stage:{stage}")
         pm.register(timer, name="stage-timer")
+        for name, choice in config.trace.items():
+            pm.register(choice.instantiate(), name=f"tracer:{name}")
         for i, obs in enumerate(self.observers):
             pm.register(obs, name=f"observer:{i}:{type(obs).__name__}")
         pm.check_pending()

@@ -369,16 +369,23 @@ def cpsat_clique_cover(
                 break
             if rounds >= p.hole_rounds:
                 fixed = repair_clique(points, state.adj, res.clique, p.hole_tolerance)
+                if hint is not None and hint.size > fixed.size:
+                    fixed = hint
                 res = MaxCliqueResult(fixed, res.bound, False, info=res.info)
                 if warn is not None:
                     warn(
                         f"clique {index}: {len(witnesses)} hole witnesses left after "
-                        f"{rounds} rounds of cuts; repaired to {fixed.size} vertices"
+                        f"{rounds} rounds of cuts; kept a clique of {fixed.size} "
+                        "without witnesses"
                     )
                 break
             for w in witnesses:
                 cuts.extend(_hole_cuts(w, state))
             rounds += 1
+            # The repaired clique is a witness-free lower bound for the next round.
+            fixed = repair_clique(points, state.adj, res.clique, p.hole_tolerance)
+            if hint is None or fixed.size > hint.size:
+                hint = fixed
         res.wall_time_s = total_wall
         res.rounds = rounds
         if results is not None:

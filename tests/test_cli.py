@@ -73,8 +73,10 @@ def test_bad_scene_exits_2(tmp_path, tiny2d, capsys, scene, needle):
 
 
 def test_usage_error_exits_2(capsys):
+    assert main(["run"]) == 2
+    assert "needs a PIPELINE" in capsys.readouterr().err
     with pytest.raises(SystemExit) as info:
-        main(["run"])
+        main(["run", "p.toml", "--bogus"])
     assert info.value.code == 2
 
 

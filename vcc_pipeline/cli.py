@@ -9,19 +9,22 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import signal
+import socket
 import sys
+import threading
 import time
 from pathlib import Path
 
 from . import __version__
 from .backends import STAGES
-from .config import load_pipeline
-from .errors import InputError, VccError
+from .config import load_pipeline, load_pipeline_data
+from .errors import ConfigError, InputError, VccError
 from .observers import ProgressDisplay
 from .params import describe_params
 from .registry import describe, load_registry
-from .results import ResultsWriter
+from .results import ResultsWriter, load_checkpoint, write_interrupted_summary
 from .runner import Run, load_checker
 
 EXIT_OK, EXIT_FAILURE, EXIT_INPUT = 0, 1, 2
@@ -39,15 +42,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="store_true", help="log every warning as it happens")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_ArgumentParser)
 
-    run = sub.add_parser("run", help="run a pipeline")
-    run.add_argument("pipeline", type=Path, help="pipeline TOML file")
+    run = sub.add_parser("run", help="run a pipeline, or continue an interrupted run")
+    run.add_argument("pipeline", type=Path, nargs="?",
+                     help="pipeline TOML file (optional with --resume: the run's own is used)")
     _add_set(run)
     run.add_argument("--out", type=Path, help="output directory (default runs/<name>-<timestamp>)")
     run.add_argument("--seed", type=int, help="override pipeline.seed")
+    run.add_argument("--resume", type=Path, metavar="DIR",
+                     help="continue the run whose output directory is DIR from its last checkpoint")
 
     val = sub.add_parser("validate", help="check a pipeline and its scene without running it")
     val.add_argument("pipeline", type=Path)
     _add_set(val)
+
+    abl = sub.add_parser("ablate", help="run a study: every variant x seed, then a comparison table")
+    abl.add_argument("study", type=Path, help="study TOML file")
+    abl.add_argument("--out", type=Path, required=True, help="study directory (reused to resume)")
+    abl.add_argument("--executor", choices=["local", "ray"], default="local",
+                     help="local processes (default) or a Ray cluster")
+    abl.add_argument("--workers", type=int, default=None,
+                     help="parallel runs (default: number of CPUs)")
 
     plg = sub.add_parser("plugins", help="list every backend per stage with its parameters and origin")
     plg.add_argument("--json", action="store_true", help="print JSON instead of text")
@@ -72,6 +86,10 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "validate":
             return _validate(args)
+        if args.command == "ablate":
+            from .ablate import main as ablate_main
+
+            return ablate_main(args)
         return _plugins(args)
     except InputError as exc:
         print(f"vcc: error: {exc}", file=sys.stderr)
@@ -93,18 +111,123 @@ def _validate(args) -> int:
     return EXIT_OK
 
 
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
+#: keys a resumed run may change: they decide when it stops, not what it computes
+RESUMABLE_CHANGES = ("pipeline.max_iterations", "pipeline.time_limit_s", "trace")
+
+
+def _flatten(d: dict, prefix: str = "") -> dict[str, object]:
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def _resume_config(args):
+    """The configuration and state of the run in ``args.resume``."""
+    data, state = load_checkpoint(args.resume)
+    source = Path(data["source"]) if data.get("source") else None
+    if args.pipeline is not None:
+        config = load_pipeline(args.pipeline, args.overrides, seed=args.seed)
+    else:
+        config = load_pipeline_data(data["pipeline"], source, args.overrides, seed=args.seed)
+    before, after = _flatten(data["pipeline"]), _flatten(config.resolved())
+    changed = sorted(
+        k for k in before.keys() | after.keys()
+        if before.get(k) != after.get(k) and not k.startswith(RESUMABLE_CHANGES)
+    )
+    if changed:
+        raise ConfigError(
+            "a resumed run must keep its pipeline, or its regions would not be those of one "
+            f"run; changed: {', '.join(changed)}",
+            file=args.pipeline or args.resume / "checkpoint.json", key=changed[0],
+            allowed=", ".join(RESUMABLE_CHANGES) + " may change",
+        )
+    return config, state, data["run_id"]
+
+
+class _Interrupts:
+    """SIGINT / SIGTERM stop the run within ``grace_s`` seconds.
+
+    The first signal raises KeyboardInterrupt in the main thread: the runner stops and
+    writes everything with ``terminated_by = "interrupted"``. A stage busy in native code
+    (a long solver call) cannot see that exception; a watchdog thread, woken through
+    ``signal.set_wakeup_fd``, then waits ``grace_s``, writes the interrupted summary
+    from the last checkpoint and ends the process.
+    """
+
+    def __init__(self, out: Path, grace_s: float = 3.0) -> None:
+        self.out = out
+        self.grace_s = grace_s
+        self.done = threading.Event()
+
+    def __enter__(self):
+        self._previous = {
+            sig: signal.signal(sig, self._handler) for sig in (signal.SIGINT, signal.SIGTERM)
+        }
+        self._rsock, self._wsock = socket.socketpair()
+        self._wsock.setblocking(False)
+        self._old_fd = signal.set_wakeup_fd(self._wsock.fileno(), warn_on_full_buffer=False)
+        threading.Thread(target=self._watch, daemon=True).start()
+        return self
+
+    def __exit__(self, *exc):
+        self.done.set()
+        signal.set_wakeup_fd(self._old_fd)
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._wsock.close()
+        return False
+
+    def _handler(self, signum, frame):
+        if not self.done.is_set():
+            raise KeyboardInterrupt
+
+    def _watch(self) -> None:
+        wanted = {int(signal.SIGINT), int(signal.SIGTERM)}
+        while not self.done.is_set():
+            try:
+                data = self._rsock.recv(64)
+            except OSError:
+                return
+            if not data:
+                return
+            if wanted & set(data):
+                break
+        if self.done.wait(self.grace_s):
+            return
+        written = write_interrupted_summary(self.out)
+        print(
+            f"\nvcc: interrupted while a stage was running; "
+            + (f"results of the last finished iteration are in {self.out}" if written
+               else "no iteration had finished, nothing to keep"),
+            file=sys.stderr, flush=True,
+        )
+        os._exit(EXIT_FAILURE)
 
 
 def _run(args) -> int:
-    config = load_pipeline(args.pipeline, args.overrides, seed=args.seed)
+    state = None
+    if args.resume is not None:
+        if args.out is not None and args.out.resolve() != args.resume.resolve():
+            raise InputError("--resume DIR continues in DIR; do not give --out as well")
+        config, state, run_id = _resume_config(args)
+        out = args.resume
+    elif args.pipeline is None:
+        raise InputError("vcc run needs a PIPELINE file (or --resume DIR)")
+    else:
+        config = load_pipeline(args.pipeline, args.overrides, seed=args.seed)
+        out = args.out or Path("runs") / f"{config.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+        run_id = out.name
     checker = load_checker(config)
-    out = args.out or Path("runs") / f"{config.name}-{time.strftime('%Y%m%d-%H%M%S')}"
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    writer = ResultsWriter(out, state.records if state else None)
     try:
-        run = Run(config, [ProgressDisplay(), ResultsWriter(out)], checker=checker, run_id=out.name)
-        result = run.execute()
+        with _Interrupts(out):
+            result = Run(config, [ProgressDisplay(), writer], checker=checker, run_id=run_id,
+                         resume=state).execute()
     except VccError as exc:
         print(f"vcc: run failed: {exc}\nvcc: what was computed is in {out}", file=sys.stderr)
         return EXIT_FAILURE
@@ -114,8 +237,6 @@ def _run(args) -> int:
             file=sys.stderr,
         )
         return EXIT_FAILURE
-    finally:
-        signal.signal(signal.SIGTERM, previous)
     cov = result.coverage
     cov_text = "n/a" if cov is None else f"{cov.fraction:.3f} (lower bound {cov.lower_bound:.3f})"
     print(
@@ -124,7 +245,10 @@ def _run(args) -> int:
         f"{result.wall_time_s:.1f} s, stopped by {result.terminated_by}; "
         f"{len(result.warnings)} warnings; results in {out}"
     )
-    return EXIT_OK if result.terminated_by != "interrupted" else EXIT_FAILURE
+    if result.terminated_by == "interrupted":
+        print(f"vcc: interrupted; continue with: vcc run --resume {out}", file=sys.stderr)
+        return EXIT_FAILURE
+    return EXIT_OK
 
 
 def _plugins(args) -> int:

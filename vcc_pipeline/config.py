@@ -187,7 +187,19 @@ def load_pipeline(
 ) -> PipelineConfig:
     """Read, override and validate a pipeline file (does not load the scene)."""
     path = Path(path)
-    data = _read_toml(path)
+    return load_pipeline_data(_read_toml(path), path, overrides, seed=seed, registry=registry)
+
+
+def load_pipeline_data(
+    data: dict[str, Any],
+    path: Path | None,
+    overrides: Iterable[str] = (),
+    *,
+    seed: int | None = None,
+    registry: Registry | None = None,
+) -> PipelineConfig:
+    """Override and validate a pipeline given as a dict (``path``: where it came from)."""
+    data = copy.deepcopy(data)
     cwd_keys: set[str] = set()
     for text in overrides:
         key_path, value = parse_override(text)

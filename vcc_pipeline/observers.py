@@ -20,8 +20,8 @@ __all__ = ["StageTimer", "ProgressDisplay"]
 class StageTimer:
     """Wall time spent in each stage, per iteration and in total."""
 
-    def __init__(self) -> None:
-        self._total = {s: 0.0 for s in STAGES}
+    def __init__(self, start: dict[str, float] | None = None) -> None:
+        self._total = {s: float((start or {}).get(s, 0.0)) for s in STAGES}
         self._iteration = {s: 0.0 for s in STAGES}
 
     def start_iteration(self) -> None:

@@ -35,6 +35,9 @@ __all__ = [
     "summary_dict",
     "ResultsWriter",
     "atomic_write_text",
+    "checkpoint_dict",
+    "load_checkpoint",
+    "write_interrupted_summary",
 ]
 
 
@@ -121,12 +124,109 @@ def summary_dict(
     return out
 
 
-class ResultsWriter:
-    """Observer that writes ``regions.yaml`` after every iteration and
-    ``regions.yaml`` + ``summary.json`` when the run ends."""
+CHECKPOINT = "checkpoint.json"
+CHECKPOINT_VERSION = 1
 
-    def __init__(self, out_dir: Path) -> None:
+
+def checkpoint_dict(ctx, records, regions: list[Region]) -> dict[str, Any]:
+    """The state after a finished iteration: enough to resume the run exactly."""
+    return {
+        "version": CHECKPOINT_VERSION,
+        "vcc_pipeline_version": __version__,
+        "run_id": ctx.run_id,
+        "source": None if ctx.config.source is None else str(ctx.config.source),
+        "pipeline": ctx.config.resolved(),
+        "elapsed_s": ctx.elapsed(),
+        "regions": [
+            {
+                "A": r.A.tolist(),
+                "b": r.b.tolist(),
+                "seed": None if r.seed is None else np.asarray(r.seed).tolist(),
+                "iteration": r.iteration,
+            }
+            for r in regions
+        ],
+        "records": [rec.as_dict() for rec in records],
+        "warnings": [w.as_dict() for w in ctx.warnings],
+    }
+
+
+def load_checkpoint(run_dir: Path) -> tuple[dict[str, Any], Any]:
+    """(checkpoint dict, RunState) from a run directory; raises InputError."""
+    from .context import Warning_
+    from .errors import InputError
+    from .runner import IterationRecord, RunState
+
+    path = Path(run_dir) / CHECKPOINT
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if data.get("version") != CHECKPOINT_VERSION:
+            raise InputError(f"{path}: checkpoint version {data.get('version')!r} is not {CHECKPOINT_VERSION}")
+        regions = [
+            Region(np.asarray(r["A"], dtype=float).reshape(len(r["b"]), -1), np.asarray(r["b"], dtype=float),
+                   seed=None if r["seed"] is None else np.asarray(r["seed"], dtype=float),
+                   iteration=int(r["iteration"]))
+            for r in data["regions"]
+        ]
+        records = [IterationRecord.from_dict(d) for d in data["records"]]
+        warnings = [Warning_(**w) for w in data["warnings"]]
+    except FileNotFoundError:
+        raise InputError(f"{path}: no checkpoint here; is {run_dir} the --out folder of a vcc run?") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise InputError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})") from None
+    stage_time: dict[str, float] = {}
+    for rec in records:
+        for k, v in rec.stage_time_s.items():
+            stage_time[k] = stage_time.get(k, 0.0) + v
+    state = RunState(regions=regions, records=records, warnings=warnings,
+                     elapsed_s=float(data["elapsed_s"]), stage_time_s=stage_time)
+    return data, state
+
+
+def write_interrupted_summary(run_dir: Path) -> bool:
+    """Mark a run that is being stopped hard as interrupted, from its last checkpoint.
+
+    Used when a stage does not return in time after SIGINT/SIGTERM. Returns False when
+    there is no checkpoint yet (nothing finished)."""
+    path = Path(run_dir) / CHECKPOINT
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    records = data["records"]
+    last = records[-1] if records else {}
+    summary = {
+        "name": data["pipeline"]["pipeline"]["name"],
+        "run_id": data["run_id"],
+        "num_regions": len(data["regions"]),
+        "coverage": last.get("coverage"),
+        "coverage_lower_bound": last.get("coverage_lower_bound"),
+        "coverage_samples": last.get("coverage_samples"),
+        "coverage_threshold": data["pipeline"]["pipeline"]["coverage_threshold"],
+        "iterations": len(records),
+        "terminated_by": "interrupted",
+        "wall_time_s": data["elapsed_s"],
+        "stage_time_s": {k: sum(r["stage_time_s"].get(k, 0.0) for r in records)
+                         for k in (records[0]["stage_time_s"] if records else {})},
+        "seed": data["pipeline"]["pipeline"]["seed"],
+        "dimension": len(data["regions"][0]["A"][0]) if data["regions"] else None,
+        "pipeline": data["pipeline"],
+        "iteration_records": records,
+        "warnings": data["warnings"],
+        "vcc_pipeline_version": __version__,
+        "note": "stopped while a stage was running; results are those of the last finished iteration",
+    }
+    atomic_write_text(Path(run_dir) / "summary.json", json.dumps(summary, indent=2) + "\n")
+    return True
+
+
+class ResultsWriter:
+    """Observer that writes ``regions.yaml`` and ``checkpoint.json`` after every
+    iteration and ``regions.yaml`` + ``summary.json`` when the run ends."""
+
+    def __init__(self, out_dir: Path, records: list | None = None) -> None:
         self.out_dir = Path(out_dir)
+        self._records = list(records or [])
 
     @hookimpl
     def vcc_run_start(self, ctx):
@@ -135,6 +235,9 @@ class ResultsWriter:
     @hookimpl
     def vcc_iteration_end(self, ctx, record, regions):
         write_regions_yaml(self.out_dir / "regions.yaml", regions)
+        self._records.append(record)
+        state = checkpoint_dict(ctx, self._records, regions)
+        atomic_write_text(self.out_dir / CHECKPOINT, json.dumps(state) + "\n")
 
     @hookimpl
     def vcc_run_end(self, ctx, result):

@@ -27,7 +27,7 @@ from .errors import InputError, SceneError, StageError
 from .geometry import CoverageEstimate, Ellipsoid, Region
 from .observers import StageTimer
 
-__all__ = ["Run", "RunResult", "IterationRecord", "load_checker"]
+__all__ = ["Run", "RunState", "RunResult", "IterationRecord", "load_checker"]
 
 TERMINATIONS = ("coverage", "iteration_limit", "time_limit", "interrupted", "error")
 
@@ -56,9 +56,21 @@ class IterationRecord:
             "num_regions": self.num_regions,
             "coverage": self.coverage.fraction,
             "coverage_lower_bound": self.coverage.lower_bound,
+            "coverage_samples": self.coverage.num_samples,
             "stage_time_s": self.stage_time_s,
             "elapsed_s": self.elapsed_s,
         }
+
+
+    @classmethod
+    def from_dict(cls, d: dict) -> IterationRecord:
+        cov = CoverageEstimate(d["coverage"], d["coverage_lower_bound"], d["coverage_samples"], False)
+        return cls(
+            iteration=d["iteration"], num_samples=d["num_samples"], num_edges=d["num_edges"],
+            clique_sizes=list(d["clique_sizes"]), num_new_regions=d["num_new_regions"],
+            num_regions=d["num_regions"], coverage=cov, stage_time_s=dict(d["stage_time_s"]),
+            elapsed_s=d["elapsed_s"],
+        )
 
 
 @dataclass
@@ -94,13 +106,38 @@ def load_checker(config: PipelineConfig) -> CollisionChecker:
     return checker
 
 
+@dataclass
+class RunState:
+    """Everything needed to continue a run after its last finished iteration.
+
+    Every random stream is derived from (seed, iteration, stage), so no generator state
+    needs saving: a run resumed from a state continues exactly as the uninterrupted run.
+    """
+
+    regions: list[Region] = field(default_factory=list)
+    records: list[IterationRecord] = field(default_factory=list)
+    warnings: list[Warning_] = field(default_factory=list)
+    elapsed_s: float = 0.0
+    stage_time_s: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def iteration(self) -> int:
+        return len(self.records)
+
+
 class Run:
     """One run of a validated pipeline.
 
     ``observers`` are extra pluggy plugins (progress display, result writer) registered
     beside the stage backends and the tracers the pipeline's ``[trace]`` switches on.
     ``checker`` may be given to reuse a loaded scene; ``run_id`` names the run (a
-    random hex id by default).
+    random hex id by default); ``resume`` continues from a checkpointed state.
+
+    Faults: a stage that raises is retried once; the ellipsoid and inflator stages are
+    then retried clique by clique, skipping the cliques that fail. A result that breaks
+    the stage's contract is rejected at the hook boundary, naming the backend: a bad
+    region or ellipsoid is dropped with a warning, a malformed batch stops the run.
+    Every problem is recorded in the run's warnings.
     """
 
     def __init__(
@@ -109,17 +146,16 @@ class Run:
         observers: Iterable[object] = (),
         checker: CollisionChecker | None = None,
         run_id: str | None = None,
+        resume: RunState | None = None,
     ) -> None:
         self.config = config
         self.observers = list(observers)
         self.checker = checker
         self.run_id = run_id or uuid.uuid4().hex
+        self.resume = resume
 
-    def execute(self) -> RunResult:
+    def _plugin_manager(self, timer: StageTimer) -> pluggy.PluginManager:
         config = self.config
-        checker = self.checker if self.checker is not None else load_checker(config)
-        ctx = RunContext(config=config, checker=checker, run_id=self.run_id)
-        timer = StageTimer()
         pm = pluggy.PluginManager(hookspecs.PROJECT)
         pm.add_hookspecs(hookspecs)
         for stage in STAGES:
@@ -132,14 +168,22 @@ class Run:
         for i, obs in enumerate(self.observers):
             pm.register(obs, name=f"observer:{i}:{type(obs).__name__}")
         pm.check_pending()
-        hook = pm.hook
+        return pm
 
-        regions: list[Region] = []
-        records: list[IterationRecord] = []
+    def execute(self) -> RunResult:
+        config = self.config
+        checker = self.checker if self.checker is not None else load_checker(config)
+        state = self.resume or RunState()
+        ctx = RunContext(config=config, checker=checker, run_id=self.run_id,
+                         iteration=state.iteration, warnings=list(state.warnings))
+        ctx.started_at -= state.elapsed_s
+        timer = StageTimer(state.stage_time_s)
+        hook = self._plugin_manager(timer).hook
+        regions = list(state.regions)
+        records = list(state.records)
         coverage: CoverageEstimate | None = None
         terminated_by = "error"
         error: str | None = None
-        n = checker.dimension
         limit = config.pipeline.time_limit_s
         try:
             hook.vcc_run_start(ctx=ctx)
@@ -155,33 +199,13 @@ class Run:
                     terminated_by = "time_limit"
                     break
                 timer.start_iteration()
-                points = _check_points(hook.vcc_sample(ctx=ctx, regions=regions), n, config)
-                graph = _check_graph(hook.vcc_visibility_graph(ctx=ctx, points=points), points, config)
-                cliques = _check_cliques(
-                    hook.vcc_clique_cover(ctx=ctx, graph=graph, points=points), points, config
-                )
-                if not cliques:
-                    ctx.warn("clique_cover", "no clique of at least min_clique_size vertices")
-                ellipsoids = _check_ellipsoids(
-                    hook.vcc_fit_ellipsoids(ctx=ctx, points=points, cliques=cliques),
-                    cliques, n, config,
-                ) if cliques else []
-                new = _check_regions(
-                    hook.vcc_inflate(ctx=ctx, ellipsoids=ellipsoids, points=points, regions=regions),
-                    n, config,
-                ) if ellipsoids else []
+                record, new = self._iteration(hook, ctx, regions)
                 regions.extend(new)
                 coverage = self._coverage(hook, ctx, regions)
                 record = IterationRecord(
-                    iteration=ctx.iteration,
-                    num_samples=int(points.shape[0]),
-                    num_edges=int(graph.nnz // 2),
-                    clique_sizes=[int(len(c)) for c in cliques],
-                    num_new_regions=len(new),
-                    num_regions=len(regions),
-                    coverage=coverage,
-                    stage_time_s=timer.iteration_times(),
-                    elapsed_s=ctx.elapsed(),
+                    **{**record, "num_new_regions": len(new), "num_regions": len(regions),
+                       "coverage": coverage, "stage_time_s": timer.iteration_times(),
+                       "elapsed_s": ctx.elapsed()}
                 )
                 records.append(record)
                 ctx.iteration += 1
@@ -207,20 +231,94 @@ class Run:
             hook.vcc_run_end(ctx=ctx, result=result)
         return result
 
+    def _iteration(self, hook, ctx: RunContext, regions: list[Region]) -> tuple[dict, list[Region]]:
+        """One Algorithm-1 iteration: the new regions and the record's first fields."""
+        config, n = self.config, ctx.dimension
+        points = _check_points(
+            self._retrying(ctx, "sampler", lambda: hook.vcc_sample(ctx=ctx, regions=regions)),
+            n, config)
+        graph = _check_graph(
+            self._retrying(ctx, "visibility", lambda: hook.vcc_visibility_graph(ctx=ctx, points=points)),
+            points, config)
+        cliques = _check_cliques(
+            self._retrying(ctx, "clique_cover",
+                           lambda: hook.vcc_clique_cover(ctx=ctx, graph=graph, points=points)),
+            points, config)
+        record = {"iteration": ctx.iteration, "num_samples": int(points.shape[0]),
+                  "num_edges": int(graph.nnz // 2), "clique_sizes": [int(len(c)) for c in cliques]}
+        if not cliques:
+            ctx.warn("clique_cover", "no clique of at least min_clique_size vertices")
+            return record, []
+        fitted = self._per_clique(
+            ctx, "ellipsoid", cliques,
+            lambda batch: _check_ellipsoids(ctx, hook.vcc_fit_ellipsoids(ctx=ctx, points=points, cliques=batch), batch),
+        )
+        ellipsoids = [e for e in fitted if e is not None]
+        if not ellipsoids:
+            return record, []
+        grown = self._per_clique(
+            ctx, "inflator", ellipsoids,
+            lambda batch: [hook.vcc_inflate(ctx=ctx, ellipsoids=batch, points=points, regions=regions)],
+            batched_result=True,
+        )
+        return record, _check_regions(ctx, [r for group in grown for r in group])
+
+    def _retrying(self, ctx: RunContext, stage: str, call):
+        """``call()``, retried once when it raises; a second failure stops the run."""
+        try:
+            return call()
+        except (KeyboardInterrupt, InputError, StageError):
+            raise
+        except Exception as exc:
+            ctx.warn(stage, f"{_who(self.config, stage)} raised {type(exc).__name__}: {exc}; retrying once")
+        try:
+            return call()
+        except (KeyboardInterrupt, InputError, StageError):
+            raise
+        except Exception as exc:
+            raise _fail(self.config, stage, f"raised twice: {type(exc).__name__}: {exc}") from exc
+
+    def _per_clique(self, ctx: RunContext, stage: str, items: list, call, batched_result=False) -> list:
+        """``call(items)`` for the whole batch; if it raises, ``call([item])`` for each
+        item, skipping those that raise. Returns one entry per item (``None`` for a
+        skipped one), or with ``batched_result`` one list per successful call."""
+        try:
+            return call(items)
+        except (KeyboardInterrupt, InputError):
+            raise
+        except Exception as exc:
+            ctx.warn(stage, f"{_who(self.config, stage)} raised {type(exc).__name__}: {exc} on "
+                            f"{len(items)} cliques; retrying clique by clique")
+        out: list = []
+        for i, item in enumerate(items):
+            try:
+                out.extend(call([item]))
+            except (KeyboardInterrupt, InputError):
+                raise
+            except Exception as exc:
+                ctx.warn(stage, f"clique {i} skipped: {_who(self.config, stage)} raised "
+                                f"{type(exc).__name__}: {exc}")
+                if not batched_result:
+                    out.append(None)
+        return out
+
     @staticmethod
     def _coverage(hook, ctx: RunContext, regions: list[Region]) -> CoverageEstimate:
         cov = hook.vcc_check_coverage(ctx=ctx, regions=regions)
         if not isinstance(cov, CoverageEstimate):
-            raise StageError(
-                "coverage", ctx.config.stages["coverage"].backend,
-                f"returned {type(cov).__name__}, expected CoverageEstimate",
-            )
+            raise _fail(ctx.config, "coverage", f"returned {type(cov).__name__}, expected CoverageEstimate")
         return cov
 
 
 # -- contract checks at the hook boundary ----------------------------------------------
+def _who(config: PipelineConfig, stage: str) -> str:
+    choice = config.stages[stage]
+    return f"backend {choice.backend!r} ({choice.origin})"
+
+
 def _fail(config: PipelineConfig, stage: str, message: str) -> StageError:
-    return StageError(stage, config.stages[stage].backend, message)
+    return StageError(stage, config.stages[stage].backend,
+                      f"{message} [plugin: {config.stages[stage].origin}]")
 
 
 def _check_points(points, n: int, config) -> np.ndarray:
@@ -242,6 +340,8 @@ def _check_graph(graph, points: np.ndarray, config) -> sp.csr_array:
 
 def _check_cliques(cliques, points: np.ndarray, config) -> list[np.ndarray]:
     k = points.shape[0]
+    if not isinstance(cliques, (list, tuple)):
+        raise _fail(config, "clique_cover", f"returned {type(cliques).__name__}, expected a list of index arrays")
     out = []
     for c in cliques:
         c = np.asarray(c)
@@ -251,23 +351,61 @@ def _check_cliques(cliques, points: np.ndarray, config) -> list[np.ndarray]:
     return out
 
 
-def _check_ellipsoids(ellipsoids, cliques, n: int, config) -> list[Ellipsoid]:
-    if len(ellipsoids) != len(cliques):
-        raise _fail(config, "ellipsoid", f"returned {len(ellipsoids)} ellipsoids for {len(cliques)} cliques")
-    for e in ellipsoids:
-        if not isinstance(e, Ellipsoid) or e.center.shape != (n,) or e.matrix.shape != (n, n):
-            raise _fail(config, "ellipsoid", f"returned {e!r}, expected Ellipsoid of dimension {n}")
-        if not (np.all(np.isfinite(e.center)) and np.all(np.isfinite(e.matrix))):
-            raise _fail(config, "ellipsoid", "returned a non-finite ellipsoid")
-    return list(ellipsoids)
-
-
-def _check_regions(regions, n: int, config) -> list[Region]:
-    out = []
-    for r in regions:
-        if not isinstance(r, Region) or r.dimension != n:
-            raise _fail(config, "inflator", f"returned {r!r}, expected Region of dimension {n}")
-        if not (np.all(np.isfinite(r.A)) and np.all(np.isfinite(r.b))):
-            raise _fail(config, "inflator", "returned a region with non-finite A or b")
-        out.append(r)
+def _check_ellipsoids(ctx: RunContext, ellipsoids, cliques) -> list[Ellipsoid | None]:
+    """One entry per clique; an ellipsoid that breaks the contract becomes ``None``."""
+    config, n = ctx.config, ctx.dimension
+    if not isinstance(ellipsoids, (list, tuple)) or len(ellipsoids) != len(cliques):
+        count = len(ellipsoids) if isinstance(ellipsoids, (list, tuple)) else type(ellipsoids).__name__
+        raise _fail(config, "ellipsoid", f"returned {count} ellipsoids for {len(cliques)} cliques")
+    out: list[Ellipsoid | None] = []
+    for i, e in enumerate(ellipsoids):
+        problem = None
+        if not isinstance(e, Ellipsoid) or np.shape(e.center) != (n,) or np.shape(e.matrix) != (n, n):
+            problem = f"is {type(e).__name__}, not an Ellipsoid of dimension {n}"
+        elif not (np.all(np.isfinite(e.center)) and np.all(np.isfinite(e.matrix))):
+            problem = "is not finite"
+        if problem:
+            ctx.warn("ellipsoid", f"clique {i} skipped: the ellipsoid from {_who(config, 'ellipsoid')} {problem}")
+            out.append(None)
+        else:
+            out.append(e)
     return out
+
+
+def _check_regions(ctx: RunContext, regions) -> list[Region]:
+    """The regions that keep the contract; the others are dropped with a warning."""
+    config, n = ctx.config, ctx.dimension
+    out = []
+    for i, r in enumerate(regions):
+        problem = None
+        if not isinstance(r, Region) or r.dimension != n:
+            problem = f"is {type(r).__name__}, not a Region of dimension {n}"
+        elif not (np.all(np.isfinite(r.A)) and np.all(np.isfinite(r.b))):
+            problem = "has non-finite A or b"
+        elif r.seed is not None and not _contains_seed(r):
+            problem = "does not contain its seed"
+        elif _unbounded(r):
+            problem = "is unbounded"
+        if problem:
+            ctx.warn("inflator", f"region {i} dropped: the region from {_who(config, 'inflator')} {problem}")
+        else:
+            out.append(r)
+    return out
+
+
+def _contains_seed(r: Region) -> bool:
+    seed = np.asarray(r.seed, dtype=float)
+    scale = max(1.0, float(np.abs(r.b).max(initial=0.0)))
+    return bool(np.all(r.A @ seed <= r.b + 1e-7 * scale))
+
+
+def _unbounded(r: Region) -> bool:
+    """True when {A x <= b} contains a ray. By Stiemke's lemma the polytope is bounded
+    iff A has full column rank and some y > 0 has A^T y = 0 (one LP, y >= 1 by scaling)."""
+    from scipy.optimize import linprog
+
+    m, n = r.A.shape
+    if m <= n or np.linalg.matrix_rank(r.A) < n:
+        return True
+    res = linprog(np.zeros(m), A_eq=r.A.T, b_eq=np.zeros(n), bounds=(1, None), method="highs")
+    return res.status != 0

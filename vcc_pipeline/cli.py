@@ -63,6 +63,17 @@ def build_parser() -> argparse.ArgumentParser:
     abl.add_argument("--workers", type=int, default=None,
                      help="parallel runs (default: number of CPUs)")
 
+    ver = sub.add_parser("verify", help="independent coverage and collision estimates for a region set")
+    ver.add_argument("regions", type=Path, help="regions.yaml (ours or Drake's)")
+    ver.add_argument("--pipeline", type=Path, required=True, help="the pipeline whose scene the regions cover")
+    _add_set(ver)
+    ver.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    ver.add_argument("--samples", type=int, default=10000, help="free samples for coverage (default 10000)")
+    ver.add_argument("--region-samples", type=int, default=1000,
+                     help="samples inside each region (default 1000)")
+    ver.add_argument("--confidence", type=float, default=0.95, help="confidence level (default 0.95)")
+    ver.add_argument("--seed", type=int, default=0, help="seed of the verification samples (default 0)")
+
     plg = sub.add_parser("plugins", help="list every backend per stage with its parameters and origin")
     plg.add_argument("--json", action="store_true", help="print JSON instead of text")
     return p
@@ -86,6 +97,8 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "validate":
             return _validate(args)
+        if args.command == "verify":
+            return _verify(args)
         if args.command == "ablate":
             from .ablate import main as ablate_main
 
@@ -201,7 +214,7 @@ class _Interrupts:
             return
         written = write_interrupted_summary(self.out)
         print(
-            f"\nvcc: interrupted while a stage was running; "
+            "\nvcc: interrupted while a stage was running; "
             + (f"results of the last finished iteration are in {self.out}" if written
                else "no iteration had finished, nothing to keep"),
             file=sys.stderr, flush=True,
@@ -248,6 +261,43 @@ def _run(args) -> int:
     if result.terminated_by == "interrupted":
         print(f"vcc: interrupted; continue with: vcc run --resume {out}", file=sys.stderr)
         return EXIT_FAILURE
+    return EXIT_OK
+
+
+def _verify(args) -> int:
+    from .results import load_regions_yaml
+    from .verify import VerifyOptions, verify_regions
+
+    if args.samples < 1 or args.region_samples < 1 or not 0 < args.confidence < 1:
+        raise InputError("--samples and --region-samples must be >= 1 and 0 < --confidence < 1")
+    config = load_pipeline(args.pipeline, args.overrides)
+    checker = load_checker(config)
+    try:
+        regions = load_regions_yaml(args.regions)
+    except FileNotFoundError:
+        raise InputError(f"{args.regions}: regions file not found") from None
+    except Exception as exc:
+        raise InputError(f"{args.regions}: not a regions file ({type(exc).__name__}: {exc})") from None
+    report = verify_regions(regions, checker, VerifyOptions(
+        args.samples, args.region_samples, args.confidence, args.seed))
+    report["regions_file"] = str(args.regions)
+    report["pipeline"] = str(args.pipeline)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return EXIT_OK
+    lo, hi = report["coverage_ci"]
+    pct = round(100 * report["confidence"])
+    print(f"{args.regions}: {report['num_regions']} regions on the scene of {args.pipeline}")
+    print(f"coverage of C-free: {report['coverage']:.4f} ({pct}% interval {lo:.4f} - {hi:.4f}, "
+          f"{report['coverage_samples']} free samples)")
+    print(f"{'region':<16} {'in collision':>12} {f'{pct}% upper':>10} {'samples':>8}")
+    for row in report["regions"]:
+        if row["collision_fraction"] is None:
+            print(f"{row['name']:<16} {'-':>12} {'-':>10} {0:>8}  {row['problem']}")
+            continue
+        print(f"{row['name']:<16} {row['collision_fraction']:>12.4f} "
+              f"{row['collision_upper_bound']:>10.4f} {row['samples']:>8}")
+    print(f"regions with sampled collisions: {report['regions_in_collision']} of {report['num_regions']}")
     return EXIT_OK
 
 

@@ -9,7 +9,6 @@ stops, ``vcc_run_end`` is called with everything computed so far.
 
 from __future__ import annotations
 
-import time
 import uuid
 from collections.abc import Iterable
 from dataclasses import dataclass, field

@@ -10,6 +10,7 @@ metres), endpoints included. The visibility graph is Drake's ``VisibilityGraph``
 
 from __future__ import annotations
 
+import logging
 import os
 from pathlib import Path
 
@@ -19,6 +20,14 @@ import scipy.sparse as sp
 from vcc_pipeline import CollisionChecker
 
 from .scene import DrakeScene, DrakeSceneOptions, build_scene
+
+
+def quiet_drake_logging() -> None:
+    """Drake logs every IRIS iteration at INFO (pydrake sets that level on import); keep
+    its warnings only. ``VCC_DRAKE_LOG_LEVEL`` (e.g. ``INFO``) overrides."""
+    import pydrake.common  # noqa: F401  (sets up the "drake" logger first)
+
+    logging.getLogger("drake").setLevel(os.environ.get("VCC_DRAKE_LOG_LEVEL", "WARNING").upper())
 
 __all__ = ["DrakeChecker", "resolve_threads"]
 
@@ -49,6 +58,7 @@ class DrakeChecker(CollisionChecker):
         scene: DrakeScene | None = None,
     ) -> None:
         super().__init__()
+        quiet_drake_logging()
         self.file = Path(file)
         self.options = options if options is not None else DrakeSceneOptions()
         self.edge_step = float(edge_step)

@@ -25,10 +25,10 @@ from __future__ import annotations
 
 import atexit
 import multiprocessing
-import os
 import weakref
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -258,9 +258,7 @@ class DrakeInflator:
                 except Exception as exc:
                     results[i] = (None, f"{type(exc).__name__}: {_first_line(exc)}")
         else:
-            pool = self._get_pool(checker, workers)
-            for i, ab, err in pool.map(_worker_task, tasks):
-                results[i] = (ab, err)
+            results = self._run_in_pool(ctx, checker, workers, tasks)
         out: list[Region] = []
         for i in sorted(results):
             ab, err = results[i]
@@ -278,6 +276,32 @@ class DrakeInflator:
                 continue
             out.append(Region(A, b, seed=c.copy(), iteration=ctx.iteration))
         return out
+
+    def _run_in_pool(self, ctx, checker: DrakeChecker, workers: int, tasks: list) -> dict[int, tuple]:
+        """Run the tasks in the worker pool. If a worker dies, the pool is rebuilt and
+        the unfinished tasks are run once more; those that fail again are reported as
+        failed (the run goes on)."""
+        results: dict[int, tuple] = {}
+        for attempt in (1, 2):
+            todo = [t for t in tasks if t[2] not in results]
+            if not todo:
+                break
+            pool = self._get_pool(checker, workers)
+            try:
+                futures = [pool.submit(_worker_task, t) for t in todo]
+                for fut in futures:
+                    i, ab, err = fut.result()
+                    results[i] = (ab, err)
+            except BrokenProcessPool:
+                self.close()
+                missing = len([t for t in tasks if t[2] not in results])
+                if attempt == 1:
+                    ctx.warn("inflator", f"a {self.kind} worker process died; restarting the "
+                             f"workers and retrying {missing} cliques")
+                else:
+                    for t in tasks:
+                        results.setdefault(t[2], (None, "worker process died twice"))
+        return results
 
     # ---------------------------------------------------------------------------------
     def _get_pool(self, checker: DrakeChecker, workers: int) -> ProcessPoolExecutor:

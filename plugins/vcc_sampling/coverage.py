@@ -7,11 +7,10 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.stats import beta
 
 from vcc_pipeline import CoverageEstimate, Region, StageError, in_any_region, param
 
-from .uniform import draw_free_points
+from vcc_pipeline.sampling import clopper_pearson_lower, draw_free_points
 
 __all__ = ["MonteCarloCoverage", "MonteCarloCoverageParams", "clopper_pearson_lower"]
 
@@ -31,13 +30,6 @@ class MonteCarloCoverageParams:
         "hitting it is a stage error (C-free too small to sample uniformly)",
         ge=1,
     )
-
-
-def clopper_pearson_lower(successes: int, trials: int, confidence: float) -> float:
-    """One-sided Clopper-Pearson lower confidence bound on a binomial proportion."""
-    if trials <= 0 or successes <= 0:
-        return 0.0
-    return float(beta.ppf(1.0 - confidence, successes, trials - successes + 1))
 
 
 class MonteCarloCoverage:

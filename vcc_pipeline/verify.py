@@ -1,0 +1,120 @@
+"""``vcc verify``: an independent check of a region set against a pipeline's scene.
+
+Two estimates, from samples independent of the run that made the regions:
+
+- coverage of C-free: the share of uniform free configurations inside the union of the
+  regions, with a two-sided Clopper-Pearson interval;
+- for each region, the share of its volume in collision: uniform samples inside the
+  region (hit-and-run from its Chebyshev centre, many chains at once), checked with the
+  pipeline's collision checker, with a one-sided upper bound.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linprog
+
+from .checker import CollisionChecker
+from .errors import StageError
+from .geometry import Region, in_any_region
+from .sampling import clopper_pearson, clopper_pearson_upper, draw_free_points
+
+__all__ = ["VerifyOptions", "verify_regions", "uniform_in_polytope", "chebyshev_center"]
+
+
+@dataclass(frozen=True)
+class VerifyOptions:
+    samples: int = 10000          # free samples for the coverage estimate
+    region_samples: int = 1000    # samples inside each region
+    confidence: float = 0.95
+    seed: int = 0
+
+
+def chebyshev_center(region: Region) -> tuple[np.ndarray, float]:
+    """Centre and radius of the largest ball inside the region (radius <= 0: empty or flat)."""
+    m, n = region.A.shape
+    norms = np.linalg.norm(region.A, axis=1)
+    c = np.zeros(n + 1)
+    c[-1] = -1.0
+    res = linprog(c, A_ub=np.hstack([region.A, norms[:, None]]), b_ub=region.b,
+                  bounds=[(None, None)] * n + [(0, None)], method="highs")
+    if res.status != 0:
+        return np.zeros(n), -1.0
+    return res.x[:n], float(res.x[-1])
+
+
+def uniform_in_polytope(region: Region, count: int, rng: np.random.Generator,
+                        chains: int = 64, thin: int | None = None) -> np.ndarray:
+    """About-uniform points in a bounded, full-dimensional region by hit-and-run.
+
+    ``chains`` chains start at the Chebyshev centre, take a burn-in of ``20 n`` steps and
+    then emit a point every ``thin`` (default ``n``) steps. Returns (count, n)."""
+    A, b = region.A, region.b
+    n = A.shape[1]
+    center, radius = chebyshev_center(region)
+    if radius <= 0:
+        raise ValueError("the region is empty or has no interior")
+    thin = thin or n
+    chains = max(1, min(chains, count))
+    x = np.repeat(center[None, :], chains, axis=0)
+    per_chain = -(-count // chains)
+    out = []
+    burn = 20 * n
+    for step in range(burn + per_chain * thin):
+        d = rng.normal(size=(chains, n))
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        slack = b[None, :] - x @ A.T            # >= 0 inside
+        ad = d @ A.T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = slack / ad
+        hi = np.where(ad > 0, t, np.inf).min(axis=1)
+        lo = np.where(ad < 0, t, -np.inf).max(axis=1)
+        if not (np.all(np.isfinite(hi)) and np.all(np.isfinite(lo))):
+            raise ValueError("the region is unbounded")
+        x = x + rng.uniform(lo, hi)[:, None] * d
+        if step >= burn and (step - burn) % thin == thin - 1:
+            out.append(x.copy())
+    return np.concatenate(out)[:count]
+
+
+def verify_regions(regions: dict[str, Region], checker: CollisionChecker,
+                   options: VerifyOptions = VerifyOptions()) -> dict:
+    """Coverage of C-free with an interval, and each region's collision fraction."""
+    rng = np.random.default_rng(np.random.SeedSequence([options.seed, 0x7E51F1]))
+    if regions:
+        dims = {r.dimension for r in regions.values()}
+        if dims != {checker.dimension}:
+            raise StageError("verify", "", f"regions of dimension {sorted(dims)} for a "
+                             f"{checker.dimension}-D scene")
+    free, draws = draw_free_points(checker, rng, options.samples, 1000 * options.samples)
+    if free.shape[0] < options.samples:
+        raise StageError("verify", "", f"found only {free.shape[0]} free samples in {draws} draws")
+    inside = in_any_region(list(regions.values()), free)
+    hits = int(inside.sum())
+    lo, hi = clopper_pearson(hits, free.shape[0], options.confidence)
+    rows = []
+    for name, region in regions.items():
+        try:
+            pts = uniform_in_polytope(region, options.region_samples, rng)
+        except ValueError as exc:
+            rows.append({"name": name, "collision_fraction": None, "collision_upper_bound": None,
+                         "samples": 0, "problem": str(exc)})
+            continue
+        colliding = int((~checker.check_points(pts)).sum())
+        rows.append({
+            "name": name,
+            "collision_fraction": colliding / pts.shape[0],
+            "collision_upper_bound": clopper_pearson_upper(colliding, pts.shape[0], options.confidence),
+            "samples": int(pts.shape[0]),
+        })
+    return {
+        "coverage": hits / free.shape[0],
+        "coverage_ci": [lo, hi],
+        "coverage_samples": int(free.shape[0]),
+        "confidence": options.confidence,
+        "num_regions": len(regions),
+        "regions_in_collision": sum(1 for r in rows if r["collision_fraction"]),
+        "regions": rows,
+    }

@@ -23,6 +23,7 @@ Conventions (DESIGN.md "Scene files"):
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import re
 from dataclasses import dataclass
@@ -31,6 +32,8 @@ from pathlib import Path
 import numpy as np
 
 from vcc_pipeline import ConfigError, SceneError, param
+
+log = logging.getLogger("vcc_pipeline")
 
 __all__ = ["DrakeSceneOptions", "DrakeScene", "build_scene", "mesh_cache_dir"]
 
@@ -182,6 +185,19 @@ def _rewrite_meshes(text: str, base: Path, options: DrakeSceneOptions, package_m
     return _MESH_RE.sub(absolute, new)
 
 
+def _warn_escaping_paths(file: Path, text: str) -> None:
+    """Relative mesh paths resolve against the model file's folder; say so when one
+    leads out of that folder, so a scene never reads files from elsewhere silently."""
+    base = file.resolve().parent
+    for m in _MESH_RE.finditer(text):
+        uri = m.group("path").strip()
+        if "://" in uri or Path(uri).is_absolute():
+            continue
+        target = (base / uri).resolve()
+        if not target.is_relative_to(base):
+            log.warning("%s: mesh path %r resolves outside the model's folder, to %s", file, uri, target)
+
+
 def _add_python_packages(text: str, package_map) -> None:
     """``package://NAME/...`` with NAME unknown to Drake but an installed Python package
     (e.g. ``pybullet_data``): map NAME to that package's folder."""
@@ -249,6 +265,7 @@ def build_scene(
     except (OSError, UnicodeDecodeError) as exc:
         raise SceneError(f"{file}: cannot read the model file: {exc}") from None
     _add_python_packages(text, parser.package_map())
+    _warn_escaping_paths(file, text)
     rewritten = _rewrite_meshes(text, file.resolve().parent, options, parser.package_map())
     try:
         if rewritten is None:

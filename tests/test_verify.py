@@ -1,0 +1,84 @@
+"""vcc verify: independent coverage and per-region collision estimates."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vcc_pipeline import Region
+from vcc_pipeline.cli import main
+from vcc_pipeline.config import load_pipeline
+from vcc_pipeline.results import write_regions_yaml
+from vcc_pipeline.runner import load_checker
+from vcc_pipeline.verify import VerifyOptions, uniform_in_polytope, verify_regions
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_hit_and_run_is_uniform():
+    rng = np.random.default_rng(0)
+    tri = Region(np.array([[-1.0, 0.0], [0.0, -1.0], [1.0, 1.0]]), np.array([0.0, 0.0, 1.0]))
+    pts = uniform_in_polytope(tri, 4000, rng)
+    assert tri.contains(pts, tol=1e-9).all()
+    np.testing.assert_allclose(pts.mean(axis=0), [1 / 3, 1 / 3], atol=0.02)
+    # the share below x + y = 1/sqrt(2) is half the triangle's area
+    assert abs(np.mean(pts.sum(axis=1) <= 2 ** -0.5) - 0.5) < 0.03
+
+
+def test_verify_a_run_and_a_bad_region(tiny2d, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", str(tiny2d), "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    capsys.readouterr()
+    assert main(["verify", str(out / "regions.yaml"), "--pipeline", str(tiny2d), "--json",
+                 "--samples", "4000", "--region-samples", "300"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    lo, hi = report["coverage_ci"]
+    assert lo <= report["coverage"] <= hi and hi - lo < 0.05
+    assert abs(report["coverage"] - summary["coverage"]) < 0.05
+    assert len(report["regions"]) == summary["num_regions"]
+    assert all(r["collision_fraction"] == 0.0 for r in report["regions"])
+
+    # the whole domain as one region: its colliding share is the obstacles' share of area
+    checker = load_checker(load_pipeline(tiny2d))
+    whole = Region(np.vstack([np.eye(2), -np.eye(2)]), np.array([4.0, 4.0, 0.0, 0.0]))
+    rep = verify_regions({"whole": whole}, checker, VerifyOptions(2000, 4000))
+    box_area, triangle_area = 2.0 * 0.5, 0.5 * 1.0 * 1.0
+    expected = (box_area + triangle_area) / 16.0
+    assert rep["coverage"] == 1.0
+    assert abs(rep["regions"][0]["collision_fraction"] - expected) < 0.02
+    assert rep["regions"][0]["collision_upper_bound"] > rep["regions"][0]["collision_fraction"]
+
+
+def test_verify_table_and_bad_input(tiny2d, tmp_path, capsys):
+    path = tmp_path / "r.yaml"
+    write_regions_yaml(path, [Region(np.vstack([np.eye(2), -np.eye(2)]), np.array([1.0, 1.0, 0.0, 0.0]))])
+    assert main(["verify", str(path), "--pipeline", str(tiny2d), "--samples", "500"]) == 0
+    out = capsys.readouterr().out
+    assert "coverage of C-free" in out and "region_0000" in out
+    assert main(["verify", str(tmp_path / "none.yaml"), "--pipeline", str(tiny2d)]) == 2
+    (tmp_path / "junk.yaml").write_text("a: [1, 2\n")
+    assert main(["verify", str(tmp_path / "junk.yaml"), "--pipeline", str(tiny2d)]) == 2
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in (ROOT / "pipelines").glob("*.toml")))
+def test_verify_works_on_every_pipeline(name, tmp_path, capsys):
+    """A small box around a free configuration, verified against each shipped pipeline."""
+    pipeline = ROOT / "pipelines" / f"{name}.toml"
+    checker = load_checker(load_pipeline(pipeline))
+    rng = np.random.default_rng(1)
+    q = rng.uniform(checker.lower, checker.upper, size=(500, checker.dimension))
+    q = q[checker.check_points(q)][0]
+    half = 0.02 * (checker.upper - checker.lower)
+    n = checker.dimension
+    box = Region(np.vstack([np.eye(n), -np.eye(n)]), np.concatenate([q + half, -(q - half)]))
+    path = tmp_path / "r.yaml"
+    write_regions_yaml(path, [box])
+    assert main(["verify", str(path), "--pipeline", str(pipeline), "--json",
+                 "--samples", "300", "--region-samples", "100"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert {"coverage", "coverage_ci", "regions"} <= report.keys()
+    assert 0 <= report["regions"][0]["collision_fraction"] <= 1

@@ -248,7 +248,8 @@ def test_fast_on_1500_vertices(restarts):
 def test_plugin_declares_greedy():
     from vcc_cliques import plugin
 
-    (spec,) = plugin.vcc_register_backends()
-    assert (spec.stage, spec.name) == ("clique_cover", "greedy")
+    specs = {s.name: s for s in plugin.vcc_register_backends()}
+    spec = specs["greedy"]
+    assert spec.stage == "clique_cover"
     params = spec.factory(spec.params()).params
     assert params.min_clique_size == 10 and params.restarts == 64

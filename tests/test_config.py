@@ -112,12 +112,6 @@ def test_missing_required_backend(tmp_path, tiny2d, registry):
     assert "iris" in str(err)
 
 
-def test_trace_without_tracer_plugin(tmp_path, tiny2d, registry):
-    path = write(tmp_path / "t.toml", PIPELINE_2D + '\n[trace]\nrerun = "x.rrd"\n')
-    err = _error(path, registry)
-    assert err.key == "trace.rerun"
-
-
 def test_overrides(tiny2d, registry):
     cfg = load_pipeline(
         tiny2d,

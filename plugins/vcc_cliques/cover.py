@@ -75,8 +75,7 @@ class CoverState:
     remains (equal to ``adj`` in partition mode, where removal is through
     ``candidates``); ``candidates`` the vertices still in the graph; ``degrees`` each
     vertex's degree in ``work`` restricted to ``candidates``; ``cliques`` the cliques
-    found so far; ``changed`` the vertices whose edges changed in the last removal
-    (for caches).
+    found so far.
     """
 
     adj: np.ndarray

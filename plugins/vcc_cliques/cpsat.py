@@ -6,17 +6,24 @@ Each maximum clique is the paper's integer program (Section IV)::
 
 made stronger before it reaches the solver:
 
-1. **Pruning.** The greedy clique (``vcc_cliques.greedy``, multi-start) gives a lower
-   bound ``L``; a vertex in a clique of more than ``L`` vertices has degree ``>= L``, so
-   the ``L``-core is all the solver sees (often a small part of a late-iteration graph).
-2. **Clique inequalities.** The non-edge constraints are replaced by at-most-one
-   constraints over cliques of the complement graph (independent sets of the
-   visibility graph) that together cover *every* non-edge (an edge-clique cover of the
-   complement, not only a vertex partition): each is grown greedily from an uncovered
-   non-edge to a maximal complement clique, preferring vertices with most uncovered
-   non-edges to the set. This is the same feasible set with a much tighter LP
-   relaxation (the LP bound of the pairwise model is about K / 2).
-3. **Warm start.** The greedy clique is the solution hint.
+1. **Warm start and pruning.** The multi-start greedy clique (``vcc_cliques.greedy``)
+   gives a lower bound ``L`` and the hint; a vertex of a clique larger than ``L`` has
+   degree ``>= L``, so only the ``L``-core is searched.
+2. **Decomposition by a smallest-last order** ``v_1, ..., v_m``: the maximum clique is
+   the largest of ``{v_i}`` plus a maximum clique among ``v_i``'s later neighbours (at
+   most the degeneracy of the graph many). A subproblem goes to CP-SAT only when the
+   core of those neighbours that could hold a clique larger than the best so far is
+   not empty; most are pruned without a solve, the others are small (tens of
+   vertices). Each solve is the integer program on the subgraph with
+   ``sum b >= best`` added, so a subproblem that cannot improve ends with a quick
+   infeasibility proof. (One CP-SAT model of the whole 1,000-vertex Village graph was
+   not proven in 30 s; the decomposition proves it in under a second.)
+3. **Clique inequalities.** In each model the non-edge constraints are replaced by
+   at-most-one constraints over cliques of the complement graph (independent sets of
+   the visibility graph) that together cover *every* non-edge (an edge-clique cover of
+   the complement, not only a vertex partition), each grown greedily from an uncovered
+   non-edge to a maximal complement clique: the same feasible set, a much tighter LP
+   relaxation.
 
 A solve stops at ``time_limit_s``; the best clique found is then used (never smaller
 than the greedy one) and the gap (objective bound - value) is reported through
@@ -29,7 +36,10 @@ depend on thread timing. ``deterministic = true`` (the default) sets
 ``num_workers`` threads: the same result for any number of workers) and turns the time
 limit into a *deterministic* time limit (``max_deterministic_time = time_limit_s``, CP-SAT's
 work units, roughly seconds) with a wall-clock backstop of ``wall_factor x time_limit_s``.
-Same graph and seed then give the same clique. ``deterministic = false`` uses CP-SAT's
+Same graph and seed then give the same clique. Measured solves take milliseconds of
+deterministic time each, so the deterministic limit is far from the wall-clock time
+spent building models; ``time_limit_s`` bounds all subproblem solves of one clique
+together, and the wall-clock backstop is also checked between subproblems. ``deterministic = false`` uses CP-SAT's
 default parallel portfolio and a wall-clock limit: usually faster to a proof, not
 repeatable when there are ties or the limit is hit. The seed of each solve is derived
 from the run's seed, the iteration and the clique's index.
@@ -180,7 +190,7 @@ def degeneracy_order(adj: np.ndarray, vertices: np.ndarray) -> np.ndarray:
 
 
 def _solve_subproblem(cp_model, adj, verts, target, hint, limit, workers, seed, det,
-                      wall_factor, cuts):
+                      wall_factor, cuts, root=-1):
     """CP-SAT on the subgraph ``verts``: a clique of at least ``target`` vertices,
     as large as possible. Returns (clique or None, bound, status name, det. time)."""
     sub = adj[np.ix_(verts, verts)]
@@ -192,11 +202,20 @@ def _solve_subproblem(cp_model, adj, verts, target, hint, limit, workers, seed, 
             model.add_at_most_one(b[i] for i in st)
     pos = {int(v): i for i, v in enumerate(verts)}
     for s_vert, t_vert in cuts:
+        # ``root`` is in every clique of this subproblem (b = 1), other vertices
+        # outside the model are not (b = 0).
         s_in = [pos[int(v)] for v in s_vert if int(v) in pos]
-        if len(s_in) < len(s_vert):
-            continue  # a support vertex is outside the model: the cut holds already
+        s_root = sum(1 for v in s_vert if int(v) == root)
+        if len(s_in) + s_root < len(s_vert):
+            continue  # a support vertex is outside every clique here: the cut holds
         t_in = [pos[int(v)] for v in t_vert if int(v) in pos]
-        model.add(sum(b[i] for i in s_in) - sum(b[i] for i in t_in) <= len(s_in) - 1)
+        t_root = sum(1 for v in t_vert if int(v) == root)
+        rhs = len(s_vert) - 1 - s_root + t_root
+        if not s_in:
+            if rhs < 0:  # the root alone violates it: nothing here is allowed
+                return None, int(target) - 1, "INFEASIBLE", 0.0, 0
+            continue
+        model.add(sum(b[i] for i in s_in) - sum(b[i] for i in t_in) <= rhs)
     model.add(sum(b) >= int(target))
     model.maximize(sum(b))
     if hint is not None and hint.size >= target and np.isin(hint, verts).all():
@@ -286,6 +305,9 @@ def cpsat_max_clique(
         if core.size < best.size:
             continue
         left = time_limit_s - used
+        wall_left = time_limit_s * wall_factor - (time.perf_counter() - t_start)
+        if deterministic and wall_left <= 1e-3:
+            left = 0.0  # the wall-clock backstop
         if left <= 1e-3:
             unsolved_bound = max(unsolved_bound, 1 + int(core.size))
             continue
@@ -294,7 +316,7 @@ def cpsat_max_clique(
             sub_hint = best[best != v]
         found, bound, status, dtime, n_sets = _solve_subproblem(
             cp_model, adj, core, best.size, sub_hint, left, num_workers,
-            seed + solves, deterministic, wall_factor, cuts,
+            seed + solves, deterministic, wall_factor, cuts, v,
         )
         solves += 1
         ams += n_sets

@@ -78,9 +78,12 @@ def hull_witnesses(
     clique: np.ndarray,
     tol: float = 1e-9,
     limit: int | None = None,
+    supports: bool = True,
 ) -> list[Witness]:
     """Every witness of a hole in conv(points[clique]) among all samples (see the
-    module note), at most ``limit`` of them (all when ``None``), in vertex order."""
+    module note), at most ``limit`` of them (all when ``None``), in vertex order.
+    ``supports = False`` skips the LPs where the facet test decided (the witnesses
+    then have an empty ``support``)."""
     clique = np.asarray(clique, dtype=np.intp)
     k = points.shape[0]
     if clique.size < 2:
@@ -100,11 +103,15 @@ def hull_witnesses(
         cand = cand[inside]
     out = []
     for v in cand:
-        support = in_hull_support(pts, points[v], tol)
-        if support is None:
-            continue
+        if supports or inside is None:
+            support = in_hull_support(pts, points[v], tol)
+            if support is None:
+                continue
+            support = clique[support]
+        else:
+            support = np.zeros(0, dtype=np.intp)
         unseen = clique[~adj[v, clique]]
-        out.append(Witness(int(v), clique[support], unseen))
+        out.append(Witness(int(v), support, unseen))
         if limit is not None and len(out) >= limit:
             break
     return out
@@ -115,19 +122,20 @@ def repair_clique(
 ) -> np.ndarray:
     """Remove members of ``clique`` until its hull holds no witness of a hole.
 
-    Each round removes the member involved in most witnesses (in a witness's support,
-    or unseen by it; ties to the lowest index): a support member shrinks the hull away
-    from the witness, an unseen member removes the evidence. Returns the sorted
-    remaining members (possibly fewer than two).
+    Each round removes the member that most witnesses do not see (ties: the one in
+    most witnesses' supports where those were computed, then the lowest index):
+    removing it removes the evidence, and often shrinks the hull away from the
+    witnesses. One facet test (Qhull) per round, LPs only for flat hulls. Returns the
+    sorted remaining members (possibly fewer than two).
     """
     clique = np.sort(np.asarray(clique, dtype=np.intp))
     while clique.size >= 2:
-        found = hull_witnesses(points, adj, clique, tol)
+        found = hull_witnesses(points, adj, clique, tol, supports=False)
         if not found:
             break
         score = np.zeros(clique.size, dtype=np.intp)
         for w in found:
             score[np.searchsorted(clique, w.support)] += 1
-            score[np.searchsorted(clique, w.unseen)] += 1
+            score[np.searchsorted(clique, w.unseen)] += clique.size + 1
         clique = np.delete(clique, int(score.argmax()))
     return clique

@@ -1,0 +1,1 @@
+"""vcc_pybullet"""

@@ -267,10 +267,29 @@ def load_study(path: Path | str, *, registry=None, check_scenes: bool = True) ->
 
     registry = registry if registry is not None else load_registry()
     traced = "rerun" in registry.tracers
-    set_overrides = [f"{k}={_toml_value(v, file, f'set.{k}')}" for k, v in settings.items()]
+    def load(raw: dict[str, Any], seed: int | None):
+        """The variant's pipeline; paths set in the study resolve against its folder."""
+        raw = dict(raw)
+
+        def relative(value) -> bool:
+            return isinstance(value, str) and bool(value) and not Path(value).expanduser().is_absolute()
+
+        def anchor(value: str) -> str:
+            return str((folder / Path(value).expanduser()).resolve())
+
+        if relative(raw.get("scene.file")):  # checked while loading: fix it first
+            raw["scene.file"] = anchor(raw["scene.file"])
+        overrides = [f"{k}={_toml_value(v, file, k)}" for k, v in raw.items()]
+        config = load_pipeline(base, overrides, seed=seed, registry=registry)
+        fix = [k for k in _path_keys(config, raw) if relative(raw[k])]
+        if fix:
+            raw.update({k: anchor(raw[k]) for k in fix})
+            overrides = [f"{k}={_toml_value(v, file, k)}" for k, v in raw.items()]
+            config = load_pipeline(base, overrides, seed=seed, registry=registry)
+        return config, tuple(overrides)
 
     try:
-        base_config = load_pipeline(base, set_overrides, registry=registry)
+        base_config, _ = load(settings, None)
     except ConfigError as exc:
         raise _study_error(exc, file, base, "base", settings, grid) from None
 
@@ -293,19 +312,8 @@ def load_study(path: Path | str, *, registry=None, check_scenes: bool = True) ->
     for vname, combo in zip(names, combos):
         values = dict(zip(grid, combo))
         raw = {**settings, **values}
-        overrides = [f"{k}={_toml_value(v, file, k)}" for k, v in raw.items()]
         try:
-            config = load_pipeline(base, overrides, seed=seeds[0], registry=registry)
-            # paths in a study resolve against the study's folder
-            fixed = False
-            for key in _path_keys(config, raw):
-                value = raw[key]
-                if isinstance(value, str) and not Path(value).expanduser().is_absolute():
-                    raw[key] = str((folder / Path(value).expanduser()).resolve())
-                    fixed = True
-            if fixed:
-                overrides = [f"{k}={_toml_value(v, file, k)}" for k, v in raw.items()]
-                config = load_pipeline(base, overrides, seed=seeds[0], registry=registry)
+            config, overrides = load(raw, seeds[0])
             if check_scenes:
                 scene_key = (str(config.scene_file), config.stages["visibility"].backend,
                              repr(config.stages["visibility"].params), repr(config.scene_options))
@@ -320,7 +328,7 @@ def load_study(path: Path | str, *, registry=None, check_scenes: bool = True) ->
             raise _fail(f"variant {vname}: {exc}", file, "base", str(base)) from None
         for seed in seeds:
             resolved[(vname, seed)] = _comparable(config.resolved(), seed)
-        variants.append(Variant(vname, values, tuple(overrides)))
+        variants.append(Variant(vname, values, overrides))
     return Study(file=file, name=name, base=base, seeds=seeds, set=settings, grid=grid,
                  variants=tuple(variants), resolved=resolved, traced=traced)
 

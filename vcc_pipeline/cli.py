@@ -327,6 +327,18 @@ def _plugins(args) -> int:
                     bounds = f" [{prm.bounds}]" if prm.bounds else ""
                     print(f"      {label}{prm.name}: {prm.type} {default}{bounds}  {prm.help}")
         print()
+    print("[trace]")
+    if not registry.tracers:
+        print("  (no tracer installed)")
+    for name in sorted(registry.tracers):
+        rt = registry.tracers[name]
+        print(f"  {name}  -- {rt.spec.description}")
+        print(f"      origin: {rt.origin}")
+        for prm in describe_params(rt.spec.params):
+            default = "(required)" if prm.required else f"= {prm.default!r}"
+            bounds = f" [{prm.bounds}]" if prm.bounds else ""
+            print(f"      {prm.name}: {prm.type} {default}{bounds}  {prm.help}")
+    print()
     for b in registry.broken:
         print(f"plugin {b.entry_point} from {b.distribution} failed to load: {b.error}", file=sys.stderr)
     return EXIT_OK

@@ -130,7 +130,10 @@ def parse_params(
         value = _coerce(hints[name], table[name], file=file, key=path, base_dir=base)
         _check_bounds(value, f.metadata, file=file, key=path)
         values[name] = value
-    return cls(**values)
+    try:
+        return cls(**values)
+    except (ValueError, TypeError) as exc:  # the structure's own cross-field checks
+        raise ConfigError(str(exc), file=file, key=section) from None
 
 
 def _coerce(tp: Any, value: Any, *, file, key: str, base_dir: Path) -> Any:

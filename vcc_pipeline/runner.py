@@ -173,11 +173,11 @@ class Run:
         config = self.config
         checker = self.checker if self.checker is not None else load_checker(config)
         state = self.resume or RunState()
+        timer = StageTimer(state.stage_time_s)
+        hook = self._plugin_manager(timer).hook  # before the clock starts: tracers import here
         ctx = RunContext(config=config, checker=checker, run_id=self.run_id,
                          iteration=state.iteration, warnings=list(state.warnings))
         ctx.started_at -= state.elapsed_s
-        timer = StageTimer(state.stage_time_s)
-        hook = self._plugin_manager(timer).hook
         regions = list(state.regions)
         records = list(state.records)
         coverage: CoverageEstimate | None = None

@@ -1,1 +1,1 @@
-"""vcc_oracle"""
+"""Backends that need only the collision oracle: the ``oracle-zo`` inflator."""

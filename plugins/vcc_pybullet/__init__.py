@@ -1,1 +1,1 @@
-"""vcc_pybullet"""
+"""PyBullet backends: the ``pybullet`` checker for fixed-base URDF scenes."""

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from vcc_fcl.checker import FclChecker
-from vcc_fcl.urdf import UrdfSceneOptions, load_urdf_model
+from vcc_urdf.urdf import UrdfSceneOptions, load_urdf_model
 from vcc_pipeline import ConfigError, SceneError
 from vcc_pipeline.cli import main
 
@@ -88,7 +88,7 @@ def test_bvh_mode_and_pickle():
 
 
 def test_parallel_visibility_graph_equals_serial(monkeypatch):
-    import vcc_fcl.robot_checker as rc
+    import vcc_urdf.robot_checker as rc
 
     monkeypatch.setattr(rc, "_PARALLEL_MIN_PAIRS", 10)
     serial = FclChecker(FLIPPER, num_threads=1)

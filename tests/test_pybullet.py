@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vcc_fcl.urdf import UrdfSceneOptions
+from vcc_urdf.urdf import UrdfSceneOptions
 from vcc_pipeline.cli import main
 from vcc_pybullet.checker import PyBulletChecker, quaternions
 

@@ -1,3 +1,2 @@
-"""python-fcl backends: the ``fcl`` checker, and the Drake-free URDF scene model
-(:mod:`vcc_fcl.urdf`) and robot-checker base (:mod:`vcc_fcl.robot_checker`) that the
-``pybullet`` checker shares."""
+"""python-fcl backends: the ``fcl`` checker (the URDF scene model and the checker base
+it shares with the ``pybullet`` checker live in :mod:`vcc_urdf`)."""

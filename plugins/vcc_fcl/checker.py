@@ -1,11 +1,11 @@
 """The ``fcl`` checker: python-fcl narrow phase on a URDF scene.
 
-Every collision geometry of the scene (:mod:`vcc_fcl.urdf`) is one
+Every collision geometry of the scene (:mod:`vcc_urdf.urdf`) is one
 ``fcl.CollisionObject``: ``fcl.Box``, ``fcl.Cylinder``, ``fcl.Sphere``, and meshes as
 ``fcl.Convex`` of their convex hull (``mesh = "convex"``, Drake's collision geometry for
 meshes, solid) or as an ``fcl.BVHModel`` of the hull's triangles (``mesh = "bvh"``:
 surface only, a shape entirely inside another is not seen). Kinematics and the broad
-phase are vectorised in numpy over the batch (:mod:`vcc_fcl.robot_checker`); each
+phase are vectorised in numpy over the batch (:mod:`vcc_urdf.robot_checker`); each
 candidate pair is tested with ``fcl.collide``, and with ``fcl.distance`` against the
 pair's padding when it is positive.
 """
@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .robot_checker import RobotChecker
-from .urdf import Geometry, UrdfSceneOptions
+from vcc_urdf.robot_checker import RobotChecker
+from vcc_urdf.urdf import Geometry, UrdfSceneOptions
 
 __all__ = ["FclChecker"]
 

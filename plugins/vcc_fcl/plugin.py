@@ -12,7 +12,7 @@ from typing import Literal
 import vcc_pipeline
 from vcc_pipeline import Backend, param
 
-from .urdf import UrdfSceneOptions
+from vcc_urdf.urdf import UrdfSceneOptions
 
 __all__ = ["FclVisibilityParams", "FclVisibility", "vcc_register_backends"]
 

@@ -1,12 +1,12 @@
 """The ``pybullet`` checker: PyBullet (DIRECT mode) narrow phase on a URDF scene.
 
-The scene is read by :mod:`vcc_fcl.urdf` (the model shared with the ``fcl`` backend:
+The scene is read by :mod:`vcc_urdf.urdf` (the model shared with the ``fcl`` backend:
 the same kinematics, DOF order, welds, limits, extra boxes and Drake's collision
 filter), so the three robot checkers agree on what a configuration means. Each
 collision geometry is one static PyBullet body (mass 0) in a physics client of its own
 (``p.connect(p.DIRECT)``): ``GEOM_BOX``, ``GEOM_CYLINDER``, ``GEOM_SPHERE``, and meshes
 as ``GEOM_MESH`` built from the convex hull's vertices (a convex hull, as in Drake).
-The numpy broad phase (:mod:`vcc_fcl.robot_checker`) picks the candidate pairs; for each
+The numpy broad phase (:mod:`vcc_urdf.robot_checker`) picks the candidate pairs; for each
 the two bodies are moved with ``resetBasePositionAndOrientation`` and
 ``getClosestPoints(a, b, distance=padding)`` decides: PyBullet also reports points at a
 positive distance below the threshold, so a contact counts only at ``contactDistance
@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from vcc_fcl.robot_checker import RobotChecker
-from vcc_fcl.urdf import Geometry, UrdfSceneOptions
+from vcc_urdf.robot_checker import RobotChecker
+from vcc_urdf.urdf import Geometry, UrdfSceneOptions
 
 __all__ = ["PyBulletChecker", "import_pybullet", "quaternions"]
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import vcc_pipeline
 from vcc_pipeline import Backend, param
-from vcc_fcl.urdf import UrdfSceneOptions
+from vcc_urdf.urdf import UrdfSceneOptions
 
 __all__ = ["PyBulletVisibilityParams", "PyBulletVisibility", "vcc_register_backends"]
 

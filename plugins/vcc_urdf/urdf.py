@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import importlib.util
 import logging
-import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path

@@ -1,5 +1,5 @@
 """What the ``fcl`` and ``pybullet`` checkers share: a :class:`RobotChecker` on a
-:class:`~vcc_fcl.urdf.UrdfModel`.
+:class:`~vcc_urdf.urdf.UrdfModel`.
 
 - Kinematics: :meth:`UrdfModel.link_poses`, vectorised over a batch of configurations.
 - Broad phase, in numpy over the whole batch: each geometry's world-aligned bounding box

@@ -50,6 +50,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from .errors import ConfigError, InputError, VccError
+from .workers import exit_with_parent
 
 __all__ = [
     "Study",
@@ -440,6 +441,7 @@ def warm_up() -> None:
     need (the Rerun SDK, for one) are not timed as part of the worker's first run."""
     from .registry import load_registry
 
+    exit_with_parent()
     for rt in load_registry().tracers.values():
         try:
             rt.spec.factory(rt.spec.params())

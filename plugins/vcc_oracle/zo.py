@@ -42,6 +42,7 @@ from scipy.optimize import linprog
 from scipy.stats import beta
 
 from vcc_pipeline import Ellipsoid, Region, param
+from vcc_pipeline.workers import exit_with_parent
 
 __all__ = ["OracleZoParams", "OracleZoInflator", "grow_region"]
 
@@ -185,6 +186,7 @@ _WORKER_CHECKER = None
 
 def _worker_init(blob: bytes) -> None:
     global _WORKER_CHECKER
+    exit_with_parent()
     _WORKER_CHECKER = pickle.loads(blob)
 
 

@@ -30,6 +30,7 @@ import scipy.sparse as sp
 from vcc_pipeline.checker import CollisionChecker, adjacency_from_pairs
 
 from .urdf import UrdfModel, UrdfSceneOptions, load_urdf_model
+from vcc_pipeline.workers import exit_with_parent
 
 __all__ = ["RobotChecker", "resolve_workers", "segment_schedule"]
 
@@ -236,6 +237,7 @@ _WORKER: RobotChecker | None = None
 
 def _worker_init(cls, file, options, edge_step) -> None:
     global _WORKER
+    exit_with_parent()
     _WORKER = _rebuild(cls, file, options, edge_step)
 
 

@@ -53,3 +53,29 @@ def test_visibility_graph_symmetric_and_matches_segments(checker):
     seg = checker.check_segments(pts[iu], pts[ju])
     np.testing.assert_array_equal(g[iu, ju], seg)
     assert 0 < g.sum() < 40 * 39
+
+
+def test_coarse_to_fine_graph_equals_drakes_visibility_graph(checker):
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(checker.lower, checker.upper, size=(70, 3))
+    pts[:3] = checker.upper + 0.1  # outside the limits: no edges
+    assert checker.graph_method == "coarse-to-fine"
+    ours = checker.visibility_graph(pts).toarray()
+    checker.graph_method = "drake"
+    try:
+        theirs = checker.visibility_graph(pts).toarray()
+    finally:
+        checker.graph_method = "coarse-to-fine"
+    np.testing.assert_array_equal(ours, theirs)
+    free = checker.check_points(pts)
+    assert not ours[~free].any() and ours.sum() > 0
+
+
+def test_coarse_to_fine_graph_in_small_batches(checker, monkeypatch):
+    import vcc_drake.checker as mod
+
+    rng = np.random.default_rng(4)
+    pts = rng.uniform(checker.lower, checker.upper, size=(30, 3))
+    whole = checker.visibility_graph(pts).toarray()
+    monkeypatch.setattr(mod, "_GRAPH_BATCH", 3000)  # many chunks of edges
+    np.testing.assert_array_equal(checker.visibility_graph(pts).toarray(), whole)

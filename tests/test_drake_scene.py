@@ -146,7 +146,7 @@ def test_pipeline_loads_checker():
     assert isinstance(c, DrakeChecker) and c.edge_step == 0.05
 
 
-@pytest.mark.parametrize("scene,dof", [("iiwa7_shelves.urdf", 7), ("ur3_shelf.urdf", 5)])
+@pytest.mark.parametrize("scene,dof", [("iiwa7_shelves.urdf", 7), ("ur3_shelf.urdf", 5), ("arm3_shelf.urdf", 3)])
 def test_robot_scenes_load(scene, dof):
     pytest.importorskip("pybullet_data") if scene.startswith("iiwa") else None
     c = DrakeChecker(ROOT / "scenes" / scene, num_threads=1)
@@ -156,7 +156,7 @@ def test_robot_scenes_load(scene, dof):
     assert 0.1 < free.mean() < 0.95
 
 
-@pytest.mark.parametrize("name", ["flipper3", "ur3-5dof", "iiwa7"])
+@pytest.mark.parametrize("name", ["flipper3", "ur3-5dof", "iiwa7", "arm3"])
 def test_robot_pipelines_validate(name):
     cfg = load_pipeline(ROOT / "pipelines" / f"{name}.toml")
     assert cfg.stages["visibility"].backend == "drake"

@@ -34,6 +34,7 @@ from typing import Literal
 import numpy as np
 
 from vcc_pipeline import Ellipsoid, Region, StageError, param
+from vcc_pipeline.workers import exit_with_parent
 
 from .checker import DrakeChecker, resolve_threads
 
@@ -190,6 +191,7 @@ _WORKER_CHECKER: DrakeChecker | None = None
 
 def _worker_init(file: str, options, edge_step: float) -> None:
     global _WORKER_CHECKER
+    exit_with_parent()
     _WORKER_CHECKER = DrakeChecker(file, options, edge_step=edge_step, num_threads=1)
 
 

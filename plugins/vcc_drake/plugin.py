@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import pathlib
 from dataclasses import dataclass
+from typing import Literal
 
 import vcc_pipeline
 from vcc_pipeline import Backend, param
@@ -40,6 +41,11 @@ class DrakeVisibilityParams:
         gt=0,
     )
     num_threads: int = param(0, "threads for batched point / segment checks (0: every core)", ge=0)
+    graph_method: Literal["coarse-to-fine", "drake"] = param(
+        "coarse-to-fine",
+        "coarse-to-fine: every pair checked at Drake's edge points, midpoints first, batched "
+        "over all pairs (same graph, fewer checks); drake: pydrake.planning.VisibilityGraph",
+    )
 
 
 class DrakeVisibility:
@@ -57,6 +63,7 @@ class DrakeVisibility:
             options if options is not None else DrakeSceneOptions(),
             edge_step=self.params.edge_step,
             num_threads=self.params.num_threads,
+            graph_method=self.params.graph_method,
         )
 
 
@@ -72,7 +79,7 @@ def vcc_register_backends() -> list[Backend]:
             provides={"drake-scene"},
             description="robot scenes (URDF/SDF: robot + fixed obstacles) on Drake's "
             "SceneGraphCollisionChecker: batched parallel point and edge checks, "
-            "visibility graph by pydrake.planning.VisibilityGraph",
+            "coarse-to-fine batched visibility graph (or pydrake.planning.VisibilityGraph)",
         ),
         Backend(
             stage="inflator",

@@ -137,6 +137,12 @@ def _convert_stl(stl: Path, cache: Path) -> Path:
         raise SceneError(f"{stl}: .stl meshes need trimesh to convert them ({exc})") from None
     try:
         mesh = trimesh.load(stl, force="mesh")
+    except Exception as exc:
+        raise SceneError(f"{stl}: could not read the .stl mesh: {exc}") from None
+    if len(getattr(mesh, "faces", ())) == 0 or len(np.unique(np.asarray(mesh.vertices), axis=0)) < 4:
+        raise SceneError(f"{stl}: the .stl mesh holds no solid (no triangles or fewer than 4 "
+                         "distinct vertices); Drake cannot use it for collisions")
+    try:
         cache.mkdir(parents=True, exist_ok=True)
         tmp = out.with_suffix(f".tmp{os.getpid()}")
         mesh.export(tmp, file_type="obj")
@@ -398,7 +404,10 @@ def build_scene(
         options.padding if options.self_padding is None else options.self_padding
     )
     params.implicit_context_parallelism = Parallelism(max(1, int(num_threads)))
-    params.configuration_distance_function = _euclidean
+    # No configuration_distance_function: Drake's default (LinearDistanceAndInterpolation
+    # Provider, weight 1 per revolute / prismatic DOF) is the Euclidean distance, computed
+    # in C++. A Python callback here would take the GIL on every edge check and serialise
+    # Drake's parallel edge checks (VisibilityGraph, IrisFromCliqueCover).
     try:
         checker = SceneGraphCollisionChecker(params)
     except Exception as exc:
@@ -412,10 +421,6 @@ def build_scene(
         dof_names=dof_names,
         robot_models=[checker.plant().GetModelInstanceName(m) for m in robot],
     )
-
-
-def _euclidean(q1, q2):
-    return float(np.linalg.norm(q1 - q2))
 
 
 def _weld_joint(plant, joint, position) -> None:

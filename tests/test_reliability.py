@@ -52,6 +52,21 @@ def _wait_for(out, proc, iterations, timeout=120):
         time.sleep(0.02)
 
 
+def _children(pid: int) -> list[int]:
+    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True)
+    return [int(x) for x in out.stdout.split()]
+
+
+def _assert_gone(pids: list[int], timeout: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout
+    alive = pids
+    while alive and time.monotonic() < deadline:
+        time.sleep(0.2)
+        alive = [p for p in alive if Path(f"/proc/{p}").exists()
+                 and "zombie" not in Path(f"/proc/{p}/status").read_text().lower()]
+    assert not alive, f"orphaned processes still running: {alive}"
+
+
 @pytest.mark.parametrize("case", [VILLAGE, FLIPPER], ids=["polytope", "drake"])
 def test_kill9_then_resume_equals_uninterrupted(case, tmp_path):
     pipeline, extra = case
@@ -65,8 +80,11 @@ def test_kill9_then_resume_equals_uninterrupted(case, tmp_path):
     out = tmp_path / "killed"
     proc = _start(pipeline, extra, out)
     _wait_for(out, proc, 1)
+    children = _children(proc.pid)
+    assert children or pipeline == VILLAGE[0], "the Drake run should have worker processes"
     proc.kill()
     proc.wait()
+    _assert_gone(children)  # worker processes do not outlive the killed run
     assert not (out / "summary.json").exists()
     yaml.safe_load((out / "regions.yaml").read_text())          # whole files, never half
     json.loads((out / "checkpoint.json").read_text())

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from vcc_pipeline import ConfigError, SceneError, param
+from vcc_urdf.urdf import joint_limits
 
 log = logging.getLogger("vcc_pipeline")
 
@@ -349,26 +350,7 @@ def build_scene(
     lower = np.array(plant.GetPositionLowerLimits(), dtype=float)
     upper = np.array(plant.GetPositionUpperLimits(), dtype=float)
     dof_names = _dof_names(plant)
-    for key, given, target in (("lower", options.lower, lower), ("upper", options.upper, upper)):
-        if given is not None:
-            if len(given) != n:
-                raise ConfigError(
-                    f"has {len(given)} entries; the model has {n} DOFs ({', '.join(dof_names)})",
-                    key=f"scene.{key}", value=list(given),
-                )
-            target[:] = given
-    bad = [dof_names[i] for i in range(n) if not (np.isfinite(lower[i]) and np.isfinite(upper[i]))]
-    if bad:
-        raise SceneError(
-            f"{file}: joint limits are unbounded for {', '.join(bad)}; give them in the "
-            "model or override them with [scene] lower / upper"
-        )
-    if np.any(lower >= upper):
-        i = int(np.flatnonzero(lower >= upper)[0])
-        raise ConfigError(
-            f"lower limit {lower[i]} is not below upper limit {upper[i]} for {dof_names[i]}",
-            key="scene.lower" if options.lower is not None else "scene.upper",
-        )
+    lower, upper = joint_limits(file, dof_names, lower, upper, options)
 
     # Robot model instances.
     movable = sorted({

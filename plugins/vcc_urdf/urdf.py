@@ -389,22 +389,7 @@ def load_urdf_model(file: Path, options: UrdfSceneOptions | None = None) -> Urdf
         raise SceneError(f"{file}: the model has no movable joint (nothing to plan for)")
     lower = np.array(lower, dtype=float)
     upper = np.array(upper, dtype=float)
-    for key, given, target in (("lower", options.lower, lower), ("upper", options.upper, upper)):
-        if given is not None:
-            if len(given) != n:
-                raise ConfigError(
-                    f"has {len(given)} entries; the model has {n} DOFs ({', '.join(dof_names)})",
-                    key=f"scene.{key}", value=list(given),
-                )
-            target[:] = given
-    bad = [dof_names[i] for i in range(n) if not (np.isfinite(lower[i]) and np.isfinite(upper[i]))]
-    if bad:
-        raise SceneError(f"{file}: joint limits are unbounded for {', '.join(bad)}; give them in "
-                         "the model or override them with [scene] lower / upper")
-    if np.any(lower >= upper):
-        i = int(np.flatnonzero(lower >= upper)[0])
-        raise ConfigError(f"lower limit {lower[i]} is not below upper limit {upper[i]} for {dof_names[i]}",
-                          key="scene.lower" if options.lower is not None else "scene.upper")
+    lower, upper = joint_limits(file, dof_names, lower, upper, options)
 
     # Collision geometry.
     geometries: list[Geometry] = []
@@ -501,3 +486,27 @@ def _geometry(link: int, col, file: Path, link_name: str) -> Geometry | None:
 def _first_line(exc: BaseException) -> str:
     text = str(exc).strip()
     return text.splitlines()[0] if text else type(exc).__name__
+
+
+def joint_limits(file, dof_names: list[str], lower: np.ndarray, upper: np.ndarray, options):
+    """The model's joint limits with ``[scene] lower / upper`` applied, checked: one
+    entry per DOF, finite, lower below upper. Shared by every URDF checker."""
+    n = len(dof_names)
+    lower, upper = np.array(lower, dtype=float), np.array(upper, dtype=float)
+    for key, given, target in (("lower", options.lower, lower), ("upper", options.upper, upper)):
+        if given is not None:
+            if len(given) != n:
+                raise ConfigError(
+                    f"has {len(given)} entries; the model has {n} DOFs ({', '.join(dof_names)})",
+                    key=f"scene.{key}", value=list(given),
+                )
+            target[:] = given
+    bad = [dof_names[i] for i in range(n) if not (np.isfinite(lower[i]) and np.isfinite(upper[i]))]
+    if bad:
+        raise SceneError(f"{file}: joint limits are unbounded for {', '.join(bad)}; give them in "
+                         "the model or override them with [scene] lower / upper")
+    if np.any(lower >= upper):
+        i = int(np.flatnonzero(lower >= upper)[0])
+        raise ConfigError(f"lower limit {lower[i]} is not below upper limit {upper[i]} for {dof_names[i]}",
+                          key="scene.lower" if options.lower is not None else "scene.upper")
+    return lower, upper

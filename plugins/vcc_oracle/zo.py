@@ -28,13 +28,9 @@ gathered in clique order, so the regions do not depend on ``num_workers``.
 
 from __future__ import annotations
 
-import atexit
 import math
-import multiprocessing
 import os
 import pickle
-import weakref
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,7 +38,7 @@ from scipy.optimize import linprog
 from scipy.stats import beta
 
 from vcc_pipeline import Ellipsoid, Region, param
-from vcc_pipeline.workers import exit_with_parent
+from vcc_pipeline.workers import WorkerPool
 
 __all__ = ["OracleZoParams", "OracleZoInflator", "grow_region"]
 
@@ -186,7 +182,6 @@ _WORKER_CHECKER = None
 
 def _worker_init(blob: bytes) -> None:
     global _WORKER_CHECKER
-    exit_with_parent()
     _WORKER_CHECKER = pickle.loads(blob)
 
 
@@ -201,13 +196,6 @@ def _worker_task(args):
         return i, None, f"{type(exc).__name__}: {exc}"
 
 
-_POOLS: "weakref.WeakSet[OracleZoInflator]" = weakref.WeakSet()
-
-
-@atexit.register
-def _shutdown() -> None:  # pragma: no cover
-    for inflator in list(_POOLS):
-        inflator.close()
 
 
 class OracleZoInflator:
@@ -215,8 +203,7 @@ class OracleZoInflator:
 
     def __init__(self, params: OracleZoParams | None = None) -> None:
         self.params = params if params is not None else OracleZoParams()
-        self._pool = None
-        self._pool_key = None
+        self._pool = WorkerPool()
 
     def inflate(self, ctx, ellipsoids: list[Ellipsoid], points: np.ndarray, regions: list[Region]) -> list[Region]:
         if not ellipsoids:
@@ -268,22 +255,11 @@ class OracleZoInflator:
             blob = pickle.dumps(checker)
         except Exception:
             return None  # e.g. the Drake checker: grown in this process (Drake uses threads)
-        key = (blob, workers)
-        if self._pool is not None and self._pool_key != key:
-            self.close()
-        if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=workers,
-                                             mp_context=multiprocessing.get_context("spawn"),
-                                             initializer=_worker_init, initargs=(blob,))
-            self._pool_key = key
-            _POOLS.add(self)
+        pool = self._pool.get(workers, _worker_init, (blob,))
         results = {}
-        for i, res, err in self._pool.map(_worker_task, tasks):
+        for i, res, err in pool.map(_worker_task, tasks):
             results[i] = (res, err)
         return results
 
     def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
-            self._pool_key = None
+        self._pool.close()

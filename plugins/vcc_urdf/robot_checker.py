@@ -17,11 +17,7 @@
 
 from __future__ import annotations
 
-import atexit
-import multiprocessing
 import os
-import weakref
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +26,7 @@ import scipy.sparse as sp
 from vcc_pipeline.checker import CollisionChecker, adjacency_from_pairs
 
 from .urdf import UrdfModel, UrdfSceneOptions, load_urdf_model
-from vcc_pipeline.workers import exit_with_parent
+from vcc_pipeline.workers import WorkerPool
 
 __all__ = ["RobotChecker", "resolve_workers", "segment_schedule"]
 
@@ -98,7 +94,7 @@ class RobotChecker(CollisionChecker):
         self._box_h = np.array([h for _, h in boxes]).reshape(-1, 3)
         # Geometries that never move (on links welded to the world).
         self._static = np.array([m.group[g.link] == m.group[0] for g in m.geometries], dtype=bool)
-        self._pool: ProcessPoolExecutor | None = None
+        self._pool = WorkerPool()
         self._setup()
 
     @property
@@ -190,46 +186,19 @@ class RobotChecker(CollisionChecker):
         inside = np.all((pts >= self.lower) & (pts <= self.upper), axis=1)
         keep = inside[iu] & inside[ju]
         iu, ju = iu[keep], ju[keep]
-        pool = self._get_pool(workers)
+        pool = self._pool.get(workers, _worker_init, self.rebuild_args())
         chunks = np.array_split(np.arange(iu.shape[0]), 8 * workers)
         futures = [pool.submit(_worker_segments, pts[iu[c]], pts[ju[c]]) for c in chunks if c.size]
         visible = np.concatenate([f.result() for f in futures]) if futures else np.zeros(0, bool)
         return adjacency_from_pairs(k, iu[visible], ju[visible])
 
-    def _get_pool(self, workers: int) -> ProcessPoolExecutor:
-        if self._pool is None:
-            self._pool = ProcessPoolExecutor(
-                max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                initializer=_worker_init, initargs=self.rebuild_args(),
-            )
-            _POOLS.add(self)
-        return self._pool
-
     def close(self) -> None:
         """Stop the worker processes (also done at interpreter exit)."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
-
-    def __del__(self) -> None:  # pragma: no cover
-        try:
-            if self._pool is not None:
-                self._pool.shutdown(wait=False, cancel_futures=True)
-        except Exception:
-            pass
+        self._pool.close()
 
 
 def _rebuild(cls, file, options, edge_step):
     return cls(file, options, edge_step=edge_step, num_threads=1)
-
-
-_POOLS: "weakref.WeakSet[RobotChecker]" = weakref.WeakSet()
-
-
-@atexit.register
-def _shutdown_pools() -> None:  # pragma: no cover - interpreter exit
-    for checker in list(_POOLS):
-        checker.close()
 
 
 _WORKER: RobotChecker | None = None
@@ -237,7 +206,6 @@ _WORKER: RobotChecker | None = None
 
 def _worker_init(cls, file, options, edge_step) -> None:
     global _WORKER
-    exit_with_parent()
     _WORKER = _rebuild(cls, file, options, edge_step)
 
 

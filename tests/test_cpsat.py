@@ -199,12 +199,12 @@ def test_max_cliques(backend):
     assert [c.tolist() for c in two] == [c.tolist() for c in full[:2]]
 
 
-def test_plugin_declares_both_backends_and_toml_params():
+def test_plugin_declares_the_cover_backends_and_toml_params():
     from vcc_cliques import plugin
     from vcc_pipeline.params import parse_params
 
     specs = {s.name: s for s in plugin.vcc_register_backends()}
-    assert set(specs) == {"greedy", "cpsat"}
+    assert set(specs) == {"greedy", "cpsat", "singletons"}
     assert all(s.stage == "clique_cover" for s in specs.values())
     p = parse_params(
         specs["cpsat"].params,

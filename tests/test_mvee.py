@@ -265,7 +265,9 @@ def test_bad_input_raises_stage_error():
 def test_plugin_declares_mvee():
     from vcc_ellipsoids import plugin
 
-    (spec,) = plugin.vcc_register_backends()
+    specs = {s.name: s for s in plugin.vcc_register_backends()}
+    assert set(specs) == {"mvee", "sphere"}
+    spec = specs["mvee"]
     assert (spec.stage, spec.name) == ("ellipsoid", "mvee")
     params = spec.params()
     assert params.solver == "khachiyan" and spec.factory(params).params is params

@@ -1,4 +1,4 @@
-"""Registers the ``greedy`` and ``cpsat`` clique covers."""
+"""Registers the ``greedy``, ``cpsat`` and ``singletons`` clique covers."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import vcc_pipeline
 
 from .cpsat import CpsatCliqueCover, CpsatCliqueCoverParams
 from .greedy import GreedyCliqueCover, GreedyCliqueCoverParams
+from .singletons import SingletonCliqueCover, SingletonCliqueCoverParams
 
 
 @vcc_pipeline.hookimpl
@@ -31,6 +32,16 @@ def vcc_register_backends():
                 "repeated exact maximum clique (OR-Tools CP-SAT on the paper's integer "
                 "program with clique inequalities of the complement, greedy warm start, "
                 "time limit per clique with the gap reported)"
+            ),
+        ),
+        vcc_pipeline.Backend(
+            stage="clique_cover",
+            name="singletons",
+            factory=SingletonCliqueCover,
+            params=SingletonCliqueCoverParams,
+            description=(
+                "every sample its own one-point 'clique' (the graph is ignored): the "
+                "seeding of the paper's IOS baseline, one seed per sample"
             ),
         ),
     ]

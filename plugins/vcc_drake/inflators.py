@@ -16,6 +16,16 @@ Determinism. The solver seed of clique ``i`` is drawn from ``ctx.rng("inflator",
 results are gathered in clique order; so a pipeline and seed give the same regions
 whatever ``num_workers`` is.
 
+Regions as obstacles (``regions_as_obstacles = true``, for the paper's IOS baseline).
+``iris-np`` passes the regions found so far (and those grown earlier in the same call)
+as ``IrisOptions.configuration_obstacles`` (``HPolyhedron``s), so IrisNp separates them
+like any obstacle. IrisZo and IrisNp2 have no such option in pydrake 1.51; for them
+each region that the new one overlaps is cut off afterwards by one separating
+hyperplane, tangent to the region at its point nearest to the seed in the metric of
+the starting ellipsoid (a least-distance program). A seed that lies in an earlier
+region gets no region. With this option the cliques of one call are inflated one
+after another in this process (each needs the regions before it).
+
 Failures. A clique whose inflation throws (seed in collision or within the
 configuration-space margin of an obstacle, solver failure) or whose region misses its
 seed is reported with ``ctx.warn("inflator", ...)`` and skipped.
@@ -61,6 +71,13 @@ class _Common:
     )
     containment_tolerance: float = param(
         1e-6, "a region must contain its seed within this tolerance, else it is dropped", ge=0
+    )
+    regions_as_obstacles: bool = param(
+        False,
+        "treat the regions found so far as obstacles, so new regions' interiors are "
+        "disjoint from theirs (the IOS baseline); iris-np: IrisOptions."
+        "configuration_obstacles, iris-zo / iris-np2: a separating hyperplane per "
+        "overlapping region added to the result",
     )
 
 
@@ -142,8 +159,11 @@ def _sampled_options(opts, p: _Sampled, seed: int, threads: int):
     return opts
 
 
-def inflate_one(checker: DrakeChecker, kind: str, p, center, matrix, seed: int, threads: int):
-    """One region (A, b) around ``center`` in ``checker``'s scene; raises on failure."""
+def inflate_one(checker: DrakeChecker, kind: str, p, center, matrix, seed: int, threads: int,
+                obstacles=()):
+    """One region (A, b) around ``center`` in ``checker``'s scene; raises on failure.
+    ``obstacles`` is a sequence of (A, b) H-polytopes the region must not overlap
+    (see the module docstring)."""
     from pydrake.geometry.optimization import HPolyhedron
 
     center = np.asarray(center, dtype=float)
@@ -164,6 +184,10 @@ def inflate_one(checker: DrakeChecker, kind: str, p, center, matrix, seed: int, 
         opts.random_seed = int(seed)
         opts.starting_ellipse = ellipse
         opts.bounding_region = domain
+        if len(obstacles):
+            opts.configuration_obstacles = [
+                HPolyhedron(np.asfortranarray(oa), ob) for oa, ob in obstacles
+            ]
         context = scene.diagram.CreateDefaultContext()
         plant_context = scene.plant.GetMyMutableContextFromRoot(context)
         scene.plant.SetPositions(plant_context, center)
@@ -182,7 +206,53 @@ def inflate_one(checker: DrakeChecker, kind: str, p, center, matrix, seed: int, 
         region = IrisNp2(checker.drake_checker, ellipse, domain, opts)
     else:  # pragma: no cover
         raise ValueError(kind)
-    return np.array(region.A(), dtype=float), np.array(region.b(), dtype=float)
+    A = np.array(region.A(), dtype=float)
+    b = np.array(region.b(), dtype=float)
+    if len(obstacles) and kind != "iris-np":
+        A, b = separate_from(A, b, center, matrix, obstacles)
+    return A, b
+
+
+def separate_from(A, b, center, matrix, obstacles):
+    """``{A x <= b}`` cut by one hyperplane per polytope of ``obstacles`` whose interior
+    it overlaps: the hyperplane through the polytope's point ``x*`` nearest to
+    ``center`` in the metric ``matrix``, normal ``matrix (x* - center)`` (it supports
+    the polytope at ``x*`` and leaves ``center`` on the near side)."""
+    from vcc_polytope.iris import _least_distance  # LDP by NNLS
+
+    c = np.asarray(center, dtype=float)
+    E = 0.5 * (matrix + matrix.T)
+    L = np.linalg.cholesky(E + 1e-12 * np.trace(E) * np.eye(E.shape[0]))
+    Linv_T = np.linalg.inv(L).T
+    rows, offs = [A], [b]
+    for oa, ob in obstacles:
+        if not _interiors_overlap(np.vstack(rows), np.concatenate(offs), oa, ob):
+            continue
+        y = _least_distance(oa @ Linv_T, ob - oa @ c)  # y = L^T (x - c)
+        if y is None or not np.linalg.norm(y) > 0:
+            continue  # the seed is inside (the caller rules this out) or it is empty
+        x = c + Linv_T @ y
+        a = L @ y
+        a = a / np.linalg.norm(a)
+        rows.append(a[None, :])
+        offs.append(np.array([float(a @ x)]))
+    return np.vstack(rows), np.concatenate(offs)
+
+
+def _interiors_overlap(A1, b1, A2, b2, tol: float = 1e-9) -> bool:
+    """Whether ``{A1 x <= b1}`` and ``{A2 x <= b2}`` share a ball of radius > ``tol``
+    (an LP)."""
+    from scipy.optimize import linprog
+
+    A = np.vstack([A1, A2])
+    b = np.concatenate([b1, b2])
+    norms = np.linalg.norm(A, axis=1)
+    n = A.shape[1]
+    cost = np.zeros(n + 1)
+    cost[-1] = -1.0
+    res = linprog(cost, A_ub=np.hstack([A, norms[:, None]]), b_ub=b,
+                  bounds=[(None, None)] * n + [(None, 1.0)], method="highs")
+    return res.status == 0 and res.x[-1] > tol
 
 
 # -- worker processes -------------------------------------------------------------------
@@ -249,6 +319,8 @@ class DrakeInflator:
                          "collision or outside the joint limits; no region grown")
                 continue
             tasks.append((self.kind, p, i, centers[i], np.asarray(e.matrix, dtype=float), seeds[i]))
+        if p.regions_as_obstacles:
+            return self._inflate_sequential(ctx, checker, tasks, regions)
         workers = resolve_threads(p.num_workers) if p.num_workers != 1 else 1
         workers = min(workers, len(tasks))
         results: dict[int, tuple] = {}
@@ -277,6 +349,34 @@ class DrakeInflator:
                 ctx.warn("inflator", f"clique {i}: the {self.kind} region misses its seed; dropped")
                 continue
             out.append(Region(A, b, seed=c.copy(), iteration=ctx.iteration))
+        return out
+
+    def _inflate_sequential(self, ctx, checker: DrakeChecker, tasks: list, regions) -> list[Region]:
+        """``regions_as_obstacles``: one clique after another in this process, each with
+        the regions before it (earlier runs' and this call's) as obstacles."""
+        p = self.params
+        threads = resolve_threads(getattr(p, "num_threads", 1))
+        obstacles = [(np.asarray(r.A, dtype=float), np.asarray(r.b, dtype=float)) for r in regions]
+        out: list[Region] = []
+        for kind, pp, i, c, m, s in tasks:
+            if any(np.all(oa @ c <= ob) for oa, ob in obstacles):
+                ctx.warn("inflator", f"clique {i}: seed {np.round(c, 4).tolist()} lies in a "
+                         "region found before (regions_as_obstacles); no region grown")
+                continue
+            try:
+                A, b = inflate_one(checker, kind, pp, c, m, s, threads, obstacles)
+            except Exception as exc:
+                ctx.warn("inflator", f"clique {i}: {self.kind} failed at seed "
+                         f"{np.round(c, 4).tolist()}: {type(exc).__name__}: {_first_line(exc)}")
+                continue
+            if A.shape[0] == 0 or not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
+                ctx.warn("inflator", f"clique {i}: {self.kind} returned an empty or non-finite region")
+                continue
+            if not np.all(A @ c <= b + p.containment_tolerance):
+                ctx.warn("inflator", f"clique {i}: the {self.kind} region misses its seed; dropped")
+                continue
+            out.append(Region(A, b, seed=c.copy(), iteration=ctx.iteration))
+            obstacles.append((A, b))
         return out
 
     def _run_in_pool(self, ctx, checker: DrakeChecker, workers: int, tasks: list) -> dict[int, tuple]:

@@ -23,6 +23,21 @@ the domain box; it contains ``c``.
   seed) comes late, and nearer-by-vertex obstacles it would have excluded each add a
   hyperplane. On the Village, ``"distance"`` gives regions about 8% larger on average
   (larger for 40% of seeds, smaller for 3%) at about the same cost.
+
+Options for the paper's IOS baseline (defaults keep VCC's one iteration, no extra
+obstacles):
+
+- ``iterations`` (default 1): full IRIS. After the hyperplanes, the maximum-volume
+  ellipsoid inscribed in the polytope (MVIE: ``max log det C`` s.t.
+  ``||C a_i|| + a_i . d <= b_i``, CVXPY with Clarabel) becomes the next metric and
+  centre, and the hyperplanes are found again, until ``iterations`` rounds are done or
+  the inscribed ellipsoid's volume grows by less than ``termination_threshold``. The
+  previous inscribed ellipsoid always lies in the next polytope, so its volume never
+  shrinks; an iterate that would lose the seed is not taken.
+- ``regions_as_obstacles`` (default false): the regions found so far (and those found
+  earlier in the same call) are added as convex obstacles (their vertices by scipy's
+  ``HalfspaceIntersection``), so new regions' interiors are disjoint from theirs. A seed
+  inside one of them gets no region (warned).
 """
 
 from __future__ import annotations
@@ -32,16 +47,17 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.optimize import nnls
+from scipy.optimize import linprog, nnls
+from scipy.spatial import HalfspaceIntersection
 
 from vcc_pipeline.errors import StageError
 from vcc_pipeline.geometry import Ellipsoid, Region
 from vcc_pipeline.params import param
 
 from .checker import PolytopeChecker
-from .scene import PolytopeScene
+from .scene import Obstacle, PolytopeScene
 
-__all__ = ["IrisParams", "IrisInflator", "inflate_region"]
+__all__ = ["IrisParams", "IrisInflator", "inflate_region", "iris", "mvie", "region_obstacle"]
 
 
 @dataclass(frozen=True)
@@ -54,6 +70,23 @@ class IrisParams:
         "order in which obstacles get a hyperplane: 'distance' = by exact distance in "
         "the ellipsoid's metric (larger regions); 'vertex' = by nearest vertex "
         "(iris-distro's order)",
+    )
+    iterations: int = param(
+        1,
+        "IRIS iterations (hyperplanes, then the polytope's maximum-volume inscribed "
+        "ellipsoid as the next metric); the paper's VCC: 1, its IOS baseline: about 5",
+        ge=1,
+    )
+    termination_threshold: float = param(
+        0.02,
+        "iterations > 1: stop when the inscribed ellipsoid's volume grows by less than "
+        "this fraction",
+        ge=0,
+    )
+    regions_as_obstacles: bool = param(
+        False,
+        "treat the regions found so far as obstacles (new regions' interiors are "
+        "disjoint from theirs; the IOS baseline)",
     )
 
 
@@ -84,6 +117,14 @@ class IrisInflator:
         out: list[Region] = []
         if not ellipsoids:
             return out
+        p = self.params
+        scene = checker.padded_scene
+        extra: list[Obstacle] = []
+        if p.regions_as_obstacles:
+            for r in regions:
+                ob = self._region_obstacle(r, scene)
+                if ob is not None:
+                    extra.append(ob)
         centers = np.array([np.asarray(e.center, dtype=float) for e in ellipsoids])
         free = checker.check_points(centers)
         for k, (ell, ok) in enumerate(zip(ellipsoids, free)):
@@ -92,12 +133,38 @@ class IrisInflator:
                 ctx.warn("inflator", f"ellipsoid {k}: centre {np.round(c, 6).tolist()} "
                          "is in collision (or outside the domain); no region grown")
                 continue
-            A, b = inflate_region(checker.padded_scene, c, ell.matrix, self.params.order)
+            work = scene
+            if extra:
+                inside = [o for o in extra if np.all(o.A @ c <= o.b + 1e-9 * scene.scale)]
+                if inside:
+                    ctx.warn("inflator", f"ellipsoid {k}: centre {np.round(c, 6).tolist()} "
+                             "lies in a region found before (regions_as_obstacles); no "
+                             "region grown")
+                    continue
+                work = _with_obstacles(scene, extra)
+            A, b = iris(work, c, ell.matrix, order=p.order, iterations=p.iterations,
+                        termination_threshold=p.termination_threshold)
             if not np.all(A @ c <= b):
                 raise StageError("inflator", "iris",
                                  f"ellipsoid {k}: the region misses its seed {c.tolist()}")
-            out.append(Region(A, b, seed=c.copy(), iteration=ctx.iteration))
+            region = Region(A, b, seed=c.copy(), iteration=ctx.iteration)
+            out.append(region)
+            if p.regions_as_obstacles:
+                ob = self._region_obstacle(region, scene)
+                if ob is not None:
+                    extra.append(ob)
         return out
+
+    def _region_obstacle(self, region: Region, scene: PolytopeScene) -> Obstacle | None:
+        """The region as an obstacle, cached by identity (regions never change)."""
+        cache = self.__dict__.setdefault("_obstacle_cache", {})
+        key = id(region)
+        hit = cache.get(key)
+        if hit is not None and hit[0] is region:
+            return hit[1]
+        ob = region_obstacle(region.A, region.b, scene.lower, scene.upper)
+        cache[key] = (region, ob)
+        return ob
 
 
 def inflate_region(
@@ -185,6 +252,132 @@ def inflate_region(
     A = np.vstack([np.array(rows), dom_A])
     b = np.concatenate([np.array(offsets), dom_b])
     return A, b
+
+
+def iris(
+    scene: PolytopeScene,
+    center: np.ndarray,
+    matrix: np.ndarray,
+    *,
+    order: str = "distance",
+    iterations: int = 1,
+    termination_threshold: float = 0.02,
+) -> tuple[np.ndarray, np.ndarray]:
+    """IRIS for ``iterations`` rounds from the ellipsoid (``center``, ``matrix``):
+    :func:`inflate_region`, then the polytope's maximum-volume inscribed ellipsoid
+    (:func:`mvie`) as the next metric and centre, and so on. Stops early when the
+    inscribed ellipsoid's volume grows by less than ``termination_threshold`` (a
+    fraction), when the MVIE cannot be computed, or when the next polytope would not
+    contain ``center`` (the previous one is kept). ``iterations = 1`` is exactly
+    :func:`inflate_region`."""
+    c0 = np.asarray(center, dtype=float)
+    A, b = inflate_region(scene, c0, matrix, order)
+    prev = -np.inf
+    for _ in range(iterations - 1):
+        res = mvie(A, b)
+        if res is None:
+            break
+        C, d, logdet = res
+        if logdet <= prev + np.log1p(termination_threshold):
+            break
+        prev = logdet
+        if not np.all(A @ d < b):  # the MVIE centre must be inside (and so free)
+            break
+        E = np.linalg.inv(C @ C.T)
+        A2, b2 = inflate_region(scene, d, 0.5 * (E + E.T), order)
+        if not np.all(A2 @ c0 <= b2):
+            break
+        A, b = A2, b2
+    return A, b
+
+
+def mvie(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """Maximum-volume ellipsoid ``{C u + d : |u| <= 1}`` inside ``{x : A x <= b}``
+    (bounded, with interior): ``max log det C`` s.t. ``||C a_i|| + a_i . d <= b_i``,
+    solved by CVXPY with Clarabel. Returns ``(C, d, log det C)`` or ``None`` when the
+    solver fails."""
+    import cvxpy as cp
+
+    A = np.asarray(A, dtype=float)
+    b = np.asarray(b, dtype=float)
+    norms = np.linalg.norm(A, axis=1)
+    keep = norms > 0
+    A, b = A[keep] / norms[keep, None], b[keep] / norms[keep]
+    n = A.shape[1]
+    # Centre and scale the problem for the solver: x = s * z + x0.
+    x0 = _chebyshev_center(A, b)
+    if x0 is None:
+        return None
+    bz = b - A @ x0
+    s = float(max(np.max(np.abs(bz)), 1e-12))
+    bz = bz / s
+    C = cp.Variable((n, n), PSD=True)
+    d = cp.Variable(n)
+    cons = [cp.norm(A @ C, 2, axis=1) + A @ d <= bz]
+    prob = cp.Problem(cp.Maximize(cp.log_det(C)), cons)
+    try:
+        prob.solve(solver=cp.CLARABEL)
+    except Exception:  # solver failure: the caller keeps its polytope
+        return None
+    if C.value is None or prob.status not in ("optimal", "optimal_inaccurate"):
+        return None
+    Cv = 0.5 * (C.value + C.value.T) * s
+    dv = d.value * s + x0
+    sign, logdet = np.linalg.slogdet(Cv)
+    if sign <= 0 or not np.all(np.isfinite(Cv)):
+        return None
+    # Shrink slightly so the ellipsoid is inside despite solver tolerances.
+    slack = np.linalg.norm(A @ Cv, axis=1) + A @ dv - b
+    if slack.max() > 0:
+        room = b - A @ dv
+        if np.any(room <= 0):
+            return None
+        Cv = Cv * float(np.min(room / np.maximum(np.linalg.norm(A @ Cv, axis=1), 1e-300)))
+        logdet = float(np.linalg.slogdet(Cv)[1])
+    return Cv, dv, float(logdet)
+
+
+def _chebyshev_center(A: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """Centre of the largest ball in ``{A x <= b}`` (rows of unit length), or ``None``
+    when it has no interior."""
+    n = A.shape[1]
+    cost = np.zeros(n + 1)
+    cost[-1] = -1.0
+    res = linprog(cost, A_ub=np.hstack([A, np.ones((A.shape[0], 1))]), b_ub=b,
+                  bounds=[(None, None)] * n + [(0, None)], method="highs")
+    if res.status != 0 or res.x[-1] <= 0:
+        return None
+    return res.x[:n]
+
+
+def region_obstacle(A, b, lower, upper) -> Obstacle | None:
+    """The H-polytope ``{A x <= b}`` clipped to the box ``[lower, upper]`` as an
+    :class:`Obstacle` (unit rows, vertices by ``HalfspaceIntersection``); ``None`` when
+    it has no interior."""
+    A = np.asarray(A, dtype=float)
+    b = np.asarray(b, dtype=float)
+    n = A.shape[1]
+    lower = np.asarray(lower, dtype=float)
+    upper = np.asarray(upper, dtype=float)
+    norms = np.linalg.norm(A, axis=1)
+    keep = norms > 0
+    A = np.vstack([A[keep] / norms[keep, None], np.eye(n), -np.eye(n)])
+    b = np.concatenate([b[keep] / norms[keep], upper, -lower])
+    x0 = _chebyshev_center(A, b)
+    if x0 is None:
+        return None
+    try:
+        hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), x0)
+    except Exception:
+        return None
+    verts = np.unique(np.round(hs.intersections, 12), axis=0)
+    return Obstacle(A, b, verts, "region", "polytope", -1)
+
+
+def _with_obstacles(scene: PolytopeScene, extra: list[Obstacle]) -> PolytopeScene:
+    return PolytopeScene(lower=scene.lower, upper=scene.upper,
+                         obstacles=list(scene.obstacles) + list(extra),
+                         file=scene.file, padding=scene.padding)
 
 
 def _project(XT: np.ndarray, a: np.ndarray) -> np.ndarray:

@@ -1,0 +1,268 @@
+"""Table I of the paper: VCC against the IOS baseline, over several seeds.
+
+    python benchmarks/table1.py [--seeds 0 1 2] [--envs village flipper3 ur3-5dof iiwa7]
+                                [--quick] [--out docs/results.md] [--json rows.json]
+                                [--load rows.json ...]
+
+For each environment it runs ``pipelines/<env>.toml`` (VCC) and ``pipelines/ios-<env>.toml``
+(IOS: ``singletons`` + ``sphere`` + IRIS with several iterations and the regions so far
+as obstacles) for every seed, measures every result's coverage on one independent set
+of free samples per environment (``vcc_pipeline.verify.verify_regions``), and writes
+the table, the paper's numbers beside ours and the IOS/VCC ratios to ``--out``.
+
+The paper's settings are too expensive on 2 cores for ur3-5dof and iiwa7; the budgets
+in ``ENVS`` (``reduced``) are reduced there and the table says so. ``--quick`` reduces
+every environment further (for a smoke run). ``--json`` saves the rows; ``--load``
+adds rows saved before (runs of the same environment, method and seed are not redone),
+so the table can be built up one environment at a time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+from vcc_pipeline.config import load_pipeline
+from vcc_pipeline.runner import Run, load_checker
+from vcc_pipeline.verify import VerifyOptions, verify_regions
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# Paper, Table I: (regions mean, std, time s) for IOS and VCC; alpha, K, s_min.
+PAPER = {
+    "village": {"ios": (198.0, 13.6, 2.7e3), "vcc": (93.9, 7.5, 1.7e3), "alpha": 0.8, "K": 500, "s_min": 10},
+    "flipper3": {"ios": (10.4, 1.9, 2.0e2), "vcc": (6.7, 0.5, 4.9e1), "alpha": 0.9, "K": 500, "s_min": 10},
+    "ur3-5dof": {"ios": (90.5, 18.8, 1.12e4), "vcc": (35.1, 1.6, 5.5e2), "alpha": 0.75, "K": 1000, "s_min": 10},
+    "iiwa7": {"ios": (482.6, 83.8, 8.9e4), "vcc": (46.3, 4.5, 5.7e3), "alpha": 0.7, "K": 1500, "s_min": 20},
+}
+
+# Our settings. ``vcc`` / ``ios``: overrides of the pipelines; ``why``: the reason for
+# any reduction (shown in the table). ``verify``: free samples and samples per region of
+# the independent coverage / collision check.
+ENVS = {
+    "village": {"vcc": [], "ios": [], "why": "", "verify": (10000, 300)},
+    "flipper3": {"vcc": [], "ios": [], "why": "", "verify": (5000, 100)},
+    "ur3-5dof": {
+        "vcc": ["sampler.num_samples=200", "pipeline.time_limit_s=600"],
+        "ios": ["pipeline.time_limit_s=600"],
+        "why": "K 1000 -> 200 and a 600 s limit per run: a K = 1000 visibility graph "
+               "takes many minutes per iteration on 2 cores",
+        "verify": (3000, 50),
+    },
+    "iiwa7": {
+        "vcc": ["sampler.num_samples=200", "clique_cover.min_clique_size=10",
+                "pipeline.coverage_threshold=0.5", "pipeline.time_limit_s=600"],
+        "ios": ["pipeline.coverage_threshold=0.5", "pipeline.time_limit_s=600"],
+        "why": "K 1500 -> 200, s_min 20 -> 10, alpha 0.7 -> 0.5 and a 600 s limit per "
+               "run: a K = 300 graph alone takes ~5 min on 2 cores",
+        "verify": (3000, 50),
+    },
+}
+QUICK = ["pipeline.time_limit_s=120"]  # --quick: a smoke run, not a result
+
+
+def run_one(env: str, method: str, seed: int, quick: bool, checkers: dict) -> dict:
+    name = env if method == "vcc" else f"ios-{env}"
+    overrides = list(ENVS[env][method]) + (QUICK if quick else [])
+    cfg = load_pipeline(ROOT / "pipelines" / f"{name}.toml", overrides, seed=seed)
+    if env not in checkers:
+        checkers[env] = load_checker(cfg)
+    checker = checkers[env]
+    result = Run(cfg, checker=checker).execute()
+    samples, per_region = ENVS[env]["verify"]
+    t0 = time.perf_counter()
+    report = verify_regions({f"r{i}": r for i, r in enumerate(result.regions)}, checker,
+                            VerifyOptions(samples=samples, region_samples=per_region,
+                                          seed=7000 + list(ENVS).index(env)))
+    return {
+        "env": env, "method": method, "seed": seed, "quick": quick, "overrides": overrides,
+        "regions": len(result.regions),
+        "wall_time_s": result.wall_time_s,
+        "iterations": result.iterations,
+        "terminated_by": result.terminated_by,
+        "coverage_estimate": result.coverage.fraction if result.coverage else None,
+        "coverage_measured": report["coverage"],
+        "coverage_ci": report["coverage_ci"],
+        "regions_in_collision": report["regions_in_collision"],
+        "verify_s": time.perf_counter() - t0,
+        "stage_time_s": result.stage_time_s,
+    }
+
+
+def _ms(vals):
+    return (statistics.mean(vals), statistics.stdev(vals) if len(vals) > 1 else 0.0) if vals else (None, None)
+
+
+def _f(x, digits=1):
+    return "-" if x is None else f"{x:.{digits}f}"
+
+
+def _t(x):
+    return "-" if x is None else (f"{x:.1f}" if x < 100 else f"{x:.2e}")
+
+
+def write_table(rows: list[dict], out: Path, envs: list[str], command: str) -> None:
+    lines = [
+        "# Results: VCC against IOS (the paper's Table I)",
+        "",
+        f"Produced by `{command}` on {platform.machine()} with 2 shared CPU cores "
+        f"(the paper: a desktop i9). Every number below comes from a real run; each "
+        f"run's coverage was measured afterwards on one independent set of free samples "
+        f"per environment (`vcc_pipeline.verify.verify_regions`, the same samples for "
+        f"every run of that environment).",
+        "",
+        "IOS is a composition of our stages: sampler `uniform` with `num_samples = 1`, "
+        "clique cover `singletons`, ellipsoid `sphere` (a small ball: the uninformed "
+        "start), inflator with up to 5 IRIS iterations and `regions_as_obstacles = true` "
+        "(`iris` for Village, `iris-np` for the robots); see `pipelines/ios-*.toml`.",
+        "",
+        "## Table",
+        "",
+        "| environment | method | seeds | regions (ours) | regions (paper) | time s (ours) | time s (paper) | coverage est. | coverage measured | runs stopped by | settings |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    ratio_lines = [
+        "## IOS / VCC ratios",
+        "",
+        "| environment | regions (ours) | regions (paper) | time (ours) | time (paper) |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    notes = []
+    for env in envs:
+        paper = PAPER[env]
+        stats = {}
+        for method in ("vcc", "ios"):
+            rs = [r for r in rows if r["env"] == env and r["method"] == method]
+            pr, ps, pt = paper[method]
+            if not rs:
+                lines.append(f"| {env} | {method.upper()} | 0 | not run | {pr} ± {ps} | not run | {pt:.2g} | - | - | - | - |")
+                continue
+            reg = _ms([r["regions"] for r in rs])
+            tim = _ms([r["wall_time_s"] for r in rs])
+            est = _ms([r["coverage_estimate"] for r in rs if r["coverage_estimate"] is not None])
+            mea = _ms([r["coverage_measured"] for r in rs])
+            stops = {}
+            for r in rs:
+                stops[r["terminated_by"]] = stops.get(r["terminated_by"], 0) + 1
+            stopped = ", ".join(f"{k} {v}" for k, v in sorted(stops.items()))
+            ov = sorted({o for r in rs for o in r["overrides"]})
+            settings = ("paper's" if not ov else "reduced: " + ", ".join(f"`{o}`" for o in ov))
+            if any(r["quick"] for r in rs):
+                settings += " (--quick)"
+            stats[method] = (reg[0], tim[0])
+            lines.append(
+                f"| {env} | {method.upper()} | {len(rs)} | {_f(reg[0])} ± {_f(reg[1])} | {pr} ± {ps} "
+                f"| {_t(tim[0])} ± {_t(tim[1])} | {pt:.2g} | {_f(est[0], 3)} | {_f(mea[0], 3)} ± {_f(mea[1], 3)} "
+                f"| {stopped} | {settings} |"
+            )
+        if ENVS[env]["why"] and any(r["env"] == env for r in rows):
+            notes.append(f"- **{env}**: {ENVS[env]['why']}.")
+        pv, pi = PAPER[env]["vcc"], PAPER[env]["ios"]
+        complete = all(r["terminated_by"] == "coverage" for r in rows if r["env"] == env)
+        if "vcc" in stats and "ios" in stats and not complete:
+            ratio_lines.append(f"| {env} | n/a: runs stopped before coverage | {pi[0] / pv[0]:.2f} "
+                               f"| n/a | {pi[2] / pv[2]:.2f} |")
+        elif "vcc" in stats and "ios" in stats:
+            rr = stats["ios"][0] / stats["vcc"][0] if stats["vcc"][0] else float("nan")
+            tr = stats["ios"][1] / stats["vcc"][1] if stats["vcc"][1] else float("nan")
+            ratio_lines.append(f"| {env} | {rr:.2f} | {pi[0] / pv[0]:.2f} | {tr:.2f} | {pi[2] / pv[2]:.2f} |")
+        else:
+            ratio_lines.append(f"| {env} | not run | {pi[0] / pv[0]:.2f} | not run | {pi[2] / pv[2]:.2f} |")
+    lines.append("")
+    lines.append(f"Paper settings (alpha, K, s_min): " + "; ".join(
+        f"{e} {PAPER[e]['alpha']}, {PAPER[e]['K']}, {PAPER[e]['s_min']}" for e in envs) + ". "
+        "Regions and times: mean ± sample standard deviation over the seeds. "
+        "'coverage est.' is the run's own Monte-Carlo estimate at its end (mean), "
+        "'coverage measured' the independent check.")
+    if notes:
+        lines += ["", "Reduced budgets (and why):", ""] + notes
+    lines += ["", *ratio_lines, ""]
+    per_run = ["## Runs", "", "| environment | method | seed | regions | time s | iterations | stopped by | coverage est. | measured (95% CI) | regions in collision (sampled) |",
+               "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in sorted(rows, key=lambda r: (envs.index(r["env"]) if r["env"] in envs else 99, r["method"], r["seed"])):
+        if r["env"] not in envs:
+            continue
+        lo, hi = r["coverage_ci"]
+        per_run.append(
+            f"| {r['env']} | {r['method'].upper()} | {r['seed']} | {r['regions']} | {r['wall_time_s']:.1f} "
+            f"| {r['iterations']} | {r['terminated_by']} | {_f(r['coverage_estimate'], 3)} "
+            f"| {r['coverage_measured']:.3f} ({lo:.3f}-{hi:.3f}) | {r['regions_in_collision']} |")
+    lines += per_run + [""]
+    discussion = DISCUSSION.strip()
+    lines += [discussion, ""]
+    out.write_text("\n".join(lines))
+
+
+DISCUSSION = """
+## Where we differ from the paper, and why
+
+(Written for the runs in this file; see also the reduced-budget notes above.)
+
+- **Hardware and time.** The paper's times are from a desktop i9; ours from 2 shared
+  cores. Absolute times are not comparable; the ratios are the point.
+- **Our VCC is much faster than the paper's on Village.** Exact polytope collision
+  checks, vectorised visibility graphs and a multistart greedy clique cover (instead of
+  repeated exact maximum clique with a MIP solver) replace the paper's slowest parts;
+  one Village run takes seconds instead of ~28 minutes. The greedy cover also gives
+  more, smaller cliques, hence more regions than the paper's VCC on Village.
+- **Our IOS.** One seed per iteration, a ball of radius 0.05 (Village) / 0.01 rad
+  (robots) as the uninformed start, at most 5 IRIS iterations (the paper: "around five"),
+  stopping early when the inscribed ellipsoid grows by less than 2% (Village: `iris`
+  with the MVIE by CVXPY/Clarabel; robots: IrisNp's own `iteration_limit` and
+  termination thresholds, previous regions as `configuration_obstacles`). Because
+  every iteration draws just one sample, the core's per-iteration overhead (sampling,
+  coverage estimate) is paid per region.
+- **Coverage.** Both methods stop on the pipeline's Monte-Carlo estimate (`alpha`); the
+  measured column is the independent check.
+- **Reduced budgets** for ur3-5dof and iiwa7, as listed above: the paper's K and
+  alpha need hours per run on 2 cores. With smaller K, VCC's cliques (and regions) are
+  fewer per iteration, which favours neither method systematically but makes our
+  numbers not directly comparable with the paper's there.
+"""
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--envs", nargs="+", default=list(ENVS), choices=list(ENVS))
+    ap.add_argument("--methods", nargs="+", default=["vcc", "ios"], choices=["vcc", "ios"])
+    ap.add_argument("--quick", action="store_true", help="a 120 s limit per run (smoke test)")
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
+    ap.add_argument("--json", type=Path, help="write all rows (loaded and new) to this file")
+    ap.add_argument("--load", type=Path, nargs="*", default=[], help="rows saved by --json before")
+    ap.add_argument("--table-envs", nargs="+", choices=list(ENVS),
+                    help="environments in the table (default: all with rows, in order)")
+    args = ap.parse_args()
+
+    rows: list[dict] = []
+    for f in args.load:
+        rows += json.loads(f.read_text())
+    done = {(r["env"], r["method"], r["seed"]) for r in rows}
+    checkers: dict = {}
+    for env in args.envs:
+        for seed in args.seeds:
+            for method in args.methods:
+                if (env, method, seed) in done:
+                    continue
+                row = run_one(env, method, seed, args.quick, checkers)
+                rows.append(row)
+                print(f"{env:9s} {method.upper()} seed {seed}: {row['regions']} regions, "
+                      f"{row['wall_time_s']:.1f} s, coverage est {row['coverage_estimate']:.3f} "
+                      f"measured {row['coverage_measured']:.3f} ({row['terminated_by']})", flush=True)
+                if args.json:
+                    args.json.write_text(json.dumps(rows, indent=1))
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1))
+    envs = args.table_envs or list(ENVS)
+    cmd = "python benchmarks/table1.py " + " ".join(sys.argv[1:])
+    write_table(rows, args.out, envs, cmd.strip())
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

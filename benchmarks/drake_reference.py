@@ -35,50 +35,11 @@ from pathlib import Path
 
 import numpy as np
 
+from vcc_drake.inflators import drake_iris_options
 from vcc_pipeline import Region
 from vcc_pipeline.config import load_pipeline
 from vcc_pipeline.runner import Run, load_checker
 from vcc_pipeline.verify import VerifyOptions, verify_regions
-
-
-def _iris_options(kind: str, p, seed: int):
-    """Drake's options for the pipeline's inflator ``kind`` with parameters ``p``."""
-    if kind == "iris-np":
-        from pydrake.geometry.optimization import IrisOptions
-
-        o = IrisOptions()
-        o.iteration_limit = p.iteration_limit
-        o.configuration_space_margin = p.configuration_space_margin
-        o.num_collision_infeasible_samples = p.num_collision_infeasible_samples
-        o.termination_threshold = p.termination_threshold
-        o.relative_termination_threshold = p.relative_termination_threshold
-        o.require_sample_point_is_contained = p.require_sample_point_is_contained
-        o.mixing_steps = p.mixing_steps
-        o.random_seed = int(seed)
-        return o
-    if kind in ("iris-zo", "iris-np2"):
-        from pydrake.planning import IrisNp2Options, IrisZoOptions
-
-        o = IrisZoOptions() if kind == "iris-zo" else IrisNp2Options()
-        s = o.sampled_iris_options
-        s.max_iterations = p.max_iterations
-        s.num_particles = p.num_particles
-        s.tau = p.tau
-        s.delta = p.delta
-        s.epsilon = p.epsilon
-        s.max_iterations_separating_planes = p.max_iterations_separating_planes
-        s.max_separating_planes_per_iteration = p.max_separating_planes_per_iteration
-        s.mixing_steps = p.mixing_steps
-        s.configuration_space_margin = p.configuration_space_margin
-        s.require_sample_point_is_contained = p.require_sample_point_is_contained
-        s.random_seed = int(seed)
-        o.sampled_iris_options = s
-        if kind == "iris-zo":
-            o.bisection_steps = p.bisection_steps
-        else:
-            o.sampling_strategy = p.sampling_strategy
-        return o
-    raise SystemExit(f"inflator {kind!r} has no Drake counterpart (use iris-np, iris-zo or iris-np2)")
 
 
 def run_drake(cfg, checker, seed: int) -> tuple[list[Region], float]:
@@ -93,7 +54,7 @@ def run_drake(cfg, checker, seed: int) -> tuple[list[Region], float]:
     opts.iteration_limit = cfg.pipeline.max_iterations
     opts.parallelism = Parallelism(checker.num_threads)
     inflator = cfg.stages["inflator"]
-    opts.iris_options = _iris_options(inflator.backend, inflator.params, seed)
+    opts.iris_options = drake_iris_options(inflator.backend, inflator.params, seed)
     sets: list = []
     t0 = time.perf_counter()
     sets = IrisInConfigurationSpaceFromCliqueCover(

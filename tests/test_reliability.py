@@ -283,7 +283,7 @@ def test_worker_death_is_survived(tmp_path):
     inflator = IrisNpInflator(IrisNpParams(num_workers=2))
     try:
         expected = inflator.inflate(ctx, ellipsoids, points, [])
-        pool = inflator._pool
+        pool = inflator._pool.running
         victim = next(iter(pool._processes.values()))
         victim.kill()
         victim.join()

@@ -33,10 +33,6 @@ seed is reported with ``ctx.warn("inflator", ...)`` and skipped.
 
 from __future__ import annotations
 
-import atexit
-import multiprocessing
-import weakref
-from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Literal
@@ -44,7 +40,7 @@ from typing import Literal
 import numpy as np
 
 from vcc_pipeline import Ellipsoid, Region, StageError, param
-from vcc_pipeline.workers import exit_with_parent
+from vcc_pipeline.workers import WorkerPool
 
 from .checker import DrakeChecker, resolve_threads
 
@@ -159,6 +155,37 @@ def _sampled_options(opts, p: _Sampled, seed: int, threads: int):
     return opts
 
 
+def drake_iris_options(kind: str, p, seed: int, threads: int = 1):
+    """Drake's options object for inflator ``kind`` ("iris-np", "iris-zo", "iris-np2")
+    with our parameters ``p`` (no starting ellipse, domain or obstacles yet)."""
+    if kind == "iris-np":
+        from pydrake.geometry.optimization import IrisOptions
+
+        opts = IrisOptions()
+        opts.iteration_limit = p.iteration_limit
+        opts.configuration_space_margin = p.configuration_space_margin
+        opts.num_collision_infeasible_samples = p.num_collision_infeasible_samples
+        opts.termination_threshold = p.termination_threshold
+        opts.relative_termination_threshold = p.relative_termination_threshold
+        opts.require_sample_point_is_contained = p.require_sample_point_is_contained
+        opts.mixing_steps = p.mixing_steps
+        opts.random_seed = int(seed)
+        return opts
+    if kind == "iris-zo":
+        from pydrake.planning import IrisZoOptions
+
+        opts = _sampled_options(IrisZoOptions(), p, seed, threads)
+        opts.bisection_steps = p.bisection_steps
+        return opts
+    if kind == "iris-np2":
+        from pydrake.planning import IrisNp2Options
+
+        opts = _sampled_options(IrisNp2Options(), p, seed, threads)
+        opts.sampling_strategy = p.sampling_strategy
+        return opts
+    raise ValueError(f"unknown Drake inflator {kind!r}")
+
+
 def inflate_one(checker: DrakeChecker, kind: str, p, center, matrix, seed: int, threads: int,
                 obstacles=()):
     """One region (A, b) around ``center`` in ``checker``'s scene; raises on failure.
@@ -170,18 +197,10 @@ def inflate_one(checker: DrakeChecker, kind: str, p, center, matrix, seed: int, 
     domain = HPolyhedron.MakeBox(checker.lower, checker.upper)
     ellipse = _starting_ellipse(center, np.asarray(matrix, dtype=float))
     if kind == "iris-np":
-        from pydrake.geometry.optimization import IrisNp, IrisOptions
+        from pydrake.geometry.optimization import IrisNp
 
         scene = checker.scene
-        opts = IrisOptions()
-        opts.iteration_limit = p.iteration_limit
-        opts.configuration_space_margin = p.configuration_space_margin
-        opts.num_collision_infeasible_samples = p.num_collision_infeasible_samples
-        opts.termination_threshold = p.termination_threshold
-        opts.relative_termination_threshold = p.relative_termination_threshold
-        opts.require_sample_point_is_contained = p.require_sample_point_is_contained
-        opts.mixing_steps = p.mixing_steps
-        opts.random_seed = int(seed)
+        opts = drake_iris_options(kind, p, seed, threads)
         opts.starting_ellipse = ellipse
         opts.bounding_region = domain
         if len(obstacles):
@@ -193,16 +212,14 @@ def inflate_one(checker: DrakeChecker, kind: str, p, center, matrix, seed: int, 
         scene.plant.SetPositions(plant_context, center)
         region = IrisNp(scene.plant, plant_context, opts)
     elif kind == "iris-zo":
-        from pydrake.planning import IrisZo, IrisZoOptions
+        from pydrake.planning import IrisZo
 
-        opts = _sampled_options(IrisZoOptions(), p, seed, threads)
-        opts.bisection_steps = p.bisection_steps
+        opts = drake_iris_options(kind, p, seed, threads)
         region = IrisZo(checker.drake_checker, ellipse, domain, opts)
     elif kind == "iris-np2":
-        from pydrake.planning import IrisNp2, IrisNp2Options
+        from pydrake.planning import IrisNp2
 
-        opts = _sampled_options(IrisNp2Options(), p, seed, threads)
-        opts.sampling_strategy = p.sampling_strategy
+        opts = drake_iris_options(kind, p, seed, threads)
         region = IrisNp2(checker.drake_checker, ellipse, domain, opts)
     else:  # pragma: no cover
         raise ValueError(kind)
@@ -261,7 +278,6 @@ _WORKER_CHECKER: DrakeChecker | None = None
 
 def _worker_init(file: str, options, edge_step: float) -> None:
     global _WORKER_CHECKER
-    exit_with_parent()
     _WORKER_CHECKER = DrakeChecker(file, options, edge_step=edge_step, num_threads=1)
 
 
@@ -278,15 +294,6 @@ def _first_line(exc: BaseException) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
-_POOLS: "weakref.WeakSet[DrakeInflator]" = weakref.WeakSet()
-
-
-@atexit.register
-def _shutdown_pools() -> None:  # pragma: no cover - interpreter exit
-    for inflator in list(_POOLS):
-        inflator.close()
-
-
 class DrakeInflator:
     """Common driver of the three Drake inflators (``kind`` names the algorithm)."""
 
@@ -295,8 +302,7 @@ class DrakeInflator:
 
     def __init__(self, params=None) -> None:
         self.params = params if params is not None else self.params_type()
-        self._pool: ProcessPoolExecutor | None = None
-        self._pool_key: tuple | None = None
+        self._pool = WorkerPool()
 
     # ---------------------------------------------------------------------------------
     def inflate(self, ctx, ellipsoids: list[Ellipsoid], points: np.ndarray, regions: list[Region]) -> list[Region]:
@@ -388,7 +394,7 @@ class DrakeInflator:
             todo = [t for t in tasks if t[2] not in results]
             if not todo:
                 break
-            pool = self._get_pool(checker, workers)
+            pool = self._pool.get(workers, _worker_init, checker.rebuild_args())
             try:
                 futures = [pool.submit(_worker_task, t) for t in todo]
                 for fut in futures:
@@ -406,34 +412,9 @@ class DrakeInflator:
         return results
 
     # ---------------------------------------------------------------------------------
-    def _get_pool(self, checker: DrakeChecker, workers: int) -> ProcessPoolExecutor:
-        key = (checker.rebuild_args(), workers)
-        if self._pool is not None and self._pool_key != key:
-            self.close()
-        if self._pool is None:
-            self._pool = ProcessPoolExecutor(
-                max_workers=workers,
-                mp_context=multiprocessing.get_context("spawn"),
-                initializer=_worker_init,
-                initargs=checker.rebuild_args(),
-            )
-            self._pool_key = key
-            _POOLS.add(self)
-        return self._pool
-
     def close(self) -> None:
         """Stop the worker processes (they are also stopped at interpreter exit)."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
-            self._pool_key = None
-
-    def __del__(self) -> None:  # pragma: no cover
-        try:
-            if self._pool is not None:
-                self._pool.shutdown(wait=False, cancel_futures=True)
-        except Exception:
-            pass
+        self._pool.close()
 
 
 class IrisNpInflator(DrakeInflator):

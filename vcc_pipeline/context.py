@@ -17,11 +17,11 @@ if TYPE_CHECKING:
 
 log = logging.getLogger("vcc_pipeline")
 
-__all__ = ["RunContext", "Warning_"]
+__all__ = ["RunContext", "RunWarning"]
 
 
 @dataclass(frozen=True)
-class Warning_:
+class RunWarning:
     """A recorded, non-fatal problem (e.g. a clique that could not be inflated)."""
 
     iteration: int
@@ -52,7 +52,7 @@ class RunContext:
     run_id: str = ""
     iteration: int = 0
     started_at: float = field(default_factory=time.monotonic)
-    warnings: list[Warning_] = field(default_factory=list)
+    warnings: list[RunWarning] = field(default_factory=list)
 
     @property
     def seed(self) -> int:
@@ -84,6 +84,6 @@ class RunContext:
     def warn(self, stage: str, message: str) -> None:
         """Record a non-fatal problem; it goes to the log and to ``summary.json``."""
         backend = self.config.stages[stage].backend if stage in self.config.stages else ""
-        w = Warning_(self.iteration, stage, backend, message)
+        w = RunWarning(self.iteration, stage, backend, message)
         self.warnings.append(w)
         log.warning("iteration %d, %s (%s): %s", self.iteration, stage, backend, message)

@@ -21,11 +21,11 @@ import yaml
 from . import __version__
 from .hookspecs import hookimpl
 
+from .geometry import Region
+
 if TYPE_CHECKING:
     from .config import PipelineConfig
     from .runner import RunResult
-
-from .geometry import Region
 
 __all__ = [
     "region_names",
@@ -153,7 +153,7 @@ def checkpoint_dict(ctx, records, regions: list[Region]) -> dict[str, Any]:
 
 def load_checkpoint(run_dir: Path) -> tuple[dict[str, Any], Any]:
     """(checkpoint dict, RunState) from a run directory; raises InputError."""
-    from .context import Warning_
+    from .context import RunWarning
     from .errors import InputError
     from .runner import IterationRecord, RunState
 
@@ -169,7 +169,7 @@ def load_checkpoint(run_dir: Path) -> tuple[dict[str, Any], Any]:
             for r in data["regions"]
         ]
         records = [IterationRecord.from_dict(d) for d in data["records"]]
-        warnings = [Warning_(**w) for w in data["warnings"]]
+        warnings = [RunWarning(**w) for w in data["warnings"]]
     except FileNotFoundError:
         raise InputError(f"{path}: no checkpoint here; is {run_dir} the --out folder of a vcc run?") from None
     except (ValueError, KeyError, TypeError) as exc:

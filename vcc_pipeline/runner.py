@@ -21,7 +21,7 @@ from . import hookspecs
 from .backends import STAGES, adapter_for
 from .checker import CollisionChecker
 from .config import PipelineConfig
-from .context import RunContext, Warning_
+from .context import RunContext, RunWarning
 from .errors import InputError, SceneError, StageError
 from .geometry import CoverageEstimate, Ellipsoid, Region
 from .observers import StageTimer
@@ -83,7 +83,7 @@ class RunResult:
     wall_time_s: float
     stage_time_s: dict[str, float]
     records: list[IterationRecord] = field(default_factory=list)
-    warnings: list[Warning_] = field(default_factory=list)
+    warnings: list[RunWarning] = field(default_factory=list)
     error: str | None = None
 
 
@@ -115,7 +115,7 @@ class RunState:
 
     regions: list[Region] = field(default_factory=list)
     records: list[IterationRecord] = field(default_factory=list)
-    warnings: list[Warning_] = field(default_factory=list)
+    warnings: list[RunWarning] = field(default_factory=list)
     elapsed_s: float = 0.0
     stage_time_s: dict[str, float] = field(default_factory=dict)
 

@@ -1,7 +1,7 @@
 """Table I of the paper: VCC against the IOS baseline, over several seeds.
 
     python benchmarks/table1.py [--seeds 0 1 2] [--envs village flipper3 ur3-5dof iiwa7]
-                                [--quick] [--out docs/results.md] [--json rows.json]
+                                [--quick | --tiny] [--out docs/results.md] [--json rows.json]
                                 [--load rows.json ...]
 
 For each environment it runs ``pipelines/<env>.toml`` (VCC) and ``pipelines/ios-<env>.toml``
@@ -12,7 +12,8 @@ the table, the paper's numbers beside ours and the IOS/VCC ratios to ``--out``.
 
 The paper's settings are too expensive on 2 cores for ur3-5dof and iiwa7; the budgets
 in ``ENVS`` (``reduced``) are reduced there and the table says so. ``--quick`` reduces
-every environment further (for a smoke run). ``--json`` saves the rows; ``--load``
+every environment further (a smoke run); ``--tiny`` makes every run a few seconds
+(alpha 0.5, a small independent check: what CI runs on Village). ``--json`` saves the rows; ``--load``
 adds rows saved before (runs of the same environment, method and seed are not redone),
 so the table can be built up one environment at a time.
 """
@@ -41,6 +42,11 @@ PAPER = {
     "iiwa7": {"ios": (482.6, 83.8, 8.9e4), "vcc": (46.3, 4.5, 5.7e3), "alpha": 0.7, "K": 1500, "s_min": 20},
 }
 
+# The robots' inflator in the table (both methods): IRIS-ZO, one iteration per clique for
+# VCC, up to five with the regions so far as obstacles for IOS.
+ZO_VCC = 'inflator={backend="iris-zo", num_workers=1}'
+ZO_IOS = 'inflator={backend="iris-zo", num_workers=1, max_iterations=5, regions_as_obstacles=true}'
+
 # Our settings. ``vcc`` / ``ios``: overrides of the pipelines; ``why``: the reason for
 # any reduction (shown in the table). ``verify``: free samples and samples per region of
 # the independent coverage / collision check.
@@ -48,39 +54,57 @@ ENVS = {
     "village": {"vcc": [], "ios": [], "why": "", "verify": (10000, 300)},
     "flipper3": {"vcc": [], "ios": [], "why": "", "verify": (5000, 100)},
     "ur3-5dof": {
-        "vcc": ["sampler.num_samples=200", "pipeline.time_limit_s=600"],
-        "ios": ["pipeline.time_limit_s=600"],
-        "why": "K 1000 -> 200 and a 600 s limit per run: a K = 1000 visibility graph "
-               "takes many minutes per iteration on 2 cores",
+        "vcc": ["sampler.num_samples=200", "pipeline.time_limit_s=1500", ZO_VCC],
+        "ios": ["pipeline.time_limit_s=1500", ZO_IOS],
+        "why": "K 1000 -> 200, IRIS-ZO instead of IRIS-NP for both methods and a 1500 s "
+               "limit per run: a K = 1000 visibility graph takes many minutes per iteration "
+               "on 2 cores, and one 5-iteration IRIS-NP region for IOS ~100 s (IRIS-ZO: ~15 s)",
         "verify": (3000, 50),
     },
     "iiwa7": {
         "vcc": ["sampler.num_samples=200", "clique_cover.min_clique_size=10",
-                "pipeline.coverage_threshold=0.5", "pipeline.time_limit_s=600"],
-        "ios": ["pipeline.coverage_threshold=0.5", "pipeline.time_limit_s=600"],
-        "why": "K 1500 -> 200, s_min 20 -> 10, alpha 0.7 -> 0.5 and a 600 s limit per "
-               "run: a K = 300 graph alone takes ~5 min on 2 cores",
+                "pipeline.coverage_threshold=0.5", "pipeline.time_limit_s=1500", ZO_VCC],
+        "ios": ["pipeline.coverage_threshold=0.5", "pipeline.time_limit_s=1500", ZO_IOS],
+        "why": "K 1500 -> 200, s_min 20 -> 10, alpha 0.7 -> 0.5, IRIS-ZO instead of "
+               "IRIS-NP for both methods and a 1500 s limit per run: a K = 300 graph alone "
+               "takes ~5 min on 2 cores",
         "verify": (3000, 50),
     },
 }
-QUICK = ["pipeline.time_limit_s=120"]  # --quick: a smoke run, not a result
+# Smaller budgets for every environment: not results, smoke runs.
+BUDGETS = {
+    "quick": ["pipeline.time_limit_s=120"],
+    "tiny": ["pipeline.coverage_threshold=0.5", "pipeline.time_limit_s=120"],
+}
+TINY_VERIFY = (1000, 20)
 
 
-def run_one(env: str, method: str, seed: int, quick: bool, checkers: dict) -> dict:
+def merge_overrides(*groups: list[str]) -> list[str]:
+    """The overrides of every group in order; a later one replaces an earlier one of the
+    same key (so the table lists each key once, with the value that was used)."""
+    merged: dict[str, str] = {}
+    for group in groups:
+        for text in group:
+            merged.pop(text.split("=", 1)[0], None)
+            merged[text.split("=", 1)[0]] = text
+    return list(merged.values())
+
+
+def run_one(env: str, method: str, seed: int, budget: str | None, checkers: dict) -> dict:
     name = env if method == "vcc" else f"ios-{env}"
-    overrides = list(ENVS[env][method]) + (QUICK if quick else [])
+    overrides = merge_overrides(ENVS[env][method], BUDGETS.get(budget, []))
     cfg = load_pipeline(ROOT / "pipelines" / f"{name}.toml", overrides, seed=seed)
     if env not in checkers:
         checkers[env] = load_checker(cfg)
     checker = checkers[env]
     result = Run(cfg, checker=checker).execute()
-    samples, per_region = ENVS[env]["verify"]
+    samples, per_region = TINY_VERIFY if budget == "tiny" else ENVS[env]["verify"]
     t0 = time.perf_counter()
     report = verify_regions({f"r{i}": r for i, r in enumerate(result.regions)}, checker,
                             VerifyOptions(samples=samples, region_samples=per_region,
                                           seed=7000 + list(ENVS).index(env)))
     return {
-        "env": env, "method": method, "seed": seed, "quick": quick, "overrides": overrides,
+        "env": env, "method": method, "seed": seed, "budget": budget, "overrides": overrides,
         "regions": len(result.regions),
         "wall_time_s": result.wall_time_s,
         "iterations": result.iterations,
@@ -91,7 +115,16 @@ def run_one(env: str, method: str, seed: int, quick: bool, checkers: dict) -> di
         "regions_in_collision": report["regions_in_collision"],
         "verify_s": time.perf_counter() - t0,
         "stage_time_s": result.stage_time_s,
+        # (regions, coverage estimate, elapsed s) after every iteration (VCC) or every 25th (IOS)
+        "progress": [(rec.num_regions, rec.coverage.fraction, round(rec.elapsed_s, 1))
+                     for rec in result.records[:: 1 if method == "vcc" else 25]],
+        "warnings": len(result.warnings),
     }
+
+
+def _budget(row: dict) -> str | None:
+    """The reduced budget a row ran with (rows saved before ``budget`` had ``quick``)."""
+    return row.get("budget") or ("quick" if row.get("quick") else None)
 
 
 def _ms(vals):
@@ -119,7 +152,8 @@ def write_table(rows: list[dict], out: Path, envs: list[str], command: str) -> N
         "IOS is a composition of our stages: sampler `uniform` with `num_samples = 1`, "
         "clique cover `singletons`, ellipsoid `sphere` (a small ball: the uninformed "
         "start), inflator with up to 5 IRIS iterations and `regions_as_obstacles = true` "
-        "(`iris` for Village, `iris-np` for the robots); see `pipelines/ios-*.toml`.",
+        "(`iris` for Village, `iris-np` for flipper3; `iris-zo` for ur3-5dof and iiwa7, "
+        "for both methods there, see the settings column); see `pipelines/ios-*.toml`.",
         "",
         "## Table",
         "",
@@ -152,8 +186,9 @@ def write_table(rows: list[dict], out: Path, envs: list[str], command: str) -> N
             stopped = ", ".join(f"{k} {v}" for k, v in sorted(stops.items()))
             ov = sorted({o for r in rs for o in r["overrides"]})
             settings = ("paper's" if not ov else "reduced: " + ", ".join(f"`{o}`" for o in ov))
-            if any(r["quick"] for r in rs):
-                settings += " (--quick)"
+            budgets = sorted({b for b in map(_budget, rs) if b})
+            if budgets:
+                settings += " (" + ", ".join(f"--{b}" for b in budgets) + ")"
             stats[method] = (reg[0], tim[0])
             lines.append(
                 f"| {env} | {method.upper()} | {len(rs)} | {_f(reg[0])} ± {_f(reg[1])} | {pr} ± {ps} "
@@ -181,7 +216,7 @@ def write_table(rows: list[dict], out: Path, envs: list[str], command: str) -> N
         "'coverage measured' the independent check.")
     if notes:
         lines += ["", "Reduced budgets (and why):", ""] + notes
-    lines += ["", *ratio_lines, ""]
+    lines += ["", *ratio_lines, "", *status_lines(rows, envs), ""]
     per_run = ["## Runs", "", "| environment | method | seed | regions | time s | iterations | stopped by | coverage est. | measured (95% CI) | regions in collision (sampled) |",
                "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in sorted(rows, key=lambda r: (envs.index(r["env"]) if r["env"] in envs else 99, r["method"], r["seed"])):
@@ -196,6 +231,36 @@ def write_table(rows: list[dict], out: Path, envs: list[str], command: str) -> N
     discussion = DISCUSSION.strip()
     lines += [discussion, ""]
     out.write_text("\n".join(lines))
+
+
+def status_lines(rows: list[dict], envs: list[str]) -> list[str]:
+    """Per environment: how many runs, whether they all reached alpha, and whether VCC
+    needed fewer regions than IOS (the claim the table tests)."""
+    out = ["## Status", ""]
+    for env in envs:
+        rs = [r for r in rows if r["env"] == env]
+        if not rs:
+            out.append(f"- **{env}**: not run.")
+            continue
+        seeds = {m: sorted(r["seed"] for r in rs if r["method"] == m) for m in ("vcc", "ios")}
+        stopped = [f"{r['method'].upper()} seed {r['seed']} ({r['terminated_by']})"
+                   for r in rs if r["terminated_by"] != "coverage"]
+        budgets = sorted({b for b in map(_budget, rs) if b})
+        text = (f"- **{env}**: VCC seeds {seeds['vcc'] or 'none'}, IOS seeds "
+                f"{seeds['ios'] or 'none'}; "
+                + ("every run reached its coverage target" if not stopped
+                   else "stopped before the coverage target: " + ", ".join(stopped)))
+        if budgets:
+            text += "; " + ", ".join(f"--{b}" for b in budgets) + " (a smoke run, not a result)"
+        if seeds["vcc"] and seeds["ios"] and not stopped:
+            v = statistics.mean(r["regions"] for r in rs if r["method"] == "vcc")
+            i = statistics.mean(r["regions"] for r in rs if r["method"] == "ios")
+            text += (f". VCC needs {'fewer' if v < i else 'NOT fewer'} regions than IOS "
+                     f"({v:.1f} against {i:.1f} on average).")
+        else:
+            text += ". No comparison of regions (runs missing or stopped early)."
+        out.append(text)
+    return out
 
 
 DISCUSSION = """
@@ -213,10 +278,17 @@ DISCUSSION = """
 - **Our IOS.** One seed per iteration, a ball of radius 0.05 (Village) / 0.01 rad
   (robots) as the uninformed start, at most 5 IRIS iterations (the paper: "around five"),
   stopping early when the inscribed ellipsoid grows by less than 2% (Village: `iris`
-  with the MVIE by CVXPY/Clarabel; robots: IrisNp's own `iteration_limit` and
-  termination thresholds, previous regions as `configuration_obstacles`). Because
-  every iteration draws just one sample, the core's per-iteration overhead (sampling,
-  coverage estimate) is paid per region.
+  with the MVIE by CVXPY/Clarabel; flipper3: IrisNp's own `iteration_limit` and
+  termination thresholds, previous regions as `configuration_obstacles`; ur3-5dof and
+  iiwa7: IrisZo's `max_iterations` and thresholds, each earlier region it overlaps cut
+  off by one separating hyperplane, since IrisZo takes no configuration obstacles).
+  Because every iteration draws just one sample, the core's per-iteration overhead
+  (sampling, coverage estimate) is paid per region.
+- **IRIS-ZO on the two large robots, for both methods.** The paper uses IRIS-NP
+  everywhere. On 2 cores one 5-iteration IRIS-NP region of IOS takes about 100 s on
+  ur3-5dof (IRIS-ZO: about 15 s), so IOS runs of tens of regions would take hours. Both
+  methods use the same inflator and the same options there, one iteration per clique
+  for VCC (the paper) and up to five for IOS.
 - **Coverage.** Both methods stop on the pipeline's Monte-Carlo estimate (`alpha`); the
   measured column is the independent check.
 - **Reduced budgets** for ur3-5dof and iiwa7, as listed above: the paper's K and
@@ -226,30 +298,33 @@ DISCUSSION = """
 """
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--envs", nargs="+", default=list(ENVS), choices=list(ENVS))
     ap.add_argument("--methods", nargs="+", default=["vcc", "ios"], choices=["vcc", "ios"])
-    ap.add_argument("--quick", action="store_true", help="a 120 s limit per run (smoke test)")
+    size = ap.add_mutually_exclusive_group()
+    size.add_argument("--quick", action="store_true", help="a 120 s limit per run (smoke run)")
+    size.add_argument("--tiny", action="store_true", help="alpha 0.5, seconds per run (CI)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
     ap.add_argument("--json", type=Path, help="write all rows (loaded and new) to this file")
     ap.add_argument("--load", type=Path, nargs="*", default=[], help="rows saved by --json before")
     ap.add_argument("--table-envs", nargs="+", choices=list(ENVS),
                     help="environments in the table (default: all with rows, in order)")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
 
     rows: list[dict] = []
     for f in args.load:
         rows += json.loads(f.read_text())
     done = {(r["env"], r["method"], r["seed"]) for r in rows}
+    budget = "quick" if args.quick else "tiny" if args.tiny else None
     checkers: dict = {}
     for env in args.envs:
         for seed in args.seeds:
             for method in args.methods:
                 if (env, method, seed) in done:
                     continue
-                row = run_one(env, method, seed, args.quick, checkers)
+                row = run_one(env, method, seed, budget, checkers)
                 rows.append(row)
                 print(f"{env:9s} {method.upper()} seed {seed}: {row['regions']} regions, "
                       f"{row['wall_time_s']:.1f} s, coverage est {row['coverage_estimate']:.3f} "
@@ -259,7 +334,7 @@ def main() -> None:
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
     envs = args.table_envs or list(ENVS)
-    cmd = "python benchmarks/table1.py " + " ".join(sys.argv[1:])
+    cmd = "python benchmarks/table1.py " + " ".join(sys.argv[1:] if argv is None else argv)
     write_table(rows, args.out, envs, cmd.strip())
     print(f"wrote {args.out}")
 

@@ -173,3 +173,9 @@ def test_ray_executor(tmp_path):
     for name in result.ran:  # the files came back from the workers' temporary folders
         assert (tmp_path / "out" / "runs" / name / "trace.rrd").is_file()
     assert len(list(csv.DictReader((tmp_path / "out" / "results.csv").open()))) == 1
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in (ROOT / "studies").glob("*.toml")))
+def test_every_shipped_study_loads(name):
+    study = load_study(ROOT / "studies" / f"{name}.toml")
+    assert plan_runs(study)

@@ -110,3 +110,34 @@ def test_witness_needs_an_unseen_member():
 def test_hole_aware_needs_points():
     with pytest.raises(ValueError):
         greedy_clique_cover(np.zeros((3, 3), dtype=bool), 1, hole_aware=True)
+
+
+def test_hole_free_clique_takes_another_start_when_repair_shrinks_the_largest():
+    from vcc_cliques import hole_free_clique
+
+    # A: a square around a witness w that does not see A's corner 0; B: a square far
+    # away with nothing inside. Repair shrinks A to 3, so the answer is B (4).
+    a = [[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]]
+    b = [[10.0, 0.0], [11.0, 0.0], [11.0, 1.0], [10.0, 1.0]]
+    pts = np.array(a + b + [[1.0, 1.0]])
+    adj = np.ones((9, 9), dtype=bool)
+    np.fill_diagonal(adj, False)
+    adj[8, 0] = adj[0, 8] = False
+    clique_a, clique_b = np.arange(4), np.arange(4, 8)
+    assert repair_clique(pts, adj, clique_a).size == 3
+    assert list(hole_free_clique(pts, adj, [clique_a, clique_b])) == [4, 5, 6, 7]
+    assert hole_free_clique(pts, adj, [clique_a]).size == 3
+
+
+def test_multistart_cliques_lists_what_multistart_max_clique_chooses_from():
+    from vcc_cliques import multistart_cliques, multistart_max_clique
+
+    rng = np.random.default_rng(3)
+    adj = rng.random((60, 60)) < 0.5
+    adj = np.triu(adj, 1)
+    adj = adj | adj.T
+    cliques = multistart_cliques(adj, None, 16)
+    assert max(cliques, key=len).tolist() == multistart_max_clique(adj, None, 16).tolist()
+    assert len(multistart_cliques(adj, None, 16, prune=False)) >= len(cliques)
+    for c in cliques:
+        assert adj[np.ix_(c, c)].sum() == c.size * (c.size - 1)

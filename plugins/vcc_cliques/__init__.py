@@ -16,6 +16,8 @@ from .greedy import (
     GreedyCliqueCoverParams,
     greedy_clique_cover,
     greedy_max_clique,
+    hole_free_clique,
+    multistart_cliques,
     multistart_max_clique,
 )
 from .holes import Witness, hull_witnesses, in_hull_support, repair_clique
@@ -37,8 +39,10 @@ __all__ = [
     "dense_adjacency",
     "greedy_clique_cover",
     "greedy_max_clique",
+    "hole_free_clique",
     "hull_witnesses",
     "in_hull_support",
+    "multistart_cliques",
     "multistart_max_clique",
     "repair_clique",
     "truncated_cover",

@@ -32,6 +32,8 @@ __all__ = [
     "dense_adjacency",
     "greedy_max_clique",
     "greedy_clique_cover",
+    "hole_free_clique",
+    "multistart_cliques",
     "multistart_max_clique",
 ]
 
@@ -119,6 +121,22 @@ def multistart_max_clique(
     stay maximal cliques of the smaller graph); new ones are stored in it. Deterministic:
     ties go to the clique found first. Returns the clique's vertex indices, sorted.
     """
+    cliques = multistart_cliques(adj, candidates, restarts, degrees, cache)
+    return max(cliques, key=len)  # the first of the largest
+
+
+def multistart_cliques(
+    adj: np.ndarray,
+    candidates: np.ndarray | None = None,
+    restarts: int = 64,
+    degrees: np.ndarray | None = None,
+    cache: dict[int, np.ndarray] | None = None,
+    prune: bool = True,
+) -> list[np.ndarray]:
+    """Every clique :func:`multistart_max_clique` grows, in the order found (the plain
+    greedy one first). ``prune = False`` keeps starting from unexplored vertices even
+    where no larger clique can come of them (for callers that shrink the cliques
+    afterwards, such as the hole-aware cover)."""
     k = adj.shape[0]
     if candidates is None:
         cand = np.ones(k, dtype=bool)
@@ -132,12 +150,13 @@ def multistart_max_clique(
         deg[idx] = adj[idx][:, idx].sum(axis=1, dtype=np.intp)
     else:
         deg = np.where(cand, np.asarray(degrees), -1)
-    best = greedy_max_clique(adj, idx, deg)
+    found = [greedy_max_clique(adj, idx, deg)]
+    best = found[0].size
     explored = np.zeros(k, dtype=bool)
-    explored[best] = True
+    explored[found[0]] = True
     for _ in range(restarts):
         v = int(np.where(explored, -1, deg).argmax())
-        if deg[v] < 0 or deg[v] + 1 <= best.size:
+        if deg[v] < 0 or (prune and deg[v] + 1 <= best):
             break  # no unexplored candidate can be in a larger clique
         clique = cache.get(v) if cache is not None else None
         if clique is None:
@@ -147,8 +166,24 @@ def multistart_max_clique(
                 cache[v] = clique
         explored[clique] = True
         explored[v] = True
-        if clique.size > best.size:
-            best = clique
+        found.append(clique)
+        best = max(best, clique.size)
+    return found
+
+
+def hole_free_clique(
+    points: np.ndarray, adj: np.ndarray, cliques: list[np.ndarray], tol: float = 1e-9
+) -> np.ndarray:
+    """The largest of ``cliques`` after :func:`repair_clique`: repaired largest first,
+    stopping once the best repaired clique is at least as large as the next raw one
+    (repair only removes vertices). Ties go to the clique found first."""
+    best = np.zeros(0, dtype=np.intp)
+    for _, i in sorted((-c.size, i) for i, c in enumerate(cliques)):
+        if cliques[i].size <= best.size:
+            break
+        fixed = repair_clique(points, adj, cliques[i], tol)
+        if fixed.size > best.size:
+            best = fixed
     return best
 
 
@@ -166,8 +201,9 @@ def greedy_clique_cover(
     """Truncated clique cover: greedy maximum cliques (multi-start when ``restarts``
     > 0), each removed from the graph as ``mode`` says (see :mod:`vcc_cliques.cover`),
     until the clique found has fewer than ``min_clique_size`` vertices or
-    ``max_cliques`` were found. ``hole_aware`` (needs ``points``) repairs each clique
-    with :func:`vcc_cliques.holes.repair_clique` before it is kept."""
+    ``max_cliques`` were found. ``hole_aware`` (needs ``points``) keeps the largest
+    clique after :func:`vcc_cliques.holes.repair_clique` among all start cliques
+    (:func:`hole_free_clique`)."""
     if hole_aware and points is None:
         raise ValueError("hole_aware needs the points")
     cache: dict[int, np.ndarray] = {}
@@ -180,15 +216,19 @@ def greedy_clique_cover(
                 c = cache[v]
                 if not state.candidates[c].all() or np.isin(c, last).sum() >= 2:
                     del cache[v]
+        if hole_aware:
+            # The largest repaired clique of every start, not the repaired largest one:
+            # repair can shrink a clique below s_min and end the cover while other
+            # cliques of the same graph are witness-free.
+            cliques = multistart_cliques(
+                state.work, state.candidates, restarts, state.degrees, cache, prune=False
+            )
+            return hole_free_clique(points, state.adj, cliques, hole_tolerance)
         if restarts > 0:
-            clique = multistart_max_clique(
+            return multistart_max_clique(
                 state.work, state.candidates, restarts, state.degrees, cache
             )
-        else:
-            clique = greedy_max_clique(state.work, state.candidates, state.degrees)
-        if hole_aware:
-            clique = repair_clique(points, state.adj, clique, hole_tolerance)
-        return clique
+        return greedy_max_clique(state.work, state.candidates, state.degrees)
 
     return truncated_cover(adj, find, min_clique_size, mode, max_cliques)
 

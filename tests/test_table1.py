@@ -1,0 +1,52 @@
+"""The Table I script (benchmarks/table1.py): a tiny VCC-against-IOS comparison on Village."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def table1():
+    spec = importlib.util.spec_from_file_location("table1", ROOT / "benchmarks" / "table1.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_later_override_of_a_key_replaces_the_earlier(table1):
+    merged = table1.merge_overrides(["a.b=1", "c=2"], ["a.b=3"])
+    assert merged == ["c=2", "a.b=3"]
+
+
+def test_tiny_comparison_on_village(table1, tmp_path):
+    out, rows_file = tmp_path / "results.md", tmp_path / "rows.json"
+    table1.main(["--envs", "village", "--seeds", "0", "--tiny",
+                 "--out", str(out), "--json", str(rows_file)])
+    rows = json.loads(rows_file.read_text())
+    by_method = {r["method"]: r for r in rows}
+    assert set(by_method) == {"vcc", "ios"}
+    for r in rows:
+        assert r["terminated_by"] == "coverage"
+        assert r["coverage_estimate"] >= 0.5
+        assert r["coverage_measured"] > 0.4
+        assert r["regions_in_collision"] == 0
+    # The paper's claim, on the smallest budget: VCC needs fewer regions than IOS.
+    assert by_method["vcc"]["regions"] < by_method["ios"]["regions"]
+    text = out.read_text()
+    assert "| village | VCC | 1 |" in text and "| village | IOS | 1 |" in text
+    assert "(--tiny)" in text
+    assert "- **village**: VCC seeds [0], IOS seeds [0]; every run reached its coverage target" in text
+    assert "VCC needs fewer regions than IOS" in text and "- **iiwa7**: not run." in text
+    assert "pipeline.coverage_threshold=0.5" in text and text.count("`pipeline.time_limit_s=") == 2
+
+    # --load: rows saved before are reused, not rerun; the table is rebuilt from them.
+    again = tmp_path / "again.md"
+    table1.main(["--envs", "village", "--seeds", "0", "--tiny", "--load", str(rows_file),
+                 "--out", str(again)])
+    assert again.read_text().split("## Table", 1)[1] == text.split("## Table", 1)[1]

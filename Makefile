@@ -6,7 +6,7 @@ PIPELINE ?= pipelines/village.toml
 OUT    ?= runs/village
 ARGS   ?=
 
-.PHONY: run test test-all bench install clean
+.PHONY: run test test-all bench table1 install clean
 
 $(BIN)/vcc: pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "need $(PYTHON) (set PYTHON=/path/to/python3.11)"; exit 1; }
@@ -32,6 +32,11 @@ test-all: $(BIN)/vcc
 bench: $(BIN)/vcc
 	$(BIN)/python benchmarks/bench_visibility.py
 	$(BIN)/python benchmarks/bench_village.py
+
+## VCC against IOS on the paper's four scenes, into docs/results.md (hours on 2 cores;
+## ARGS="--tiny --envs village" for a run of seconds).
+table1: $(BIN)/vcc
+	$(BIN)/python benchmarks/table1.py $(ARGS)
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache *.egg-info

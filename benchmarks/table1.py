@@ -15,7 +15,8 @@ in ``ENVS`` (``reduced``) are reduced there and the table says so. ``--quick`` r
 every environment further (a smoke run); ``--tiny`` makes every run a few seconds
 (alpha 0.5, a small independent check: what CI runs on Village). ``--json`` saves the rows; ``--load``
 adds rows saved before (runs of the same environment, method and seed are not redone),
-so the table can be built up one environment at a time.
+so the table can be built up one environment at a time; ``--no-run`` only writes the
+table from the loaded rows. Every row records the command that measured it.
 """
 
 from __future__ import annotations
@@ -54,20 +55,24 @@ ENVS = {
     "village": {"vcc": [], "ios": [], "why": "", "verify": (10000, 300)},
     "flipper3": {"vcc": [], "ios": [], "why": "", "verify": (5000, 100)},
     "ur3-5dof": {
-        "vcc": ["sampler.num_samples=200", "pipeline.time_limit_s=1500", ZO_VCC],
-        "ios": ["pipeline.time_limit_s=1500", ZO_IOS],
-        "why": "K 1000 -> 200, IRIS-ZO instead of IRIS-NP for both methods and a 1500 s "
-               "limit per run: a K = 1000 visibility graph takes many minutes per iteration "
-               "on 2 cores, and one 5-iteration IRIS-NP region for IOS ~100 s (IRIS-ZO: ~15 s)",
+        "vcc": ["sampler.num_samples=200", "pipeline.coverage_threshold=0.4",
+                "pipeline.time_limit_s=1800", ZO_VCC],
+        "ios": ["pipeline.coverage_threshold=0.4", "pipeline.time_limit_s=2400", ZO_IOS],
+        "why": "K 1000 -> 200, alpha 0.75 -> 0.4, IRIS-ZO instead of IRIS-NP for both "
+               "methods, and a time limit per run: on 2 cores a K = 1000 visibility graph "
+               "takes many minutes per iteration, one 5-iteration IRIS-NP region of IOS "
+               "~100 s (IRIS-ZO ~15-25 s), and IOS reached only 0.43 with 67 regions in "
+               "1500 s at alpha 0.75 (VCC: 0.76 with 84 regions in 730 s)",
         "verify": (3000, 50),
     },
     "iiwa7": {
         "vcc": ["sampler.num_samples=200", "clique_cover.min_clique_size=10",
-                "pipeline.coverage_threshold=0.5", "pipeline.time_limit_s=1500", ZO_VCC],
-        "ios": ["pipeline.coverage_threshold=0.5", "pipeline.time_limit_s=1500", ZO_IOS],
-        "why": "K 1500 -> 200, s_min 20 -> 10, alpha 0.7 -> 0.5, IRIS-ZO instead of "
-               "IRIS-NP for both methods and a 1500 s limit per run: a K = 300 graph alone "
-               "takes ~5 min on 2 cores",
+                "pipeline.coverage_threshold=0.3", "pipeline.time_limit_s=1800", ZO_VCC],
+        "ios": ["pipeline.coverage_threshold=0.3", "pipeline.time_limit_s=2400", ZO_IOS],
+        "why": "K 1500 -> 200, s_min 20 -> 10, alpha 0.7 -> 0.3, IRIS-ZO instead of "
+               "IRIS-NP for both methods, and a time limit per run: a K = 300 graph alone "
+               "takes ~5 min on 2 cores, and at alpha 0.5 VCC reached 0.49 with 78 regions "
+               "in 1575 s",
         "verify": (3000, 50),
     },
 }
@@ -139,15 +144,27 @@ def _t(x):
     return "-" if x is None else (f"{x:.1f}" if x < 100 else f"{x:.2e}")
 
 
+def provenance(rows: list[dict], envs: list[str]) -> list[str]:
+    """The commands that measured the rows in the table (rows record their command)."""
+    commands = []
+    for r in rows:
+        if r["env"] in envs and r.get("command") and r["command"] not in commands:
+            commands.append(r["command"])
+    if not commands:
+        return []
+    return ["", "The runs were measured by:", "", *[f"- `{c}`" for c in commands]]
+
+
 def write_table(rows: list[dict], out: Path, envs: list[str], command: str) -> None:
     lines = [
         "# Results: VCC against IOS (the paper's Table I)",
         "",
-        f"Produced by `{command}` on {platform.machine()} with 2 shared CPU cores "
+        f"Written by `{command}` on {platform.machine()} with 2 shared CPU cores "
         f"(the paper: a desktop i9). Every number below comes from a real run; each "
         f"run's coverage was measured afterwards on one independent set of free samples "
         f"per environment (`vcc_pipeline.verify.verify_regions`, the same samples for "
         f"every run of that environment).",
+        *provenance(rows, envs),
         "",
         "IOS is a composition of our stages: sampler `uniform` with `num_samples = 1`, "
         "clique cover `singletons`, ellipsoid `sphere` (a small ball: the uninformed "
@@ -266,35 +283,40 @@ def status_lines(rows: list[dict], envs: list[str]) -> list[str]:
 DISCUSSION = """
 ## Where we differ from the paper, and why
 
-(Written for the runs in this file; see also the reduced-budget notes above.)
-
-- **Hardware and time.** The paper's times are from a desktop i9; ours from 2 shared
-  cores. Absolute times are not comparable; the ratios are the point.
-- **Our VCC is much faster than the paper's on Village.** Exact polytope collision
-  checks, vectorised visibility graphs and a multistart greedy clique cover (instead of
-  repeated exact maximum clique with a MIP solver) replace the paper's slowest parts;
-  one Village run takes seconds instead of ~28 minutes. The greedy cover also gives
-  more, smaller cliques, hence more regions than the paper's VCC on Village.
+- **Hardware and time.** The paper's times are from a desktop i9; ours are wall-clock
+  times on 2 shared cores, and the commands listed at the top may have run side by
+  side. Absolute times are not comparable with the paper's; compare the ratios, and
+  only within one environment.
+- **Village: more regions than the paper's VCC, far less time.** Exact polytope
+  collision checks, vectorised visibility graphs and a multistart greedy clique cover
+  replace the paper's slowest parts (one run takes seconds instead of ~28 minutes).
+  Exact maximum cliques do not bring our region count down (docs/cliques.md: CP-SAT
+  cover 156.3 against greedy 153.0 over ten seeds), so the gap is not the clique stage;
+  our Village is generated from the paper's description (docs/polytope-scenes.md) and
+  may be harder than the paper's.
 - **Our IOS.** One seed per iteration, a ball of radius 0.05 (Village) / 0.01 rad
   (robots) as the uninformed start, at most 5 IRIS iterations (the paper: "around five"),
-  stopping early when the inscribed ellipsoid grows by less than 2% (Village: `iris`
-  with the MVIE by CVXPY/Clarabel; flipper3: IrisNp's own `iteration_limit` and
-  termination thresholds, previous regions as `configuration_obstacles`; ur3-5dof and
-  iiwa7: IrisZo's `max_iterations` and thresholds, each earlier region it overlaps cut
-  off by one separating hyperplane, since IrisZo takes no configuration obstacles).
-  Because every iteration draws just one sample, the core's per-iteration overhead
-  (sampling, coverage estimate) is paid per region.
+  stopping early when the region stops growing (Village: `iris` with the MVIE by
+  CVXPY/Clarabel; flipper3: IrisNp's `iteration_limit` and termination thresholds,
+  previous regions as `configuration_obstacles`; ur3-5dof and iiwa7: IrisZo's
+  `max_iterations` and thresholds, each earlier region it overlaps cut off by one
+  separating hyperplane, since IrisZo takes no configuration obstacles). Every
+  iteration draws one sample, so the core's per-iteration overhead (sampling, coverage
+  estimate) is paid per region.
 - **IRIS-ZO on the two large robots, for both methods.** The paper uses IRIS-NP
   everywhere. On 2 cores one 5-iteration IRIS-NP region of IOS takes about 100 s on
   ur3-5dof (IRIS-ZO: about 15 s), so IOS runs of tens of regions would take hours. Both
-  methods use the same inflator and the same options there, one iteration per clique
-  for VCC (the paper) and up to five for IOS.
+  methods use the same inflator with the same options there: one iteration per clique
+  for VCC (the paper), up to five for IOS. IRIS-ZO's regions are collision-free only
+  with high probability (at most a fraction `epsilon` = 0.01 of a region in collision,
+  at confidence 1 - `delta`); the last column of the runs table counts the regions in
+  which the independent sampled check found any collision.
 - **Coverage.** Both methods stop on the pipeline's Monte-Carlo estimate (`alpha`); the
   measured column is the independent check.
-- **Reduced budgets** for ur3-5dof and iiwa7, as listed above: the paper's K and
-  alpha need hours per run on 2 cores. With smaller K, VCC's cliques (and regions) are
-  fewer per iteration, which favours neither method systematically but makes our
-  numbers not directly comparable with the paper's there.
+- **Reduced budgets** for ur3-5dof and iiwa7, as listed above. The lower alpha there
+  means VCC stops after one or two iterations, so its regions come from its largest
+  cliques; smaller K gives fewer and smaller cliques per iteration. Our numbers are not
+  directly comparable with the paper's for these two environments.
 """
 
 
@@ -310,7 +332,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--json", type=Path, help="write all rows (loaded and new) to this file")
     ap.add_argument("--load", type=Path, nargs="*", default=[], help="rows saved by --json before")
     ap.add_argument("--table-envs", nargs="+", choices=list(ENVS),
-                    help="environments in the table (default: all with rows, in order)")
+                    help="environments in the table (default: all four, in order)")
+    ap.add_argument("--no-run", action="store_true",
+                    help="run nothing: write the table from the --load rows only")
     args = ap.parse_args(argv)
 
     rows: list[dict] = []
@@ -319,12 +343,14 @@ def main(argv: list[str] | None = None) -> None:
     done = {(r["env"], r["method"], r["seed"]) for r in rows}
     budget = "quick" if args.quick else "tiny" if args.tiny else None
     checkers: dict = {}
-    for env in args.envs:
+    cmd = "python benchmarks/table1.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    for env in [] if args.no_run else args.envs:
         for seed in args.seeds:
             for method in args.methods:
                 if (env, method, seed) in done:
                     continue
                 row = run_one(env, method, seed, budget, checkers)
+                row["command"] = cmd.strip()
                 rows.append(row)
                 print(f"{env:9s} {method.upper()} seed {seed}: {row['regions']} regions, "
                       f"{row['wall_time_s']:.1f} s, coverage est {row['coverage_estimate']:.3f} "
@@ -334,7 +360,6 @@ def main(argv: list[str] | None = None) -> None:
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
     envs = args.table_envs or list(ENVS)
-    cmd = "python benchmarks/table1.py " + " ".join(sys.argv[1:] if argv is None else argv)
     write_table(rows, args.out, envs, cmd.strip())
     print(f"wrote {args.out}")
 

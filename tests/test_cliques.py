@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from types import SimpleNamespace
 
 import networkx as nx
@@ -235,14 +234,17 @@ def test_dense_adjacency_cleans_input():
 
 
 @pytest.mark.parametrize("restarts", [0, 64])
-def test_fast_on_1500_vertices(restarts):
+def test_cover_of_1500_vertices(restarts):
+    # Its speed (about 0.03 s plain, 0.4 s with 64 restarts) is measured in
+    # benchmarks/bench_cliques.py, not asserted here.
     adj = geometric(1500, 0.3, 0, dim=3)
-    start = time.perf_counter()
     cover = greedy_clique_cover(adj, 10, restarts)
-    elapsed = time.perf_counter() - start
     assert len(cover) > 40
-    # Measured here: about 0.03 s plain, 0.4 s with 64 restarts (benchmarks/).
-    assert elapsed < (1.0 if restarts == 0 else 4.0), elapsed
+    seen = np.zeros(1500, dtype=bool)
+    for c in cover:
+        assert c.size >= 10 and adj[np.ix_(c, c)].sum() == c.size * (c.size - 1)
+        assert not seen[c].any()  # partition: disjoint cliques
+        seen[c] = True
 
 
 def test_plugin_declares_greedy():

@@ -45,8 +45,12 @@ def test_tiny_comparison_on_village(table1, tmp_path):
     assert "VCC needs fewer regions than IOS" in text and "- **iiwa7**: not run." in text
     assert "pipeline.coverage_threshold=0.5" in text and text.count("`pipeline.time_limit_s=") == 2
 
+    assert "The runs were measured by:" in text and "--tiny --out" in text
+
     # --load: rows saved before are reused, not rerun; the table is rebuilt from them.
-    again = tmp_path / "again.md"
+    again, only = tmp_path / "again.md", tmp_path / "only.md"
     table1.main(["--envs", "village", "--seeds", "0", "--tiny", "--load", str(rows_file),
                  "--out", str(again)])
-    assert again.read_text().split("## Table", 1)[1] == text.split("## Table", 1)[1]
+    table1.main(["--no-run", "--load", str(rows_file), "--out", str(only)])
+    for other in (again, only):
+        assert other.read_text().split("## Table", 1)[1] == text.split("## Table", 1)[1]

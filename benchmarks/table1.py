@@ -216,7 +216,16 @@ def write_table(rows: list[dict], out: Path, envs: list[str], command: str) -> N
             notes.append(f"- **{env}**: {ENVS[env]['why']}.")
         pv, pi = PAPER[env]["vcc"], PAPER[env]["ios"]
         complete = all(r["terminated_by"] == "coverage" for r in rows if r["env"] == env)
-        if "vcc" in stats and "ios" in stats and not complete:
+        env_rows = [r for r in rows if r["env"] == env]
+        vcc_done = all(r["terminated_by"] == "coverage" for r in env_rows if r["method"] == "vcc")
+        if "vcc" in stats and "ios" in stats and not complete and vcc_done \
+                and _early_stop_comparison(env_rows).startswith("VCC needs fewer"):
+            # IOS stopped early with more regions (and time) than VCC needed: lower bounds.
+            rr = stats["ios"][0] / stats["vcc"][0]
+            tr = stats["ios"][1] / stats["vcc"][1]
+            ratio_lines.append(f"| {env} | > {rr:.2f} (IOS stopped early) | {pi[0] / pv[0]:.2f} "
+                               f"| > {tr:.2f} | {pi[2] / pv[2]:.2f} |")
+        elif "vcc" in stats and "ios" in stats and not complete:
             ratio_lines.append(f"| {env} | n/a: runs stopped before coverage | {pi[0] / pv[0]:.2f} "
                                f"| n/a | {pi[2] / pv[2]:.2f} |")
         elif "vcc" in stats and "ios" in stats:
@@ -275,9 +284,34 @@ def status_lines(rows: list[dict], envs: list[str]) -> list[str]:
             text += (f". VCC needs {'fewer' if v < i else 'NOT fewer'} regions than IOS "
                      f"({v:.1f} against {i:.1f} on average).")
         else:
-            text += ". No comparison of regions (runs missing or stopped early)."
+            text += ". " + _early_stop_comparison(rs)
         out.append(text)
     return out
+
+
+def _early_stop_comparison(rs: list[dict]) -> str:
+    """Per seed, when VCC reached alpha and IOS was stopped early with more regions
+    than VCC's already, IOS's count is a lower bound and VCC needed fewer."""
+    vcc = {r["seed"]: r for r in rs if r["method"] == "vcc" and r["terminated_by"] == "coverage"}
+    ios = {r["seed"]: r for r in rs if r["method"] == "ios"}
+    verdicts = []
+    for seed in sorted(set(vcc) & set(ios)):
+        v, i = vcc[seed], ios[seed]
+        if i["terminated_by"] == "coverage":
+            verdicts.append(f"seed {seed}: VCC {v['regions']}, IOS {i['regions']}")
+        elif i["regions"] > v["regions"]:
+            verdicts.append(f"seed {seed}: VCC {v['regions']}, IOS more than {i['regions']} "
+                            f"(stopped at coverage {i['coverage_estimate']:.3f})")
+        else:
+            verdicts.append(f"seed {seed}: undecided (IOS stopped with {i['regions']})")
+    if not verdicts:
+        return "No comparison of regions (runs missing or stopped early)."
+    decided = all("undecided" not in t for t in verdicts)
+    fewer = decided and all(vcc[s]["regions"] < ios[s]["regions"] for s in set(vcc) & set(ios))
+    head = ("VCC needs fewer regions than IOS on every seed compared" if fewer
+            else "VCC does NOT need fewer regions than IOS on every seed" if decided
+            else "Not decided on every seed")
+    return head + " (" + "; ".join(verdicts) + ")."
 
 
 DISCUSSION = """

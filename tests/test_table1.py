@@ -54,3 +54,20 @@ def test_tiny_comparison_on_village(table1, tmp_path):
     table1.main(["--no-run", "--load", str(rows_file), "--out", str(only)])
     for other in (again, only):
         assert other.read_text().split("## Table", 1)[1] == text.split("## Table", 1)[1]
+
+
+def test_ios_stopped_early_with_more_regions_is_a_lower_bound(table1):
+    def row(method, seed, regions, stop, cov):
+        return dict(env="e", method=method, seed=seed, regions=regions,
+                    terminated_by=stop, coverage_estimate=cov)
+
+    rows = [row("vcc", 0, 25, "coverage", 0.33), row("ios", 0, 60, "time_limit", 0.25),
+            row("vcc", 1, 20, "coverage", 0.31), row("ios", 1, 30, "coverage", 0.30)]
+    text = table1._early_stop_comparison(rows)
+    assert text.startswith("VCC needs fewer regions than IOS on every seed compared")
+    assert "IOS more than 60" in text
+    rows[1]["regions"] = 10  # stopped with fewer regions: nothing is known
+    assert table1._early_stop_comparison(rows).startswith("Not decided")
+    rows[3]["regions"] = 12  # both done and IOS fewer on seed 1
+    rows[1]["regions"] = 60
+    assert table1._early_stop_comparison(rows).startswith("VCC does NOT need fewer")

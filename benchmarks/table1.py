@@ -348,7 +348,7 @@ DISCUSSION = """
 - **Coverage.** Both methods stop on the pipeline's Monte-Carlo estimate (`alpha`); the
   measured column is the independent check.
 - **Reduced budgets** for ur3-5dof and iiwa7, as listed above. The lower alpha there
-  means VCC stops after one or two iterations, so its regions come from its largest
+  means VCC stops after one to four iterations, so its regions come from its largest
   cliques; smaller K gives fewer and smaller cliques per iteration. Our numbers are not
   directly comparable with the paper's for these two environments.
 """

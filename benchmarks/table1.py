@@ -90,8 +90,9 @@ def merge_overrides(*groups: list[str]) -> list[str]:
     merged: dict[str, str] = {}
     for group in groups:
         for text in group:
-            merged.pop(text.split("=", 1)[0], None)
-            merged[text.split("=", 1)[0]] = text
+            key = text.split("=", 1)[0]
+            merged.pop(key, None)  # re-inserted last: the order is the order of use
+            merged[key] = text
     return list(merged.values())
 
 
@@ -215,11 +216,11 @@ def write_table(rows: list[dict], out: Path, envs: list[str], command: str) -> N
         if ENVS[env]["why"] and any(r["env"] == env for r in rows):
             notes.append(f"- **{env}**: {ENVS[env]['why']}.")
         pv, pi = PAPER[env]["vcc"], PAPER[env]["ios"]
-        complete = all(r["terminated_by"] == "coverage" for r in rows if r["env"] == env)
         env_rows = [r for r in rows if r["env"] == env]
+        complete = all(r["terminated_by"] == "coverage" for r in env_rows)
         vcc_done = all(r["terminated_by"] == "coverage" for r in env_rows if r["method"] == "vcc")
         if "vcc" in stats and "ios" in stats and not complete and vcc_done \
-                and _early_stop_comparison(env_rows).startswith("VCC needs fewer"):
+                and seed_comparison(env_rows)[0] == "fewer":
             # IOS stopped early with more regions (and time) than VCC needed: lower bounds.
             rr = stats["ios"][0] / stats["vcc"][0]
             tr = stats["ios"][1] / stats["vcc"][1]
@@ -284,34 +285,38 @@ def status_lines(rows: list[dict], envs: list[str]) -> list[str]:
             text += (f". VCC needs {'fewer' if v < i else 'NOT fewer'} regions than IOS "
                      f"({v:.1f} against {i:.1f} on average).")
         else:
-            text += ". " + _early_stop_comparison(rs)
+            text += ". " + seed_comparison(rs)[1]
         out.append(text)
     return out
 
 
-def _early_stop_comparison(rs: list[dict]) -> str:
-    """Per seed, when VCC reached alpha and IOS was stopped early with more regions
-    than VCC's already, IOS's count is a lower bound and VCC needed fewer."""
+def seed_comparison(rs: list[dict]) -> tuple[str | None, str]:
+    """Seed by seed, whether VCC needed fewer regions than IOS: ``("fewer" | "not fewer"
+    | "undecided" | None, text)``. A seed where VCC reached alpha and IOS was stopped
+    early with more regions than VCC's already counts as fewer (IOS's count is a lower
+    bound); IOS stopped with fewer regions leaves the seed undecided."""
     vcc = {r["seed"]: r for r in rs if r["method"] == "vcc" and r["terminated_by"] == "coverage"}
     ios = {r["seed"]: r for r in rs if r["method"] == "ios"}
-    verdicts = []
+    parts, outcomes = [], set()
     for seed in sorted(set(vcc) & set(ios)):
-        v, i = vcc[seed], ios[seed]
-        if i["terminated_by"] == "coverage":
-            verdicts.append(f"seed {seed}: VCC {v['regions']}, IOS {i['regions']}")
-        elif i["regions"] > v["regions"]:
-            verdicts.append(f"seed {seed}: VCC {v['regions']}, IOS more than {i['regions']} "
-                            f"(stopped at coverage {i['coverage_estimate']:.3f})")
+        v, i = vcc[seed]["regions"], ios[seed]["regions"]
+        if ios[seed]["terminated_by"] == "coverage":
+            outcomes.add(v < i)
+            parts.append(f"seed {seed}: VCC {v}, IOS {i}")
+        elif i > v:
+            outcomes.add(True)
+            parts.append(f"seed {seed}: VCC {v}, IOS more than {i} "
+                         f"(stopped at coverage {ios[seed]['coverage_estimate']:.3f})")
         else:
-            verdicts.append(f"seed {seed}: undecided (IOS stopped with {i['regions']})")
-    if not verdicts:
-        return "No comparison of regions (runs missing or stopped early)."
-    decided = all("undecided" not in t for t in verdicts)
-    fewer = decided and all(vcc[s]["regions"] < ios[s]["regions"] for s in set(vcc) & set(ios))
-    head = ("VCC needs fewer regions than IOS on every seed compared" if fewer
-            else "VCC does NOT need fewer regions than IOS on every seed" if decided
-            else "Not decided on every seed")
-    return head + " (" + "; ".join(verdicts) + ")."
+            outcomes.add(None)
+            parts.append(f"seed {seed}: undecided (IOS stopped with {i})")
+    if not parts:
+        return None, "No comparison of regions (runs missing or stopped early)."
+    verdict = "undecided" if None in outcomes else "not fewer" if False in outcomes else "fewer"
+    head = {"fewer": "VCC needs fewer regions than IOS on every seed compared",
+            "not fewer": "VCC does NOT need fewer regions than IOS on every seed",
+            "undecided": "Not decided on every seed"}[verdict]
+    return verdict, head + " (" + "; ".join(parts) + ")."
 
 
 DISCUSSION = """
@@ -377,14 +382,14 @@ def main(argv: list[str] | None = None) -> None:
     done = {(r["env"], r["method"], r["seed"]) for r in rows}
     budget = "quick" if args.quick else "tiny" if args.tiny else None
     checkers: dict = {}
-    cmd = "python benchmarks/table1.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    cmd = " ".join(["python benchmarks/table1.py", *(sys.argv[1:] if argv is None else argv)])
     for env in [] if args.no_run else args.envs:
         for seed in args.seeds:
             for method in args.methods:
                 if (env, method, seed) in done:
                     continue
                 row = run_one(env, method, seed, budget, checkers)
-                row["command"] = cmd.strip()
+                row["command"] = cmd
                 rows.append(row)
                 print(f"{env:9s} {method.upper()} seed {seed}: {row['regions']} regions, "
                       f"{row['wall_time_s']:.1f} s, coverage est {row['coverage_estimate']:.3f} "
@@ -394,7 +399,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
     envs = args.table_envs or list(ENVS)
-    write_table(rows, args.out, envs, cmd.strip())
+    write_table(rows, args.out, envs, cmd)
     print(f"wrote {args.out}")
 
 

@@ -63,11 +63,11 @@ def test_ios_stopped_early_with_more_regions_is_a_lower_bound(table1):
 
     rows = [row("vcc", 0, 25, "coverage", 0.33), row("ios", 0, 60, "time_limit", 0.25),
             row("vcc", 1, 20, "coverage", 0.31), row("ios", 1, 30, "coverage", 0.30)]
-    text = table1._early_stop_comparison(rows)
+    text = table1.seed_comparison(rows)[1]
     assert text.startswith("VCC needs fewer regions than IOS on every seed compared")
     assert "IOS more than 60" in text
     rows[1]["regions"] = 10  # stopped with fewer regions: nothing is known
-    assert table1._early_stop_comparison(rows).startswith("Not decided")
+    assert table1.seed_comparison(rows)[1].startswith("Not decided")
     rows[3]["regions"] = 12  # both done and IOS fewer on seed 1
     rows[1]["regions"] = 60
-    assert table1._early_stop_comparison(rows).startswith("VCC does NOT need fewer")
+    assert table1.seed_comparison(rows)[1].startswith("VCC does NOT need fewer")

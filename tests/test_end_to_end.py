@@ -121,3 +121,35 @@ def test_user_scene_in_3d_and_4d(tmp_path):
         assert result.terminated_by == "coverage", result
         assert result.coverage.fraction >= 0.6
         assert all(r.dimension == n for r in result.regions)
+
+
+def test_last_iteration_trimmed_to_the_regions_alpha_needs(tiny2d, tmp_path):
+    """With ``trim_last_iteration`` (the default) the run keeps the shortest prefix of
+    its last iteration's regions that reaches alpha: one region fewer falls short. Off,
+    the last iteration keeps every region, and everything before it is the same."""
+    from vcc_pipeline.context import RunContext
+
+    def run(trim):
+        cfg = load_pipeline(tiny2d, [f"pipeline.trim_last_iteration={str(trim).lower()}",
+                                     "sampler.num_samples=200",
+                                     "clique_cover.min_clique_size=3"])
+        return Run(cfg).execute()
+
+    full, trimmed = run(False), run(True)
+    assert full.terminated_by == trimmed.terminated_by == "coverage"
+    last_full, last = full.records[-1], trimmed.records[-1]
+    assert last_full.num_trimmed_regions == 0
+    assert last.num_trimmed_regions == last_full.num_new_regions - last.num_new_regions > 0
+    kept = len(trimmed.regions)
+    assert kept == len(full.regions) - last.num_trimmed_regions == last.num_regions
+    # the same regions up to the cut (same seed, same stages)
+    for a, b in zip(trimmed.regions, full.regions):
+        np.testing.assert_array_equal(a.A, b.A)
+    assert trimmed.coverage.satisfied
+    assert trimmed.coverage.fraction <= full.coverage.fraction
+    # minimal: the prefix one region shorter misses alpha on the run's own samples
+    cfg = load_pipeline(tiny2d, ["sampler.num_samples=200", "clique_cover.min_clique_size=3"])
+    ctx = RunContext(config=cfg, checker=load_checker(cfg), run_id="check")
+    coverage = cfg.stages["coverage"].instantiate()
+    assert coverage.estimate(ctx, trimmed.regions).satisfied
+    assert not coverage.estimate(ctx, trimmed.regions[:-1]).satisfied

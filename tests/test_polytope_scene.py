@@ -61,34 +61,67 @@ def test_village_structure():
     lower, upper, obs = generate_village(3, side=19, height=8.0, density=0.3)
     assert lower == [-0.5, -0.5, 0.0] and upper == [19.5, 19.5, 8.0]
     names = [o["name"] for o in obs]
-    assert names[0] == "ground"
-    blocks = [o for o in obs if o["name"].startswith("building")]
-    # 4 x 4 walk starts (0, 5, 10, 15 on each axis), at most 5 blocks each.
-    starts = {o["name"].split("-")[0] for o in blocks}
-    assert len(starts) == 16 and len(blocks) <= 80
+    runs = [o for o in obs if o["name"].startswith("building")]
+    # walk starts at (i + 1) % 5 == 0: cells 4, 9, 14 on each axis, 3 x 3 buildings.
+    by_building: dict[str, list] = {}
+    for o in runs:
+        by_building.setdefault(o["name"].split("-")[0], []).append(o)
+    assert len(by_building) == 9
     cells = set()
-    for o in blocks:
-        lo, hi = np.array(o["lower"]), np.array(o["upper"])
-        np.testing.assert_allclose(hi - lo, [1.0, 1.0, 8.0])
-        cell = tuple((lo[:2] + 0.5).astype(int))
-        assert cell not in cells  # one block per cell
-        cells.add(cell)
+    for b, boxes in by_building.items():
+        walk = set()
+        for o in boxes:
+            lo, hi = np.array(o["lower"]), np.array(o["upper"])
+            assert lo[2] == 0.0 and hi[2] == 8.0
+            size = hi[:2] - lo[:2]
+            assert min(size) == 1.0 and 1.0 <= max(size) <= 6.0  # one straight run
+            assert np.array_equal(lo[:2], np.round(lo[:2]))  # on the cell grid
+            walk |= {(int(x), int(y)) for x in range(int(lo[0]), int(hi[0]))
+                     for y in range(int(lo[1]), int(hi[1]))}
+        starts = [c for c in walk if (c[0] + 1) % 5 == 0 and (c[1] + 1) % 5 == 0]
+        assert starts and 2 <= len(walk) <= 6  # 5 moves visit at most 6 cells
+        # the walk is connected: every cell but the start has a 4-neighbour in the walk
+        assert all(any((x + dx, y + dy) in walk for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)))
+                   for x, y in walk)
+        cells |= walk
     for o in obs:
         lo, hi = np.array(o["lower"]), np.array(o["upper"])
+        if o["name"].startswith("building"):
+            continue
+        cell = tuple(np.floor((lo[:2] + hi[:2]) / 2).astype(int))
+        assert cell not in cells  # vegetation only on cells without a building
+        np.testing.assert_allclose((lo[:2] + hi[:2]) / 2, np.array(cell) + 0.5)
         if o["name"].endswith("-trunk"):
             np.testing.assert_allclose(hi[:2] - lo[:2], [0.2, 0.2])
             assert lo[2] == 0.0 and 0.5 <= hi[2] <= 8.0 - 1.0
         elif o["name"].endswith("-foliage"):
             np.testing.assert_allclose(hi - lo, [1.0, 1.0, 1.0])
-        elif o["name"].startswith("bush"):
+            assert 0.5 <= lo[2] and hi[2] <= 8.0
+        else:
+            assert o["name"].startswith("bush")
             w = (hi[0] - lo[0]) / 2
             assert 0.1 <= w <= 0.35
             assert lo[2] == 0.0 and hi[2] == pytest.approx(4 * w)
     trees = sum(n.endswith("-trunk") for n in names)
     bushes = sum(n.startswith("bush") for n in names)
-    free_cells = 20 * 20 - len(cells)
+    free_cells = 19 * 19 - len(cells & {(i, j) for i in range(19) for j in range(19)})
     assert 0.15 * free_cells < trees + bushes < 0.45 * free_cells
     assert trees > 0 and bushes > 0
+
+
+def test_village_follows_the_authors_draw_order():
+    """Seed s draws from RandomState(s), the first draw being the first building's
+    first move: its first run goes from cell (4, 4) along DIRECTIONS[randint(0, 4)]."""
+    from vcc_polytope.village import DIRECTIONS
+
+    for seed in range(4):
+        first = generate_village(seed, side=9, height=5.0)[2][0]
+        d = DIRECTIONS[np.random.RandomState(seed).randint(0, 4)]
+        lo, hi = np.array(first["lower"][:2]), np.array(first["upper"][:2])
+        a, b = np.array([4, 4]), np.array([4, 4]) + d
+        assert np.all(lo <= np.minimum(a, b)) and np.all(hi >= np.maximum(a, b) + 1)
+        across = 1 - np.abs(d)  # the run is one cell wide across its direction
+        assert (hi - lo) @ across == 1
 
 
 def test_village_cli_writes_a_loadable_scene(tmp_path):

@@ -50,6 +50,10 @@ def test_trace_of_a_2d_run(tiny2d, tmp_path):
     assert rec.scalars("metrics/coverage_lower_bound")[1][-1] == summary["coverage_lower_bound"]
     assert rec.scalars("metrics/regions")[1] == [0] + [r["num_regions"] for r in summary["iteration_records"]]
     assert set(rec.scalars("metrics/coverage_threshold")[1]) == {0.85}
+    trimmed = [(i + 1, r["num_trimmed_regions"])
+               for i, r in enumerate(summary["iteration_records"]) if r["num_trimmed_regions"]]
+    assert trimmed  # this run's last iteration is trimmed (pipeline.trim_last_iteration)
+    assert list(zip(*rec.scalars("metrics/trimmed_regions"))) == trimmed
     for stage, seconds in summary["iteration_records"][-1]["stage_time_s"].items():
         assert rec.scalars(f"metrics/stage_time_s/{stage}")[1][-1] == pytest.approx(seconds)
     sizes = [r["clique_sizes"] for r in summary["iteration_records"]]

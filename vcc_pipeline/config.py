@@ -58,6 +58,10 @@ class PipelineParams:
     coverage_threshold: float = param(0.8, "alpha: stop once this fraction of C-free is covered", gt=0, le=1)
     max_iterations: int = param(50, "stop after this many Algorithm-1 iterations", ge=1)
     time_limit_s: float | None = param(None, "stop after this wall time (checked between iterations)", gt=0)
+    trim_last_iteration: bool = param(
+        True, "when an iteration reaches alpha, keep only as many of its regions (largest "
+        "cliques first) as alpha needs; false: keep them all (Algorithm 1 as printed)"
+    )
     required_plugins: tuple[str, ...] = param(
         (), "plugin distributions the pipeline needs, as requirements (e.g. \"vcc-qmc-sampler>=0.1\")"
     )

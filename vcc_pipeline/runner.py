@@ -44,6 +44,7 @@ class IterationRecord:
     coverage: CoverageEstimate
     stage_time_s: dict[str, float]
     elapsed_s: float
+    num_trimmed_regions: int = 0  # regions inflated but not kept (trim_last_iteration)
 
     def as_dict(self) -> dict:
         return {
@@ -58,6 +59,7 @@ class IterationRecord:
             "coverage_samples": self.coverage.num_samples,
             "stage_time_s": self.stage_time_s,
             "elapsed_s": self.elapsed_s,
+            "num_trimmed_regions": self.num_trimmed_regions,
         }
 
 
@@ -68,7 +70,7 @@ class IterationRecord:
             iteration=d["iteration"], num_samples=d["num_samples"], num_edges=d["num_edges"],
             clique_sizes=list(d["clique_sizes"]), num_new_regions=d["num_new_regions"],
             num_regions=d["num_regions"], coverage=cov, stage_time_s=dict(d["stage_time_s"]),
-            elapsed_s=d["elapsed_s"],
+            elapsed_s=d["elapsed_s"], num_trimmed_regions=d.get("num_trimmed_regions", 0),
         )
 
 
@@ -199,12 +201,16 @@ class Run:
                     break
                 timer.start_iteration()
                 record, new = self._iteration(hook, ctx, regions)
+                before = len(regions)
                 regions.extend(new)
                 coverage = self._coverage(hook, ctx, regions)
+                trimmed = 0
+                if coverage.satisfied and config.pipeline.trim_last_iteration and len(new) > 1:
+                    coverage, trimmed = self._trim(hook, ctx, regions, before)
                 record = IterationRecord(
-                    **{**record, "num_new_regions": len(new), "num_regions": len(regions),
+                    **{**record, "num_new_regions": len(new) - trimmed, "num_regions": len(regions),
                        "coverage": coverage, "stage_time_s": timer.iteration_times(),
-                       "elapsed_s": ctx.elapsed()}
+                       "elapsed_s": ctx.elapsed(), "num_trimmed_regions": trimmed}
                 )
                 records.append(record)
                 ctx.iteration += 1
@@ -300,6 +306,24 @@ class Run:
                 if not batched_result:
                     out.append(None)
         return out
+
+    def _trim(self, hook, ctx: RunContext, regions: list[Region], before: int) -> tuple[CoverageEstimate, int]:
+        """Cut ``regions`` (in place) to the shortest prefix that still satisfies the
+        coverage backend, keeping at least the ``before`` regions of earlier iterations
+        and one new region: the last iteration's regions are in clique order (largest
+        clique first), so the trailing ones are those the threshold did not need.
+        Bisection, as the covered share grows with the prefix. Returns the coverage of
+        the kept regions and how many were dropped."""
+        lo, hi = before + 1, len(regions)  # hi satisfies
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if self._coverage(hook, ctx, regions[:mid]).satisfied:
+                hi = mid
+            else:
+                lo = mid + 1
+        dropped = len(regions) - hi
+        del regions[hi:]
+        return self._coverage(hook, ctx, regions), dropped
 
     @staticmethod
     def _coverage(hook, ctx: RunContext, regions: list[Region]) -> CoverageEstimate:

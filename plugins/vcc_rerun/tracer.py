@@ -221,6 +221,9 @@ class RerunTracer:
 
     def _log_iteration(self, ctx, record) -> None:
         self._at(ctx, record.iteration + 1)
+        self._log_coverage_metrics(ctx, record.coverage, record.num_regions)
+        if record.num_trimmed_regions:
+            self._scalar("metrics/trimmed_regions", record.num_trimmed_regions)
         for stage, seconds in record.stage_time_s.items():
             self._scalar(f"metrics/stage_time_s/{stage}", seconds)
         self._scalar("metrics/samples", record.num_samples)
@@ -371,12 +374,15 @@ class RerunTracer:
         return coverage
 
     def _log_coverage(self, ctx, coverage, regions) -> None:
-        num_regions = len(regions)
-        self._at(ctx)
-        if not self._in_iteration:  # the first check: regions of a resumed run
-            self._log_regions(ctx, regions)
+        if self._in_iteration:
+            return  # logged from the iteration's record: the runner may check several prefixes
+        self._at(ctx)  # the run's first check (regions of a resumed run, or none)
+        self._log_regions(ctx, regions)
+        self._log_coverage_metrics(ctx, coverage, len(regions))
+        self._flush_warnings(ctx)
+
+    def _log_coverage_metrics(self, ctx, coverage, num_regions: int) -> None:
         self._scalar("metrics/coverage", coverage.fraction)
         self._scalar("metrics/coverage_lower_bound", coverage.lower_bound)
         self._scalar("metrics/coverage_threshold", ctx.coverage_threshold)
         self._scalar("metrics/regions", num_regions)
-        self._flush_warnings(ctx)

@@ -11,7 +11,9 @@ of free samples per environment (``vcc_pipeline.verify.verify_regions``), and wr
 the table, the paper's numbers beside ours and the IOS/VCC ratios to ``--out``.
 
 The paper's settings are too expensive on 2 cores for ur3-5dof and iiwa7; the budgets
-in ``ENVS`` (``reduced``) are reduced there and the table says so. ``--quick`` reduces
+in ``ENVS`` are reduced there, Village runs with the authors' collision checker (a
+robot of radius 0.1 in the checks, IRIS around the unpadded boxes), and the table says
+so. ``--quick`` reduces
 every environment further (a smoke run); ``--tiny`` makes every run a few seconds
 (alpha 0.5, a small independent check: what CI runs on Village). ``--json`` saves the rows; ``--load``
 adds rows saved before (runs of the same environment, method and seed are not redone),
@@ -48,11 +50,24 @@ PAPER = {
 ZO_VCC = 'inflator={backend="iris-zo", num_workers=1}'
 ZO_IOS = 'inflator={backend="iris-zo", num_workers=1, max_iterations=5, regions_as_obstacles=true}'
 
+# The VCC authors' Village setting (see ENVS["village"]["why"]).
+AUTHORS_VILLAGE = ["visibility.padding=0.1", "inflator.padded_obstacles=false"]
+
 # Our settings. ``vcc`` / ``ios``: overrides of the pipelines; ``why``: the reason for
 # any reduction (shown in the table). ``verify``: free samples and samples per region of
 # the independent coverage / collision check.
 ENVS = {
-    "village": {"vcc": [], "ios": [], "why": "", "verify": (10000, 300)},
+    "village": {
+        "vcc": [*AUTHORS_VILLAGE], "ios": [*AUTHORS_VILLAGE],
+        "why": "the paper's authors' checker (their code): the flying robot is a sphere of "
+               "radius 0.1 when sampling, building the visibility graph and estimating "
+               "coverage, while IRIS grows the regions around the unpadded boxes; so "
+               "coverage counts the free space at least 0.1 from every obstacle, and the "
+               "regions are collision-free for a point. With a point robot throughout "
+               "(`pipelines/village.toml` as it is) the same seeds need VCC 125 / 111 / 132 "
+               "and IOS 188 / 180 / 202 regions (docs/polytope-scenes.md)",
+        "verify": (10000, 300),
+    },
     "flipper3": {"vcc": [], "ios": [], "why": "", "verify": (5000, 100)},
     "ur3-5dof": {
         "vcc": ["sampler.num_samples=200", "pipeline.coverage_threshold=0.4",
@@ -96,6 +111,16 @@ def merge_overrides(*groups: list[str]) -> list[str]:
     return list(merged.values())
 
 
+def _region_checker(cfg, checker):
+    """What the regions must be free of: the checker's padded obstacles, or the scene's
+    own when the inflator ignores the padding (``padded_obstacles = false``)."""
+    if getattr(cfg.stages["inflator"].params, "padded_obstacles", True):
+        return checker
+    from vcc_polytope.checker import PolytopeChecker
+
+    return PolytopeChecker(checker.scene, padding=0.0)
+
+
 def run_one(env: str, method: str, seed: int, budget: str | None, checkers: dict) -> dict:
     name = env if method == "vcc" else f"ios-{env}"
     overrides = merge_overrides(ENVS[env][method], BUDGETS.get(budget, []))
@@ -108,7 +133,8 @@ def run_one(env: str, method: str, seed: int, budget: str | None, checkers: dict
     t0 = time.perf_counter()
     report = verify_regions({f"r{i}": r for i, r in enumerate(result.regions)}, checker,
                             VerifyOptions(samples=samples, region_samples=per_region,
-                                          seed=7000 + list(ENVS).index(env)))
+                                          seed=7000 + list(ENVS).index(env)),
+                            collision_checker=_region_checker(cfg, checker))
     return {
         "env": env, "method": method, "seed": seed, "budget": budget, "overrides": overrides,
         "regions": len(result.regions),
@@ -203,7 +229,7 @@ def write_table(rows: list[dict], out: Path, envs: list[str], command: str) -> N
                 stops[r["terminated_by"]] = stops.get(r["terminated_by"], 0) + 1
             stopped = ", ".join(f"{k} {v}" for k, v in sorted(stops.items()))
             ov = sorted({o for r in rs for o in r["overrides"]})
-            settings = ("paper's" if not ov else "reduced: " + ", ".join(f"`{o}`" for o in ov))
+            settings = ("paper's" if not ov else "changed: " + ", ".join(f"`{o}`" for o in ov))
             budgets = sorted({b for b in map(_budget, rs) if b})
             if budgets:
                 settings += " (" + ", ".join(f"--{b}" for b in budgets) + ")"
@@ -242,7 +268,7 @@ def write_table(rows: list[dict], out: Path, envs: list[str], command: str) -> N
         "'coverage est.' is the run's own Monte-Carlo estimate at its end (mean), "
         "'coverage measured' the independent check.")
     if notes:
-        lines += ["", "Reduced budgets (and why):", ""] + notes
+        lines += ["", "Changed settings (and why):", ""] + notes
     lines += ["", *ratio_lines, "", *status_lines(rows, envs), ""]
     per_run = ["## Runs", "", "| environment | method | seed | regions | time s | iterations | stopped by | coverage est. | measured (95% CI) | regions in collision (sampled) |",
                "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
@@ -326,13 +352,21 @@ DISCUSSION = """
   times on 2 shared cores, and the commands listed at the top may have run side by
   side. Absolute times are not comparable with the paper's; compare the ratios, and
   only within one environment.
-- **Village: more regions than the paper's VCC, far less time.** Exact polytope
-  collision checks, vectorised visibility graphs and a multistart greedy clique cover
-  replace the paper's slowest parts (one run takes seconds instead of ~28 minutes).
-  Exact maximum cliques do not bring our region count down (docs/cliques.md: CP-SAT
-  cover 156.3 against greedy 153.0 over ten seeds), so the gap is not the clique stage;
-  our Village is generated from the paper's description (docs/polytope-scenes.md) and
-  may be harder than the paper's.
+- **Village: the authors' scene and checker.** The scene follows the rules of the
+  authors' own generator (docs/polytope-scenes.md), and the runs use their collision
+  setting (above): a robot of radius 0.1 in the checks that sample, build the
+  visibility graph and estimate coverage, IRIS around the unpadded boxes. Exact polytope
+  checks, vectorised visibility graphs and a multistart greedy clique cover take a run
+  from the paper's ~28 minutes to seconds. With a point robot throughout, both methods
+  need more regions (VCC 125 / 111 / 132, IOS 188 / 180 / 202 on seeds 0-2): coverage
+  then also counts the space near obstacles, the hardest to reach. Exact maximum
+  cliques do not change the count (docs/cliques.md). The authors' script builds the
+  village from each run's seed; here every run uses the village of seed 0.
+- **Trimming the last iteration.** VCC keeps only as many of its last iteration's
+  regions as alpha needs (`pipeline.trim_last_iteration`, on by default; the authors'
+  code also checks coverage after every region). IOS adds one region per iteration, so
+  trimming never applies to it: the IOS rows of flipper3, ur3-5dof and iiwa7, measured
+  before the option existed, are what it gives.
 - **Our IOS.** One seed per iteration, a ball of radius 0.05 (Village) / 0.01 rad
   (robots) as the uninformed start, at most 5 IRIS iterations (the paper: "around five"),
   stopping early when the region stops growing (Village: `iris` with the MVIE by

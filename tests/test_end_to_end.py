@@ -153,3 +153,26 @@ def test_last_iteration_trimmed_to_the_regions_alpha_needs(tiny2d, tmp_path):
     coverage = cfg.stages["coverage"].instantiate()
     assert coverage.estimate(ctx, trimmed.regions).satisfied
     assert not coverage.estimate(ctx, trimmed.regions[:-1]).satisfied
+
+
+def test_padding_only_in_the_checks_when_obstacles_are_not_padded(tiny2d, tmp_path):
+    """``visibility.padding`` with ``inflator.padded_obstacles = false`` (the VCC authors'
+    Village setting): regions are free for the scene's own obstacles but reach into the
+    padding; with the default they keep clear of it."""
+    from vcc_polytope.checker import PolytopeChecker
+
+    def regions(padded):
+        cfg = load_pipeline(tiny2d, ["visibility.padding=0.1",
+                                     f"inflator.padded_obstacles={str(padded).lower()}"])
+        return cfg, Run(cfg).execute().regions
+
+    cfg, safe = regions(True)
+    _, loose = regions(False)
+    padded_checker = load_checker(cfg)
+    bare = PolytopeChecker(padded_checker.scene, padding=0.0)
+    rng = np.random.default_rng(1)
+    safe_pts = np.vstack([_points_in(r, rng, 300) for r in safe])
+    loose_pts = np.vstack([_points_in(r, rng, 300) for r in loose])
+    assert padded_checker.check_points(safe_pts).all()
+    assert bare.check_points(loose_pts).all()
+    assert not padded_checker.check_points(loose_pts).all()  # some points in the padding

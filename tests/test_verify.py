@@ -82,3 +82,19 @@ def test_verify_works_on_every_pipeline(name, tmp_path, capsys):
     report = json.loads(capsys.readouterr().out)
     assert {"coverage", "coverage_ci", "regions"} <= report.keys()
     assert 0 <= report["regions"][0]["collision_fraction"] <= 1
+
+
+def test_regions_checked_against_their_own_obstacles(tiny2d):
+    """``collision_checker``: a region that reaches into the padding collides for the
+    padded checker, not for the scene's own obstacles; coverage is the checker's."""
+    from vcc_polytope.checker import PolytopeChecker
+
+    padded = load_checker(load_pipeline(tiny2d, ["visibility.padding=0.2"]))
+    bare = PolytopeChecker(padded.scene, padding=0.0)
+    # the scene's obstacle is [1, 3] x [1, 1.5]: this box touches it from below
+    box = Region(np.vstack([np.eye(2), -np.eye(2)]), np.array([3.0, 1.0, -1.0, 0.0]))
+    opts = VerifyOptions(samples=500, region_samples=400)
+    assert verify_regions({"r": box}, padded, opts)["regions_in_collision"] == 1
+    mixed = verify_regions({"r": box}, padded, opts, collision_checker=bare)
+    assert mixed["regions_in_collision"] == 0
+    assert mixed["coverage"] == verify_regions({"r": box}, padded, opts)["coverage"]

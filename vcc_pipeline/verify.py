@@ -80,8 +80,12 @@ def uniform_in_polytope(region: Region, count: int, rng: np.random.Generator,
 
 
 def verify_regions(regions: dict[str, Region], checker: CollisionChecker,
-                   options: VerifyOptions = VerifyOptions()) -> dict:
-    """Coverage of C-free with an interval, and each region's collision fraction."""
+                   options: VerifyOptions = VerifyOptions(),
+                   collision_checker: CollisionChecker | None = None) -> dict:
+    """Coverage of C-free with an interval, and each region's collision fraction.
+    ``checker`` defines C-free for the coverage; ``collision_checker`` (default: the
+    same) tests the points sampled in each region."""
+    collider = checker if collision_checker is None else collision_checker
     rng = np.random.default_rng(np.random.SeedSequence([options.seed, 0x7E51F1]))
     if regions:
         dims = {r.dimension for r in regions.values()}
@@ -102,7 +106,7 @@ def verify_regions(regions: dict[str, Region], checker: CollisionChecker,
             rows.append({"name": name, "collision_fraction": None, "collision_upper_bound": None,
                          "samples": 0, "problem": str(exc)})
             continue
-        colliding = int((~checker.check_points(pts)).sum())
+        colliding = int((~collider.check_points(pts)).sum())
         rows.append({
             "name": name,
             "collision_fraction": colliding / pts.shape[0],

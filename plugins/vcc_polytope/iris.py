@@ -63,7 +63,8 @@ __all__ = ["IrisParams", "IrisInflator", "inflate_region", "iris", "mvie", "regi
 @dataclass(frozen=True)
 class IrisParams:
     """Parameters of the ``iris`` inflator (the ``[inflator]`` table). Obstacle padding
-    is the ``[visibility]`` checker's ``padding``."""
+    is the ``[visibility]`` checker's ``padding``; ``padded_obstacles`` says whether
+    regions keep clear of it."""
 
     order: Literal["distance", "vertex"] = param(
         "distance",
@@ -87,6 +88,13 @@ class IrisParams:
         False,
         "treat the regions found so far as obstacles (new regions' interiors are "
         "disjoint from theirs; the IOS baseline)",
+    )
+    padded_obstacles: bool = param(
+        True,
+        "grow regions around the obstacles padded by visibility.padding (safe for a "
+        "robot of that radius); false: around the scene's own obstacles, the padding "
+        "then only shapes sampling, visibility and coverage (the VCC authors' Village "
+        "setting; the regions are then safe only for a point)",
     )
 
 
@@ -118,7 +126,7 @@ class IrisInflator:
         if not ellipsoids:
             return out
         p = self.params
-        scene = checker.padded_scene
+        scene = checker.padded_scene if p.padded_obstacles else checker.scene
         extra: list[Obstacle] = []
         if p.regions_as_obstacles:
             for r in regions:

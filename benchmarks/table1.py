@@ -361,7 +361,11 @@ DISCUSSION = """
   need more regions (VCC 125 / 111 / 132, IOS 188 / 180 / 202 on seeds 0-2): coverage
   then also counts the space near obstacles, the hardest to reach. Exact maximum
   cliques do not change the count (docs/cliques.md). The authors' script builds the
-  village from each run's seed; here every run uses the village of seed 0.
+  village from each run's seed; here every run uses the village of seed 0. Beyond the
+  paper, two IRIS iterations per clique (`inflator.iterations = 2`) bring VCC to
+  87.3 ± 3.8 regions with the authors' checker (ten seeds, about 5 s per run;
+  `studies/village-iris-iterations.toml`, docs/polytope-scenes.md); the table keeps the
+  paper's one iteration.
 - **Trimming the last iteration.** VCC keeps only as many of its last iteration's
   regions as alpha needs (`pipeline.trim_last_iteration`, on by default; the authors'
   code also checks coverage after every region). IOS adds one region per iteration, so

@@ -58,7 +58,7 @@ AUTHORS_VILLAGE = ["visibility.padding=0.1", "inflator.padded_obstacles=false"]
 # the independent coverage / collision check.
 ENVS = {
     "village": {
-        "vcc": [*AUTHORS_VILLAGE], "ios": [*AUTHORS_VILLAGE],
+        "vcc": AUTHORS_VILLAGE, "ios": AUTHORS_VILLAGE,
         "why": "the paper's authors' checker (their code): the flying robot is a sphere of "
                "radius 0.1 when sampling, building the visibility graph and estimating "
                "coverage, while IRIS grows the regions around the unpadded boxes; so "

@@ -1,0 +1,76 @@
+"""Every shipped pipeline gives the regions recorded before the structural refactor.
+
+The regions in ``tests/data/regions_before/`` were recorded with this module's
+``record`` entry point (``python tests/test_regions_unchanged.py``) on the commit before
+the scene-loading, capability and polytope-toolkit changes, at small budgets so the
+whole comparison runs in CI. A change that alters what any shipped pipeline computes
+for a given seed fails here.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "tests" / "data" / "regions_before"
+
+_SMALL = ["pipeline.max_iterations=2", "pipeline.time_limit_s=600"]
+_ROBOT = ["pipeline.max_iterations=1", "pipeline.time_limit_s=600",
+          "coverage.num_samples=300", "inflator.num_workers=1"]
+
+#: pipeline -> overrides that keep it to seconds (same overrides when recorded).
+OVERRIDES: dict[str, list[str]] = {
+    "village": _SMALL + ["sampler.num_samples=200"],
+    "rooms2d": _SMALL,
+    "ios-village": ["pipeline.max_iterations=5", "pipeline.time_limit_s=600"],
+    "flipper3": _ROBOT + ["sampler.num_samples=80"],
+    "ios-flipper3": _ROBOT + ["pipeline.max_iterations=3"],
+    "arm3": _ROBOT + ["sampler.num_samples=80"],
+    "ur3-5dof": _ROBOT + ["sampler.num_samples=60", "clique_cover.min_clique_size=6",
+                          "visibility.edge_step=0.2"],
+    "ios-ur3-5dof": _ROBOT + ["pipeline.max_iterations=2", "inflator.iteration_limit=2"],
+    "iiwa7": _ROBOT + ["sampler.num_samples=50", "clique_cover.min_clique_size=6",
+                       "visibility.edge_step=0.3"],
+    "ios-iiwa7": _ROBOT + ["pipeline.max_iterations=2", "inflator.iteration_limit=2"],
+}
+
+
+def run_regions(name: str):
+    from vcc_pipeline.config import load_pipeline
+    from vcc_pipeline.runner import Run
+
+    config = load_pipeline(ROOT / "pipelines" / f"{name}.toml", OVERRIDES[name])
+    result = Run(config).execute()
+    assert result.error is None, result.error
+    return result.regions
+
+
+def record() -> None:
+    from vcc_pipeline.results import write_regions_yaml
+
+    DATA.mkdir(parents=True, exist_ok=True)
+    for name in sys.argv[1:] or OVERRIDES:
+        regions = run_regions(name)
+        write_regions_yaml(DATA / f"{name}.yaml", regions)
+        print(name, len(regions), flush=True)
+
+
+@pytest.mark.parametrize("name", sorted(OVERRIDES))
+def test_regions_unchanged(name):
+    from vcc_pipeline.results import load_regions_yaml
+
+    before = list(load_regions_yaml(DATA / f"{name}.yaml").values())
+    after = run_regions(name)
+    assert len(after) == len(before)
+    for i, (a, b) in enumerate(zip(after, before)):
+        assert a.A.shape == b.A.shape, f"region {i}"
+        np.testing.assert_allclose(a.A, b.A, rtol=1e-7, atol=1e-9, err_msg=f"region {i}")
+        np.testing.assert_allclose(a.b, b.b, rtol=1e-7, atol=1e-9, err_msg=f"region {i}")
+
+
+if __name__ == "__main__":
+    record()

@@ -33,8 +33,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def village_checker():
     from vcc_polytope.plugin import PolytopeVisibility
+    from vcc_polytope.scene import load_scene
 
-    return PolytopeVisibility().load_scene(ROOT / "scenes" / "village.toml")
+    return PolytopeVisibility().checker(load_scene(ROOT / "scenes" / "village.toml"))
 
 
 def pipeline_checker(name: str):
@@ -44,7 +45,7 @@ def pipeline_checker(name: str):
     try:
         from vcc_pipeline.config import load_pipeline
         from vcc_pipeline.registry import load_registry
-        from vcc_pipeline.runner import load_checker
+        from vcc_pipeline.scenes import load_checker
 
         return load_checker(load_pipeline(file, registry=load_registry())), ""
     except Exception as exc:  # noqa: BLE001 - report and go on

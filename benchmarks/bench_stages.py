@@ -77,6 +77,7 @@ def bench_village_quality(seeds: int, regions_file: str | None) -> None:
     try:
         import networkx as nx
         from vcc_polytope.plugin import PolytopeVisibility
+        from vcc_polytope.scene import load_scene
     except ImportError as exc:
         print(f"(Village clique quality skipped: {exc})")
         return
@@ -85,7 +86,7 @@ def bench_village_quality(seeds: int, regions_file: str | None) -> None:
         return
     from vcc_sampling import draw_free_points
 
-    checker = PolytopeVisibility().load_scene(scene)
+    checker = PolytopeVisibility().checker(load_scene(scene))
     regions = []
     if regions_file:
         from vcc_pipeline.results import load_regions_yaml

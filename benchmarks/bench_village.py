@@ -14,7 +14,8 @@ import statistics
 from pathlib import Path
 
 from vcc_pipeline.config import load_pipeline
-from vcc_pipeline.runner import Run, load_checker
+from vcc_pipeline.runner import Run
+from vcc_pipeline.scenes import load_checker
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -38,7 +38,8 @@ import numpy as np
 from vcc_drake.inflators import drake_iris_options
 from vcc_pipeline import Region
 from vcc_pipeline.config import load_pipeline
-from vcc_pipeline.runner import Run, load_checker
+from vcc_pipeline.runner import Run
+from vcc_pipeline.scenes import load_checker
 from vcc_pipeline.verify import VerifyOptions, verify_regions
 
 

@@ -32,7 +32,8 @@ import time
 from pathlib import Path
 
 from vcc_pipeline.config import load_pipeline
-from vcc_pipeline.runner import Run, load_checker
+from vcc_pipeline.runner import Run
+from vcc_pipeline.scenes import load_checker
 from vcc_pipeline.verify import VerifyOptions, verify_regions
 
 ROOT = Path(__file__).resolve().parents[1]

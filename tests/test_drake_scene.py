@@ -12,7 +12,7 @@ pytest.importorskip("pydrake")
 from vcc_pipeline import ConfigError, SceneError  # noqa: E402
 from vcc_pipeline.cli import main  # noqa: E402
 from vcc_pipeline.config import load_pipeline  # noqa: E402
-from vcc_pipeline.runner import load_checker  # noqa: E402
+from vcc_pipeline.scenes import load_checker  # noqa: E402
 from vcc_drake.checker import DrakeChecker  # noqa: E402
 from vcc_drake.scene import DrakeSceneOptions  # noqa: E402
 

@@ -10,7 +10,8 @@ import pytest
 from vcc_pipeline.cli import main
 from vcc_pipeline.config import load_pipeline
 from vcc_pipeline.results import load_regions_yaml
-from vcc_pipeline.runner import Run, load_checker
+from vcc_pipeline.runner import Run
+from vcc_pipeline.scenes import load_checker
 
 from .conftest import write
 

@@ -13,7 +13,8 @@ from scipy.spatial import ConvexHull, HalfspaceIntersection
 
 from vcc_pipeline.config import load_pipeline
 from vcc_pipeline.geometry import Ellipsoid, Region
-from vcc_pipeline.runner import Run, load_checker
+from vcc_pipeline.runner import Run
+from vcc_pipeline.scenes import load_checker
 from vcc_cliques.singletons import SingletonCliqueCover, SingletonCliqueCoverParams
 from vcc_ellipsoids.sphere import SphereEllipsoid, SphereEllipsoidParams
 from vcc_polytope.checker import PolytopeChecker
@@ -40,6 +41,12 @@ class Ctx:
 
     def warn(self, stage, message):
         self.warnings.append((stage, message))
+
+    def memo(self, key, make):
+        memo = self.__dict__.setdefault("_memo", {})
+        if key not in memo:
+            memo[key] = make()
+        return memo[key]
 
 
 def _checker():

@@ -32,6 +32,12 @@ class FakeContext:
     def rng(self, stage, *stream):
         return np.random.default_rng([7, self.iteration, *stream])
 
+    def memo(self, key, make):
+        memo = self.__dict__.setdefault("_memo", {})
+        if key not in memo:
+            memo[key] = make()
+        return memo[key]
+
 
 def interior_depth(A1, b1, A2, b2) -> float:
     """Radius of the largest ball inside {A1 x <= b1} and {A2 x <= b2} (capped at 1);
@@ -176,7 +182,7 @@ def test_requires_the_polytope_checker():
         lower = np.zeros(2)
         upper = np.ones(2)
 
-    with pytest.raises(StageError, match="polytope"):
+    with pytest.raises(StageError, match="ConvexObstacles"):
         IrisInflator().inflate(FakeContext(Other()), [Ellipsoid(np.ones(2) / 2, np.eye(2))],
                                np.zeros((0, 2)), [])
 

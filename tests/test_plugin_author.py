@@ -161,6 +161,9 @@ def test_duplicate_backend_names_both_distributions(tmp_path):
             def __init__(self, params):
                 pass
 
+            def sample(self, ctx, regions):
+                raise NotImplementedError
+
         @hookimpl
         def vcc_register_backends():
             return [Backend("sampler", "uniform", S)]

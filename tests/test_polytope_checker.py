@@ -142,7 +142,9 @@ def test_points():
 
 
 def test_checker_attributes():
-    assert SQUARE.capabilities == frozenset({"convex-obstacles"})
+    from vcc_pipeline.capabilities import ConvexObstacles
+
+    assert isinstance(SQUARE, ConvexObstacles)
     assert isinstance(SQUARE, CollisionChecker)
     assert SQUARE.dimension == 2 and SQUARE.scene.num_obstacles == 1
     assert 0 < SQUARE.tol < 1e-7
@@ -214,10 +216,13 @@ def test_registration():
     specs = {(b.stage, b.name): b for b in vcc_register_backends()}
     vis = specs[("visibility", "polytope")]
     iris = specs[("inflator", "iris")]
-    assert vis.provides == {"convex-obstacles"} and iris.requires == {"convex-obstacles"}
+    from vcc_pipeline.capabilities import ConvexObstacles, ConvexScene
+
+    assert vis.provides == (ConvexObstacles,) and iris.requires == (ConvexObstacles,)
+    assert vis.requires == (ConvexScene,)
     assert vis.params is PolytopeCheckerParams
-    checker = vis.factory(PolytopeCheckerParams(padding=0.05)).load_scene(
-        ROOT / "scenes" / "rooms2d.toml", None)
+    scene = specs[("scene", "polytope")].factory(None).load(ROOT / "scenes" / "rooms2d.toml")
+    checker = vis.factory(PolytopeCheckerParams(padding=0.05)).checker(scene)
     assert isinstance(checker, PolytopeChecker) and checker.padding == 0.05
 
 

@@ -15,6 +15,8 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
+
+from vcc_pipeline.capabilities import ConvexObstacles
 import pytest
 import yaml
 
@@ -234,7 +236,7 @@ def _fault_registry():
     @hookimpl
     def vcc_register_backends():
         return [Backend("inflator", "faulty", FaultyInflator, FaultParams,
-                        requires={"convex-obstacles"}),
+                        requires=(ConvexObstacles,)),
                 Backend("sampler", "bad", BadSampler, BadSamplerParams)]
 
     mod.vcc_register_backends = vcc_register_backends
@@ -271,7 +273,7 @@ def test_worker_death_is_survived(tmp_path):
     """A Drake inflation worker killed mid-run: the pool is rebuilt and the cliques redone."""
     from vcc_drake.inflators import IrisNpInflator, IrisNpParams
     from vcc_pipeline.context import RunContext
-    from vcc_pipeline.runner import load_checker
+    from vcc_pipeline.scenes import load_checker
 
     pipeline, extra = FLIPPER
     cfg = load_pipeline(pipeline, [e for e in extra if e != "--set"])

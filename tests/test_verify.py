@@ -12,7 +12,7 @@ from vcc_pipeline import Region
 from vcc_pipeline.cli import main
 from vcc_pipeline.config import load_pipeline
 from vcc_pipeline.results import write_regions_yaml
-from vcc_pipeline.runner import load_checker
+from vcc_pipeline.scenes import load_checker
 from vcc_pipeline.verify import VerifyOptions, uniform_in_polytope, verify_regions
 
 ROOT = Path(__file__).resolve().parents[1]

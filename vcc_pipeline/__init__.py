@@ -1,6 +1,6 @@
 """vcc-pipeline: cover C-free with few convex sets by Visibility Clique Cover."""
 
-from .backends import STAGES, Backend, Tracer
+from .backends import STAGES, Backend, Tracer, VisibilityBackend
 from .checker import CollisionChecker
 from .context import RunContext
 from .errors import ConfigError, InputError, PluginError, SceneError, StageError, VccError
@@ -14,6 +14,7 @@ __all__ = [
     "STAGES",
     "Backend",
     "Tracer",
+    "VisibilityBackend",
     "CollisionChecker",
     "RunContext",
     "ConfigError",

@@ -319,7 +319,7 @@ def load_study(path: Path | str, *, registry=None, check_scenes: bool = True) ->
                 scene_key = (str(config.scene_file), config.stages["visibility"].backend,
                              repr(config.stages["visibility"].params), repr(config.scene_options))
                 if scene_key not in checked_scenes:
-                    from .runner import load_checker
+                    from .scenes import load_checker
 
                     load_checker(config)
                     checked_scenes.add(scene_key)

@@ -1,33 +1,60 @@
-"""Backend declarations and the stage interface each backend class implements.
+"""Backend declarations and the interface each backend class implements.
 
 Backends are plain classes, testable without pluggy: the constructor stores the
 validated parameter structure, the stage method does the work. The runner wraps each
-chosen backend in a small adapter that answers the stage's hook.
+chosen backend in a small adapter that answers the stage's hook. Each stage's
+interface is a Protocol (:data:`STAGE_PROTOCOLS`), checked when a backend is
+registered: a backend class without its stage method is reported then, not mid-run.
 
-=============  ==================  =================================================
-stage (TOML)   hook                backend method
-=============  ==================  =================================================
-sampler        vcc_sample          ``sample(ctx, regions) -> (K, n) array``
-visibility     vcc_visibility_graph ``load_scene(file, options) -> CollisionChecker``;
-                                   the hook calls ``ctx.checker.visibility_graph``
-clique_cover   vcc_clique_cover    ``cover(ctx, graph, points) -> list[index array]``
-ellipsoid      vcc_fit_ellipsoids  ``fit(ctx, points, cliques) -> list[Ellipsoid]``
-inflator       vcc_inflate         ``inflate(ctx, ellipsoids, points, regions)``
-coverage       vcc_check_coverage  ``estimate(ctx, regions) -> CoverageEstimate``
-=============  ==================  =================================================
+=============  ====================  ===============================================
+stage (TOML)   hook                  backend methods
+=============  ====================  ===============================================
+scene          (set-up, no hook)     ``load(file) -> scene``
+sampler        vcc_sample            ``sample(ctx, regions) -> (K, n) array``
+visibility     vcc_visibility_graph  ``checker(scene) -> CollisionChecker`` (set-up);
+                                     ``visibility_graph(ctx, points) -> csr_array``
+clique_cover   vcc_clique_cover      ``cover(ctx, graph, points) -> list[index array]``
+ellipsoid      vcc_fit_ellipsoids    ``fit(ctx, points, cliques) -> list[Ellipsoid]``
+inflator       vcc_inflate           ``inflate(ctx, ellipsoids, points, regions)``
+coverage       vcc_check_coverage    ``estimate(ctx, regions) -> CoverageEstimate``
+=============  ====================  ===============================================
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 from .hookspecs import hookimpl
 from .params import NoParams
 
-__all__ = ["Backend", "Tracer", "STAGES", "STAGE_HOOKS", "adapter_for"]
+if TYPE_CHECKING:
+    from pathlib import Path
 
-#: Stages in Algorithm-1 order; each is a TOML section of the pipeline file.
+    import numpy as np
+    import scipy.sparse as sp
+
+    from .checker import CollisionChecker
+    from .context import RunContext
+    from .geometry import CoverageEstimate, Ellipsoid, Region
+
+__all__ = [
+    "Backend",
+    "Tracer",
+    "STAGES",
+    "SCENE_STAGE",
+    "ALL_STAGES",
+    "STAGE_HOOKS",
+    "STAGE_PROTOCOLS",
+    "STAGE_METHODS",
+    "VisibilityBackend",
+    "adapter_for",
+    "stage_protocol_problem",
+]
+
+#: Stages in Algorithm-1 order; each is a TOML section of the pipeline file. Their
+#: positions key the random streams (RunContext.rng), so the tuple never changes.
 STAGES: tuple[str, ...] = (
     "sampler",
     "visibility",
@@ -36,6 +63,10 @@ STAGES: tuple[str, ...] = (
     "inflator",
     "coverage",
 )
+
+#: The set-up stage that turns ``[scene] file`` into a scene object (no hook, no RNG).
+SCENE_STAGE = "scene"
+ALL_STAGES: tuple[str, ...] = (SCENE_STAGE, *STAGES)
 
 STAGE_HOOKS: dict[str, str] = {
     "sampler": "vcc_sample",
@@ -47,15 +78,114 @@ STAGE_HOOKS: dict[str, str] = {
 }
 
 
+# -- the interface of each stage's backend ---------------------------------------------
+@runtime_checkable
+class SceneLoader(Protocol):
+    def load(self, file: Path) -> object: ...
+
+
+@runtime_checkable
+class Sampler(Protocol):
+    def sample(self, ctx: RunContext, regions: list[Region]) -> np.ndarray: ...
+
+
+@runtime_checkable
+class Visibility(Protocol):
+    def checker(self, scene: Any) -> CollisionChecker: ...
+
+    def visibility_graph(self, ctx: RunContext, points: np.ndarray) -> sp.csr_array: ...
+
+
+@runtime_checkable
+class CliqueCover(Protocol):
+    def cover(self, ctx: RunContext, graph: sp.csr_array, points: np.ndarray) -> list[np.ndarray]: ...
+
+
+@runtime_checkable
+class EllipsoidFitter(Protocol):
+    def fit(self, ctx: RunContext, points: np.ndarray, cliques: list[np.ndarray]) -> list[Ellipsoid]: ...
+
+
+@runtime_checkable
+class Inflator(Protocol):
+    def inflate(
+        self, ctx: RunContext, ellipsoids: list[Ellipsoid], points: np.ndarray, regions: list[Region]
+    ) -> list[Region]: ...
+
+
+@runtime_checkable
+class CoverageChecker(Protocol):
+    def estimate(self, ctx: RunContext, regions: list[Region]) -> CoverageEstimate: ...
+
+
+STAGE_PROTOCOLS: dict[str, type] = {
+    "scene": SceneLoader,
+    "sampler": Sampler,
+    "visibility": Visibility,
+    "clique_cover": CliqueCover,
+    "ellipsoid": EllipsoidFitter,
+    "inflator": Inflator,
+    "coverage": CoverageChecker,
+}
+
+
+#: The methods of each stage's Protocol (Python 3.11 does not list a Protocol's members).
+STAGE_METHODS: dict[str, tuple[str, ...]] = {
+    "scene": ("load",),
+    "sampler": ("sample",),
+    "visibility": ("checker", "visibility_graph"),
+    "clique_cover": ("cover",),
+    "ellipsoid": ("fit",),
+    "inflator": ("inflate",),
+    "coverage": ("estimate",),
+}
+
+
+def stage_protocol_problem(stage: str, obj: object) -> str | None:
+    """What ``obj`` (a backend class or instance) lacks of ``stage``'s interface, or None."""
+    missing = [m for m in STAGE_METHODS[stage] if not callable(getattr(obj, m, None))]
+    if not missing:
+        return None
+    proto = STAGE_PROTOCOLS[stage].__name__
+    methods = ", ".join(f"{m}()" for m in missing)
+    return f"has no method {methods}, which a {stage} backend must have (vcc_pipeline.backends.{proto})"
+
+
+class VisibilityBackend:
+    """Base class of visibility backends: the graph comes from the run's checker.
+
+    Subclasses implement :meth:`checker` and may override :meth:`visibility_graph`.
+    """
+
+    def checker(self, scene: Any) -> CollisionChecker:
+        raise NotImplementedError
+
+    def visibility_graph(self, ctx: RunContext, points: np.ndarray) -> sp.csr_array:
+        return ctx.checker.visibility_graph(points)
+
+
+def _capabilities(value: object, what: str, stage: str, name: str) -> tuple[type, ...]:
+    items = tuple(value) if isinstance(value, (tuple, list, set, frozenset)) else (value,)
+    for c in items:
+        if not (isinstance(c, type) and getattr(c, "_is_protocol", False)):
+            raise ValueError(
+                f"backend {stage}.{name!r}: {what} must hold typing.Protocol classes (see "
+                f"vcc_pipeline.capabilities), got {c!r}"
+            )
+    return tuple(sorted(set(items), key=lambda c: c.__name__))
+
+
 @dataclass(frozen=True)
 class Backend:
     """A named implementation of one stage, declared by ``vcc_register_backends``.
 
     ``factory`` is called with an instance of ``params`` (a frozen dataclass, see
-    :mod:`vcc_pipeline.params`). ``requires`` names capabilities the run's collision
-    checker must have (e.g. the ``iris`` inflator requires ``"convex-obstacles"``);
-    ``provides`` names those a visibility backend's checkers have. ``scene_params`` is
-    the schema of the ``[scene]`` keys besides ``file`` (visibility backends only).
+    :mod:`vcc_pipeline.params`) and returns an object with the stage's methods (module
+    docstring). ``requires`` are capabilities (Protocols of
+    :mod:`vcc_pipeline.capabilities`) the run's scene or checker must have; scene and
+    visibility backends declare in ``provides`` the capabilities of the objects they
+    return. ``suffixes`` (scene backends only) are the file suffixes the backend is the
+    default for, e.g. ``(".urdf", ".sdf")``.
     """
 
     stage: str
@@ -63,15 +193,25 @@ class Backend:
     factory: Callable[..., object]
     params: type = NoParams
     description: str = ""
-    requires: frozenset[str] = field(default_factory=frozenset)
-    provides: frozenset[str] = field(default_factory=frozenset)
-    scene_params: type = NoParams
+    requires: tuple[type, ...] = ()
+    provides: tuple[type, ...] = ()
+    suffixes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        if self.stage not in STAGES:
-            raise ValueError(f"unknown stage {self.stage!r}; stages: {', '.join(STAGES)}")
-        object.__setattr__(self, "requires", frozenset(self.requires))
-        object.__setattr__(self, "provides", frozenset(self.provides))
+        if self.stage not in ALL_STAGES:
+            raise ValueError(f"unknown stage {self.stage!r}; stages: {', '.join(ALL_STAGES)}")
+        for what in ("requires", "provides"):
+            caps = _capabilities(getattr(self, what), what, self.stage, self.name)
+            object.__setattr__(self, what, caps)
+        if self.suffixes and self.stage != SCENE_STAGE:
+            raise ValueError(f"backend {self.stage}.{self.name!r}: only scene backends have suffixes")
+        object.__setattr__(self, "suffixes", tuple(s.lower() for s in self.suffixes))
+
+    def interface_problem(self) -> str | None:
+        """What the factory lacks of the stage's interface (classes only), or None."""
+        if not isinstance(self.factory, type):
+            return None  # a function: its result is checked when instantiated
+        return stage_protocol_problem(self.stage, self.factory)
 
 
 @dataclass(frozen=True)
@@ -91,7 +231,7 @@ class Tracer:
 
 
 class _Adapter:
-    def __init__(self, backend: object, name: str) -> None:
+    def __init__(self, backend: Any, name: str) -> None:
         self.backend = backend
         self.name = name
 
@@ -105,7 +245,7 @@ class _Sampler(_Adapter):
 class _Visibility(_Adapter):
     @hookimpl
     def vcc_visibility_graph(self, ctx, points):
-        return ctx.checker.visibility_graph(points)
+        return self.backend.visibility_graph(ctx, points)
 
 
 class _CliqueCover(_Adapter):

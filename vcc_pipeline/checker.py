@@ -1,7 +1,7 @@
 """The collision checker every stage uses.
 
-A visibility backend loads the scene into a :class:`CollisionChecker`; the runner hands
-it to every stage through the run context. Checkers subclass :class:`CollisionChecker`
+A visibility backend builds a :class:`CollisionChecker` on the run's scene; the runner
+hands it to every stage through the run context. Checkers subclass :class:`CollisionChecker`
 and implement :meth:`_points_free` and :meth:`_segments_free`; the public methods count
 queries and validate shapes, and :meth:`visibility_graph` has a default that checks all
 pairs in chunks (backends override it when they can do better).
@@ -19,12 +19,12 @@ class CollisionChecker:
     """Point and segment collision queries over a box-bounded configuration space.
 
     Subclasses set ``lower`` and ``upper`` (the configuration bounds, shape (n,)).
-    ``capabilities`` names what other backends may rely on (e.g. ``"convex-obstacles"``).
+    What other backends may rely on beyond these queries is a capability
+    (:mod:`vcc_pipeline.capabilities`) that the visibility backend declares.
     """
 
     lower: np.ndarray
     upper: np.ndarray
-    capabilities: frozenset[str] = frozenset()
 
     def __init__(self) -> None:
         self.point_checks = 0

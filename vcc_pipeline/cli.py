@@ -18,14 +18,16 @@ import time
 from pathlib import Path
 
 from . import __version__
-from .backends import STAGES
+from .backends import ALL_STAGES, SCENE_STAGE, STAGES
+from .capabilities import describe as describe_capabilities
 from .config import load_pipeline, load_pipeline_data
 from .errors import ConfigError, InputError, VccError
 from .observers import ProgressDisplay
 from .params import describe_params
 from .registry import describe, load_registry
 from .results import ResultsWriter, load_checkpoint, write_interrupted_summary
-from .runner import Run, load_checker
+from .runner import Run
+from .scenes import load, load_checker
 
 EXIT_OK, EXIT_FAILURE, EXIT_INPUT = 0, 1, 2
 
@@ -235,12 +237,12 @@ def _run(args) -> int:
         config = load_pipeline(args.pipeline, args.overrides, seed=args.seed)
         out = args.out or Path("runs") / f"{config.name}-{time.strftime('%Y%m%d-%H%M%S')}"
         run_id = out.name
-    checker = load_checker(config)
+    loaded = load(config)
     writer = ResultsWriter(out, state.records if state else None)
     try:
         with _Interrupts(out):
-            result = Run(config, [ProgressDisplay(), writer], checker=checker, run_id=run_id,
-                         resume=state).execute()
+            result = Run(config, [ProgressDisplay(), writer], checker=loaded.checker,
+                         scene=loaded.scene, run_id=run_id, resume=state).execute()
     except VccError as exc:
         print(f"vcc: run failed: {exc}\nvcc: what was computed is in {out}", file=sys.stderr)
         return EXIT_FAILURE
@@ -307,25 +309,13 @@ def _plugins(args) -> int:
     if args.json:
         print(json.dumps(rows, indent=2))
         return EXIT_OK
-    for stage in STAGES:
+    for stage in ALL_STAGES:
         print(f"[{stage}]")
         entries = registry.by_stage(stage)
         if not entries:
             print("  (no backend installed)")
         for rb in entries:
-            spec = rb.spec
-            extra = ""
-            if spec.requires:
-                extra += f"  requires: {', '.join(sorted(spec.requires))}"
-            if spec.provides:
-                extra += f"  provides: {', '.join(sorted(spec.provides))}"
-            print(f"  {spec.name}  -- {spec.description}")
-            print(f"      origin: {rb.origin}{extra}")
-            for label, schema in (("", spec.params), ("scene.", spec.scene_params)):
-                for prm in describe_params(schema):
-                    default = "(required)" if prm.required else f"= {prm.default!r}"
-                    bounds = f" [{prm.bounds}]" if prm.bounds else ""
-                    print(f"      {label}{prm.name}: {prm.type} {default}{bounds}  {prm.help}")
+            _print_backend(rb)
         print()
     print("[trace]")
     if not registry.tracers:
@@ -341,7 +331,27 @@ def _plugins(args) -> int:
     print()
     for b in registry.broken:
         print(f"plugin {b.entry_point} from {b.distribution} failed to load: {b.error}", file=sys.stderr)
-    return EXIT_OK
+    for bad in registry.invalid.values():
+        print(f"vcc: error: {bad.message()}", file=sys.stderr)
+    return EXIT_FAILURE if registry.invalid else EXIT_OK
+
+
+def _print_backend(rb) -> None:
+    spec = rb.spec
+    extra = ""
+    if spec.suffixes:
+        extra += f"  default for: {', '.join(spec.suffixes)}"
+    if spec.requires:
+        extra += f"  requires: {describe_capabilities(spec.requires)}"
+    if spec.provides:
+        extra += f"  provides: {describe_capabilities(spec.provides)}"
+    print(f"  {spec.name}  -- {spec.description}")
+    print(f"      origin: {rb.origin}{extra}")
+    label = "scene." if spec.stage == SCENE_STAGE else ""
+    for prm in describe_params(spec.params):
+        default = "(required)" if prm.required else f"= {prm.default!r}"
+        bounds = f" [{prm.bounds}]" if prm.bounds else ""
+        print(f"      {label}{prm.name}: {prm.type} {default}{bounds}  {prm.help}")
 
 
 if __name__ == "__main__":

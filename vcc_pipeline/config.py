@@ -17,7 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .backends import STAGES
+from .backends import SCENE_STAGE, STAGES
+from .capabilities import describe as describe_capabilities
 from .errors import ConfigError, PluginError
 from .params import param, params_as_dict, parse_params
 from .registry import (
@@ -103,9 +104,31 @@ class PipelineConfig:
     source: Path | None
     pipeline: PipelineParams
     scene_file: Path
-    scene_options: Any
+    scene: StageChoice
     stages: dict[str, StageChoice]
     trace: dict[str, TraceChoice]
+    #: the registry the pipeline was validated against (for views of other backends)
+    registry: Registry | None = dataclasses.field(default=None, compare=False, repr=False)
+
+    def choice(self, stage: str, name: str, params: Any = None) -> StageChoice:
+        """A StageChoice of another backend of ``stage`` (its default parameters unless
+        ``params`` is given); the pipeline's own choice when ``name`` is the chosen one."""
+        own = self.stages.get(stage) if stage != SCENE_STAGE else self.scene
+        if own is not None and own.backend == name and params is None:
+            return own
+        registry = self.registry if self.registry is not None else load_registry()
+        try:
+            registered = registry.get(stage, name)
+        except PluginError as exc:
+            raise ConfigError(str(exc), file=self.source, key=f"{stage}.backend", value=name,
+                              allowed=registry.choices(stage)) from None
+        return StageChoice(stage, name, params if params is not None else registered.spec.params(),
+                           registered)
+
+    @property
+    def scene_options(self) -> Any:
+        """The scene backend's validated ``[scene]`` keys (besides ``file``, ``backend``)."""
+        return self.scene.params
 
     @property
     def name(self) -> str:
@@ -123,7 +146,8 @@ class PipelineConfig:
         """The configuration with every default filled in, as plain values."""
         out: dict[str, Any] = {
             "pipeline": params_as_dict(self.pipeline),
-            "scene": {"file": str(self.scene_file), **params_as_dict(self.scene_options)},
+            "scene": {"file": str(self.scene_file), "backend": self.scene.backend,
+                      **params_as_dict(self.scene.params)},
         }
         for stage in STAGES:
             choice = self.stages[stage]
@@ -252,26 +276,8 @@ def validate_pipeline(
         for stage in STAGES
     }
 
-    scene = data.get("scene")
-    if scene is None:
-        raise ConfigError("required section is missing", file=file, key="scene",
-                          allowed="a [scene] table with file = PATH")
-    scene_file = parse_params(
-        _SceneFile, {"file": scene["file"]} if "file" in scene else {}, file=file,
-        section="scene", base_dir=base_dir, cwd_keys=cwd_keys,
-    ).file
-    if not scene_file.is_file():
-        raise ConfigError(
-            "scene file not found" if not scene_file.exists() else "scene file is not a file",
-            file=file, key="scene.file", value=str(scene_file),
-        )
-    visibility = stages["visibility"].registered.spec
-    scene_options = parse_params(
-        visibility.scene_params, scene, file=file, section="scene", base_dir=base_dir,
-        cwd_keys=cwd_keys, ignore=frozenset({"file"}),
-    )
-
-    _check_requirements(stages, registry, file)
+    scene_file, scene = _choose_scene(data.get("scene"), registry, file, base_dir, cwd_keys)
+    _check_requirements(scene, stages, registry, file)
     _check_cross_stage(stages, file)
 
     trace = _parse_trace(data.get("trace", {}), registry, file, base_dir, cwd_keys)
@@ -280,9 +286,10 @@ def validate_pipeline(
         source=file.resolve() if file is not None else None,
         pipeline=pipeline,
         scene_file=scene_file,
-        scene_options=scene_options,
+        scene=scene,
         stages=stages,
         trace=trace,
+        registry=registry,
     )
 
 
@@ -353,27 +360,75 @@ def _parse_trace(
     return active
 
 
-def _check_requirements(stages: dict[str, StageChoice], registry: Registry, file) -> None:
-    provided = stages["visibility"].registered.spec.provides
-    checker = stages["visibility"].backend
-    for stage, choice in stages.items():
-        missing = choice.registered.spec.requires - provided
-        if not missing:
-            continue
-        compatible = [
-            rb.spec.name for rb in registry.by_stage(stage) if rb.spec.requires <= provided
-        ]
-        providers = [
-            rb.spec.name for rb in registry.by_stage("visibility")
-            if choice.registered.spec.requires <= rb.spec.provides
-        ]
+def _choose_scene(
+    table: Any, registry: Registry, file: Path | None, base_dir: Path, cwd_keys: frozenset[str]
+) -> tuple[Path, StageChoice]:
+    """The ``[scene]`` file and its scene backend (``backend``, or chosen by suffix)."""
+    if table is None:
+        raise ConfigError("required section is missing", file=file, key="scene",
+                          allowed="a [scene] table with file = PATH")
+    scene_file = parse_params(
+        _SceneFile, {"file": table["file"]} if "file" in table else {}, file=file,
+        section="scene", base_dir=base_dir, cwd_keys=cwd_keys,
+    ).file
+    if not scene_file.is_file():
         raise ConfigError(
-            f"{stage} backend {choice.backend!r} needs a checker with "
-            f"{', '.join(sorted(missing))}, which visibility backend {checker!r} does not "
-            f"provide (visibility backends that do: {', '.join(providers) or 'none installed'})",
-            file=file, key=f"{stage}.backend", value=choice.backend,
-            allowed=compatible or ["(none compatible)"],
+            "scene file not found" if not scene_file.exists() else "scene file is not a file",
+            file=file, key="scene.file", value=str(scene_file),
         )
+    if "backend" not in table:
+        table = {**table, "backend": _scene_backend_for(scene_file, registry, file)}
+    rest = {k: v for k, v in table.items() if k != "file"}
+    return scene_file, _choose_backend(SCENE_STAGE, rest, registry, file, base_dir, cwd_keys)
+
+
+def _scene_backend_for(scene_file: Path, registry: Registry, file: Path | None) -> str:
+    suffix = scene_file.suffix.lower()
+    names = [rb.spec.name for rb in registry.by_stage(SCENE_STAGE) if suffix in rb.spec.suffixes]
+    if len(names) == 1:
+        return names[0]
+    allowed = [
+        f"{rb.spec.name} ({', '.join(rb.spec.suffixes) or 'no default suffix'}; {rb.origin})"
+        for rb in registry.by_stage(SCENE_STAGE)
+    ]
+    why = (f"several scene backends read {suffix!r} files ({', '.join(names)}): choose one "
+           "with scene.backend") if names else (
+           f"no installed scene backend reads {suffix or 'suffix-less'!r} files by default; "
+           "set scene.backend or use a file of a known type")
+    raise ConfigError(why, file=file, key="scene.backend", value=str(scene_file),
+                      allowed=allowed or ["(no scene backend installed)"])
+
+
+def _check_requirements(
+    scene: StageChoice, stages: dict[str, StageChoice], registry: Registry, file
+) -> None:
+    """Every stage's ``requires`` against what the scene and visibility backends provide."""
+    scene_caps = set(scene.registered.spec.provides)
+    _require(stages["visibility"], scene_caps, registry, file,
+             f"scene backend {scene.backend!r} does not provide", "scene")
+    provided = scene_caps | set(stages["visibility"].registered.spec.provides)
+    who = (f"neither scene backend {scene.backend!r} nor visibility backend "
+           f"{stages['visibility'].backend!r} provides")
+    for stage in STAGES:
+        if stage != "visibility":
+            _require(stages[stage], provided, registry, file, who, "visibility")
+
+
+def _require(choice: StageChoice, provided: set[type], registry: Registry, file,
+             who: str, kind: str) -> None:
+    needed = set(choice.registered.spec.requires)
+    missing = needed - provided
+    if not missing:
+        return
+    compatible = [rb.spec.name for rb in registry.by_stage(choice.stage)
+                  if set(rb.spec.requires) <= provided]
+    providers = [rb.spec.name for rb in registry.by_stage(kind) if needed <= set(rb.spec.provides)]
+    raise ConfigError(
+        f"{choice.stage} backend {choice.backend!r} needs {describe_capabilities(list(missing))}, "
+        f"which {who} ({kind} backends that do: {', '.join(providers) or 'none installed'})",
+        file=file, key=f"{choice.stage}.backend", value=choice.backend,
+        allowed=compatible or ["(none compatible)"],
+    )
 
 
 def _check_required_plugins(requirements: tuple[str, ...], registry: Registry, file) -> None:

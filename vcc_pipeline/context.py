@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
@@ -16,6 +17,7 @@ if TYPE_CHECKING:
     from .config import PipelineConfig
 
 log = logging.getLogger("vcc_pipeline")
+T = TypeVar("T")
 
 __all__ = ["RunContext", "RunWarning"]
 
@@ -40,8 +42,10 @@ class RunWarning:
 
 @dataclass
 class RunContext:
-    """What stages may use: configuration, checker, random streams, warnings.
+    """What stages may use: configuration, scene, checker, random streams, warnings.
 
+    ``scene`` is the scene backend's object and ``checker`` the visibility backend's
+    checker built on it; :meth:`view` gives other backends' checkers on the same scene.
     ``iteration`` counts from 0 and is advanced by the runner. Random streams are
     derived from (seed, iteration, stage), so a stage's draws do not depend on how
     much randomness other stages used: same pipeline and seed give the same regions.
@@ -53,6 +57,27 @@ class RunContext:
     iteration: int = 0
     started_at: float = field(default_factory=time.monotonic)
     warnings: list[RunWarning] = field(default_factory=list)
+    scene: Any = None
+    _memo: dict[Hashable, Any] = field(default_factory=dict, repr=False)
+
+    def memo(self, key: Hashable, make: Callable[[], T]) -> T:
+        """``make()``, computed once per run for ``key`` (the per-run cache for stages:
+        derived data of the scene or checker that stays valid for the whole run)."""
+        if key not in self._memo:
+            self._memo[key] = make()
+        return self._memo[key]
+
+    def view(self, visibility_backend: str, params: Any = None) -> CollisionChecker:
+        """The checker of another visibility backend on this run's scene (built once
+        per run; the run's own checker for its own backend and parameters). Lets, e.g.,
+        an inflator use Drake's exact plant while the graph uses a faster checker."""
+        from .scenes import build_checker
+
+        choice = self.config.choice("visibility", visibility_backend, params)
+        if choice is self.config.stages["visibility"]:
+            return self.checker
+        return self.memo(("view", visibility_backend, choice.params),
+                         lambda: build_checker(self.config, self.scene, choice))
 
     @property
     def seed(self) -> int:

@@ -8,6 +8,7 @@ declared backends, remembering where each came from.
 
 from __future__ import annotations
 
+import difflib
 import importlib
 import importlib.metadata as md
 import logging
@@ -19,7 +20,7 @@ from types import ModuleType
 import pluggy
 
 from . import hookspecs
-from .backends import STAGES, Backend, Tracer
+from .backends import ALL_STAGES, Backend, Tracer
 from .errors import PluginError
 
 log = logging.getLogger("vcc_pipeline")
@@ -32,7 +33,7 @@ DISABLE_AUTOLOAD_ENV = "VCC_DISABLE_PLUGIN_AUTOLOAD"
 #: Comma-separated plugin modules to load explicitly (also when autoload is disabled).
 PLUGINS_ENV = "VCC_PLUGINS"
 
-__all__ = ["Registry", "RegisteredBackend", "BrokenPlugin", "load_registry"]
+__all__ = ["Registry", "RegisteredBackend", "BrokenPlugin", "InvalidBackend", "load_registry"]
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,19 @@ class BrokenPlugin:
     error: str
 
 
+@dataclass(frozen=True)
+class InvalidBackend:
+    """A declared backend that breaks its stage's interface; reported, never used."""
+
+    stage: str
+    name: str
+    origin: str
+    problem: str
+
+    def message(self) -> str:
+        return f"{self.stage} backend {self.name!r} from {self.origin} {self.problem}"
+
+
 @dataclass
 class Registry:
     """All backends known to this process, by stage and name."""
@@ -75,9 +89,16 @@ class Registry:
     disabled: list[str] = field(default_factory=list)
     #: distributions whose plugins loaded
     distributions: set[str] = field(default_factory=set)
+    #: declared backends that lack their stage's methods, by (stage, name)
+    invalid: dict[tuple[str, str], InvalidBackend] = field(default_factory=dict)
 
     def add(self, spec: Backend, origin: str) -> None:
         key = (spec.stage, spec.name)
+        problem = spec.interface_problem()
+        if problem is not None:
+            self.invalid[key] = InvalidBackend(spec.stage, spec.name, origin, problem)
+            log.warning("%s", self.invalid[key].message())
+            return
         if key in self.backends:
             other = self.backends[key].origin
             raise PluginError(
@@ -113,7 +134,13 @@ class Registry:
         return [f"{r.spec.name} ({r.origin})" for r in self.by_stage(stage)]
 
     def unknown_message(self, stage: str, name: str) -> str:
+        bad = self.invalid.get((stage, name))
+        if bad is not None:
+            return f"{bad.message()}; fix or uninstall that plugin"
         msg = f"unknown {stage} backend {name!r}"
+        close = difflib.get_close_matches(name, self.names(stage), n=3)
+        if close:
+            msg += f" (did you mean {' or '.join(repr(c) for c in close)}?)"
         if self.broken:
             names = ", ".join(f"{b.entry_point} from {b.distribution}" for b in self.broken)
             msg += f"; plugins that failed to load (it may be one of them): {names}"
@@ -227,7 +254,7 @@ def describe(registry: Registry) -> list[dict]:
     from .params import describe_params
 
     rows = []
-    for stage in STAGES:
+    for stage in ALL_STAGES:
         for rb in registry.by_stage(stage):
             s = rb.spec
             rows.append(
@@ -237,9 +264,9 @@ def describe(registry: Registry) -> list[dict]:
                     "origin": rb.origin,
                     "description": s.description,
                     "params": [p.as_dict() for p in describe_params(s.params)],
-                    "scene_params": [p.as_dict() for p in describe_params(s.scene_params)],
-                    "requires": sorted(s.requires),
-                    "provides": sorted(s.provides),
+                    "requires": [c.__name__ for c in s.requires],
+                    "provides": [c.__name__ for c in s.provides],
+                    "suffixes": list(s.suffixes),
                 }
             )
     for name in sorted(registry.tracers):
@@ -251,9 +278,9 @@ def describe(registry: Registry) -> list[dict]:
                 "origin": rt.origin,
                 "description": rt.spec.description,
                 "params": [p.as_dict() for p in describe_params(rt.spec.params)],
-                "scene_params": [],
                 "requires": [],
                 "provides": [],
+                "suffixes": [],
             }
         )
     return rows

@@ -1,6 +1,6 @@
 """Algorithm 1 of the paper, one hook call per stage.
 
-:class:`Run` loads the scene through the visibility backend, instantiates the chosen
+:class:`Run` loads the scene (:func:`vcc_pipeline.scenes.load`), instantiates the chosen
 backend of every stage, registers them with the run's observers in a fresh
 PluginManager and iterates until the coverage backend is satisfied, ``max_iterations``
 is reached or ``time_limit_s`` has passed (checked between iterations). However the run
@@ -22,7 +22,8 @@ from .backends import STAGES, adapter_for
 from .checker import CollisionChecker
 from .config import PipelineConfig
 from .context import RunContext, RunWarning
-from .errors import InputError, SceneError, StageError
+from .errors import InputError, StageError
+from .scenes import instantiate, load, load_checker
 from .geometry import CoverageEstimate, Ellipsoid, Region
 from .observers import StageTimer
 
@@ -89,24 +90,6 @@ class RunResult:
     error: str | None = None
 
 
-def load_checker(config: PipelineConfig) -> CollisionChecker:
-    """Load the scene with the pipeline's visibility backend (raises SceneError)."""
-    choice = config.stages["visibility"]
-    backend = choice.instantiate()
-    try:
-        checker = backend.load_scene(config.scene_file, config.scene_options)
-    except InputError:
-        raise
-    except Exception as exc:
-        raise SceneError(
-            f"{config.scene_file}: the {choice.backend!r} backend could not load the "
-            f"scene: {type(exc).__name__}: {exc}"
-        ) from exc
-    if not isinstance(checker, CollisionChecker):
-        raise StageError("visibility", choice.backend, "load_scene did not return a CollisionChecker")
-    return checker
-
-
 @dataclass
 class RunState:
     """Everything needed to continue a run after its last finished iteration.
@@ -131,7 +114,8 @@ class Run:
 
     ``observers`` are extra pluggy plugins (progress display, result writer) registered
     beside the stage backends and the tracers the pipeline's ``[trace]`` switches on.
-    ``checker`` may be given to reuse a loaded scene; ``run_id`` names the run (a
+    ``checker`` (and ``scene``, the scene object it was built on) may be given to reuse
+    a loaded scene; ``run_id`` names the run (a
     random hex id by default); ``resume`` continues from a checkpointed state.
 
     Faults: a stage that raises is retried once; the ellipsoid and inflator stages are
@@ -148,10 +132,12 @@ class Run:
         checker: CollisionChecker | None = None,
         run_id: str | None = None,
         resume: RunState | None = None,
+        scene: object | None = None,
     ) -> None:
         self.config = config
         self.observers = list(observers)
         self.checker = checker
+        self.scene = scene
         self.run_id = run_id or uuid.uuid4().hex
         self.resume = resume
 
@@ -161,7 +147,7 @@ class Run:
         pm.add_hookspecs(hookspecs)
         for stage in STAGES:
             choice = config.stages[stage]
-            backend = choice.instantiate() if stage != "visibility" else None
+            backend = instantiate(choice)
             pm.register(adapter_for(stage, backend, choice.backend), name=f"stage:{stage}")
         pm.register(timer, name="stage-timer")
         for name, choice in config.trace.items():
@@ -173,12 +159,16 @@ class Run:
 
     def execute(self) -> RunResult:
         config = self.config
-        checker = self.checker if self.checker is not None else load_checker(config)
+        if self.checker is None:
+            loaded = load(config)
+            checker, scene = loaded.checker, loaded.scene
+        else:
+            checker, scene = self.checker, self.scene
         state = self.resume or RunState()
         timer = StageTimer(state.stage_time_s)
         hook = self._plugin_manager(timer).hook  # before the clock starts: tracers import here
         ctx = RunContext(config=config, checker=checker, run_id=self.run_id,
-                         iteration=state.iteration, warnings=list(state.warnings))
+                         iteration=state.iteration, warnings=list(state.warnings), scene=scene)
         ctx.started_at -= state.elapsed_s
         regions = list(state.regions)
         records = list(state.records)

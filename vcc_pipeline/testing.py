@@ -5,10 +5,11 @@
     nothing else that happens to be installed (third-party autoloading is off inside
     it), so a test sees exactly the plugins it names.
 ``vcc_run_context(*plugins, pipeline=None, scene=None)``
-    A :class:`~vcc_pipeline.RunContext` on a small 2-D polytope scene (or the scene
-    TOML text given), for a pipeline made of the built-in defaults updated with the
-    ``pipeline`` dict (e.g. ``{"sampler": {"backend": "qmc"}}``), validated exactly as
-    ``vcc run`` validates a file.
+    A :class:`~vcc_pipeline.RunContext` on a small scene (or the scene text given), for
+    a base pipeline updated with the ``pipeline`` dict (e.g.
+    ``{"sampler": {"backend": "qmc"}}``), validated exactly as ``vcc run`` validates a
+    file. The scene and base pipeline come from the ``vcc_test_scene`` fixture, which
+    the polytope plugin provides (a 2-D polytope scene, ``polytope`` checker, ``iris``).
 """
 
 from __future__ import annotations
@@ -20,27 +21,7 @@ import pytest
 from .config import validate_pipeline
 from .context import RunContext
 from .registry import DISABLE_AUTOLOAD_ENV, PLUGINS_ENV, load_registry
-from .runner import load_checker
-
-SMALL_SCENE = """\
-[domain]
-lower = [0.0, 0.0]
-upper = [4.0, 4.0]
-
-[[obstacles]]
-lower = [1.0, 1.0]
-upper = [3.0, 1.5]
-"""
-
-BASE_PIPELINE = {
-    "pipeline": {"name": "plugin-test", "seed": 0, "coverage_threshold": 0.8},
-    "sampler": {"backend": "uniform", "num_samples": 100},
-    "visibility": {"backend": "polytope"},
-    "clique_cover": {"backend": "greedy", "min_clique_size": 4},
-    "ellipsoid": {"backend": "mvee"},
-    "inflator": {"backend": "iris"},
-    "coverage": {"backend": "monte-carlo", "num_samples": 1000},
-}
+from .scenes import load
 
 
 @pytest.fixture
@@ -55,15 +36,20 @@ def vcc_registry(monkeypatch):
 
 
 @pytest.fixture
-def vcc_run_context(vcc_registry, tmp_path):
+def vcc_run_context(vcc_registry, vcc_test_scene, tmp_path):
+    """The scene and base pipeline come from the ``vcc_test_scene`` fixture (the
+    polytope plugin's: a small 2-D scene with the ``polytope`` checker and ``iris``)."""
+    name, default_scene, base = vcc_test_scene
+
     def make(*plugins, pipeline: dict | None = None, scene: str | None = None):
-        data = copy.deepcopy(BASE_PIPELINE)
+        data = copy.deepcopy(base)
         for section, table in (pipeline or {}).items():
             data.setdefault(section, {}).update(table)
-        scene_file = tmp_path / "scene.toml"
-        scene_file.write_text(scene or SMALL_SCENE)
+        scene_file = tmp_path / name
+        scene_file.write_text(scene or default_scene)
         data["scene"] = {"file": str(scene_file)}
         config = validate_pipeline(data, file=None, registry=vcc_registry(*plugins))
-        return RunContext(config=config, checker=load_checker(config))
+        loaded = load(config)
+        return RunContext(config=config, checker=loaded.checker, scene=loaded.scene)
 
     return make

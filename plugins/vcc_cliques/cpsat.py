@@ -42,7 +42,7 @@ spent building models; ``time_limit_s`` bounds all subproblem solves of one cliq
 together, and the wall-clock backstop is also checked between subproblems. ``deterministic = false`` uses CP-SAT's
 default parallel portfolio and a wall-clock limit: usually faster to a proof, not
 repeatable when there are ties or the limit is hit. The seed of each solve is derived
-from the run's seed, the iteration and the clique's index.
+from the iteration's ``ctx.rng("clique_cover")`` stream and the clique's index.
 
 ``hole_aware`` adds the paper's Section-VI condition by lazy constraint generation:
 after a solve, :func:`vcc_cliques.holes.hull_witnesses` looks for samples inside the
@@ -445,7 +445,7 @@ class CpsatCliqueCover:
 
     def cover(self, ctx, graph, points) -> list[np.ndarray]:
         adj = dense_adjacency(graph)
-        seed = int(ctx.seed) * 65_537 + int(ctx.iteration)
+        seed = int(ctx.rng("clique_cover").integers(0, 2**31 - 1))
         self.last_results = []
         return cpsat_clique_cover(
             adj,

@@ -30,7 +30,7 @@ import scipy.sparse as sp
 
 from vcc_pipeline.checker import CollisionChecker, adjacency_from_pairs
 
-from .scene import PolytopeScene
+from .scene import Obstacle, PolytopeScene
 
 __all__ = ["PolytopeChecker", "facet_values", "clip_segments", "TOLERANCE"]
 
@@ -84,8 +84,6 @@ class PolytopeChecker(CollisionChecker):
     tolerance (see the module docstring).
     """
 
-    capabilities = frozenset({"convex-obstacles"})
-
     def __init__(self, scene: PolytopeScene, padding: float = 0.0) -> None:
         super().__init__()
         padding = float(padding)
@@ -115,6 +113,11 @@ class PolytopeChecker(CollisionChecker):
         ext = np.prod(np.maximum(ps.bbox_upper - ps.bbox_lower, 1e-12 * ps.scale), axis=1)
         self._order = np.argsort(-ext, kind="stable")
         self._bvh, self._flat = self._build_bvh()
+
+    def convex_obstacles(self, padded: bool = True) -> list[Obstacle]:
+        """The obstacles clipped to the domain: as the queries see them (grown by
+        ``padding``) or, with ``padded`` false, as the scene gives them."""
+        return (self.padded_scene if padded else self.scene).obstacles
 
     @property
     def num_obstacles(self) -> int:

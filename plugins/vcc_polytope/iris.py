@@ -54,7 +54,8 @@ from vcc_pipeline.errors import StageError
 from vcc_pipeline.geometry import Ellipsoid, Region
 from vcc_pipeline.params import param
 
-from .checker import PolytopeChecker
+from vcc_pipeline.capabilities import ConvexObstacles
+
 from .scene import Obstacle, PolytopeScene
 
 __all__ = ["IrisParams", "IrisInflator", "inflate_region", "iris", "mvie", "region_obstacle"]
@@ -101,8 +102,9 @@ class IrisParams:
 class IrisInflator:
     """Inflator backend ``iris``: one convex region per ellipsoid.
 
-    Requires the run's checker to be a :class:`~vcc_polytope.checker.PolytopeChecker`;
-    uses its padded obstacles, so regions keep ``padding`` away from the obstacles.
+    Requires a checker with the ``ConvexObstacles`` capability
+    (:mod:`vcc_pipeline.capabilities`); by default uses its padded obstacles, so regions
+    keep the checker's padding away from the obstacles.
     """
 
     def __init__(self, params: IrisParams | None = None) -> None:
@@ -116,21 +118,16 @@ class IrisInflator:
         regions: list[Region],
     ) -> list[Region]:
         checker = ctx.checker
-        if not isinstance(checker, PolytopeChecker):
-            raise StageError(
-                "inflator", "iris",
-                f"needs the exact polytope checker (visibility backend 'polytope'), "
-                f"got {type(checker).__name__}; for other scenes use iris-np or iris-zo",
-            )
         out: list[Region] = []
         if not ellipsoids:
             return out
         p = self.params
-        scene = checker.padded_scene if p.padded_obstacles else checker.scene
+        scene = ctx.memo(("iris-obstacles", p.padded_obstacles),
+                         lambda: obstacle_scene(checker, p.padded_obstacles))
         extra: list[Obstacle] = []
         if p.regions_as_obstacles:
             for r in regions:
-                ob = self._region_obstacle(r, scene)
+                ob = self._region_obstacle(ctx, r, scene)
                 if ob is not None:
                     extra.append(ob)
         centers = np.array([np.asarray(e.center, dtype=float) for e in ellipsoids])
@@ -158,21 +155,35 @@ class IrisInflator:
             region = Region(A, b, seed=c.copy(), iteration=ctx.iteration)
             out.append(region)
             if p.regions_as_obstacles:
-                ob = self._region_obstacle(region, scene)
+                ob = self._region_obstacle(ctx, region, scene)
                 if ob is not None:
                     extra.append(ob)
         return out
 
-    def _region_obstacle(self, region: Region, scene: PolytopeScene) -> Obstacle | None:
-        """The region as an obstacle, cached by identity (regions never change)."""
-        cache = self.__dict__.setdefault("_obstacle_cache", {})
-        key = id(region)
-        hit = cache.get(key)
-        if hit is not None and hit[0] is region:
-            return hit[1]
-        ob = region_obstacle(region.A, region.b, scene.lower, scene.upper)
-        cache[key] = (region, ob)
-        return ob
+    @staticmethod
+    def _region_obstacle(ctx, region: Region, scene: PolytopeScene) -> Obstacle | None:
+        """The region as an obstacle, once per run (regions never change)."""
+        key = ("iris-region-obstacle", region.A.tobytes(), region.b.tobytes())
+        return ctx.memo(key, lambda: region_obstacle(region.A, region.b, scene.lower, scene.upper))
+
+
+def obstacle_scene(checker, padded: bool) -> PolytopeScene:
+    """The obstacles of a ``ConvexObstacles`` checker as a :class:`PolytopeScene`
+    (the stacked arrays IRIS works on)."""
+    if not isinstance(checker, ConvexObstacles):
+        raise StageError(
+            "inflator", "iris",
+            f"needs a checker with convex obstacles (the ConvexObstacles capability), got "
+            f"{type(checker).__name__}; for other scenes use iris-np, iris-zo or oracle-zo",
+        )
+    obstacles = [
+        o if isinstance(o, Obstacle) else Obstacle(
+            np.asarray(o.A, dtype=float), np.asarray(o.b, dtype=float),
+            np.asarray(o.vertices, dtype=float), getattr(o, "name", f"obstacle {i}"), "polytope", i)
+        for i, o in enumerate(checker.convex_obstacles(padded))
+    ]
+    return PolytopeScene(lower=np.asarray(checker.lower, dtype=float),
+                         upper=np.asarray(checker.upper, dtype=float), obstacles=obstacles)
 
 
 def inflate_region(

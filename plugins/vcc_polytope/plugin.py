@@ -1,8 +1,10 @@
 """Registration of the polytope backends (entry point ``polytope = vcc_polytope.plugin``).
 
-- visibility ``polytope``: the exact checker for polytope scene files (provides the
-  ``convex-obstacles`` capability);
-- inflator ``iris``: one IRIS iteration for convex obstacles (requires it).
+- scene ``polytope``: polytope scene files (``.toml``; provides ``ConvexScene``);
+- visibility ``polytope``: the exact checker on such a scene (provides
+  ``ConvexObstacles``);
+- inflator ``iris``: one IRIS iteration for convex obstacles (requires
+  ``ConvexObstacles``).
 """
 
 from __future__ import annotations
@@ -11,13 +13,26 @@ import pathlib
 from dataclasses import dataclass
 
 import vcc_pipeline
-from vcc_pipeline import Backend, param
+from vcc_pipeline import Backend, VisibilityBackend, param
+from vcc_pipeline.capabilities import ConvexObstacles, ConvexScene
 
 from .checker import PolytopeChecker
 from .iris import IrisInflator, IrisParams
-from .scene import load_scene
+from .scene import PolytopeScene, load_scene
 
-__all__ = ["PolytopeCheckerParams", "PolytopeVisibility", "vcc_register_backends"]
+__all__ = ["PolytopeCheckerParams", "PolytopeSceneLoader", "PolytopeVisibility",
+           "vcc_register_backends"]
+
+
+class PolytopeSceneLoader:
+    """Scene backend ``polytope``: reads and validates a polytope scene file."""
+
+    def __init__(self, params: object = None) -> None:
+        self.params = params
+
+    def load(self, file: pathlib.Path) -> PolytopeScene:
+        """The scene of ``file`` (raises SceneError naming the file and key)."""
+        return load_scene(file)
 
 
 @dataclass(frozen=True)
@@ -32,28 +47,37 @@ class PolytopeCheckerParams:
     )
 
 
-class PolytopeVisibility:
-    """Visibility backend ``polytope``: loads a polytope scene file into an exact
-    :class:`~vcc_polytope.checker.PolytopeChecker` (closed obstacles, no sampling)."""
+class PolytopeVisibility(VisibilityBackend):
+    """Visibility backend ``polytope``: an exact
+    :class:`~vcc_polytope.checker.PolytopeChecker` (closed obstacles, no sampling) on a
+    polytope scene."""
 
     def __init__(self, params: PolytopeCheckerParams | None = None) -> None:
         self.params = params if params is not None else PolytopeCheckerParams()
 
-    def load_scene(self, file: pathlib.Path, options: object = None) -> PolytopeChecker:
-        """Load and validate ``file`` (raises SceneError); ``options`` is the
-        ``[scene]`` table's extra keys (none for this backend)."""
-        return PolytopeChecker(load_scene(file), padding=self.params.padding)
+    def checker(self, scene: PolytopeScene) -> PolytopeChecker:
+        return PolytopeChecker(scene, padding=self.params.padding)
 
 
 @vcc_pipeline.hookimpl
 def vcc_register_backends() -> list[Backend]:
     return [
         Backend(
+            stage="scene",
+            name="polytope",
+            factory=PolytopeSceneLoader,
+            suffixes=(".toml",),
+            provides=(ConvexScene,),
+            description="polytope scene files (TOML): a box domain in R^n and convex "
+            "obstacles (boxes, H-polytopes), validated strictly",
+        ),
+        Backend(
             stage="visibility",
             name="polytope",
             factory=PolytopeVisibility,
             params=PolytopeCheckerParams,
-            provides={"convex-obstacles"},
+            requires=(ConvexScene,),
+            provides=(ConvexObstacles,),
             description="exact checker for polytope scene files (boxes and H-polytopes "
             "in R^n): closed obstacles, segments clipped against the faces, fast exact "
             "visibility graph",
@@ -63,7 +87,7 @@ def vcc_register_backends() -> list[Backend]:
             name="iris",
             factory=IrisInflator,
             params=IrisParams,
-            requires={"convex-obstacles"},
+            requires=(ConvexObstacles,),
             description="one IRIS iteration for convex obstacles (Deits & Tedrake "
             "2015): separating hyperplanes at the obstacles' closest points in the "
             "ellipsoid's metric, nearest first, intersected with the domain",

@@ -32,59 +32,63 @@ class MonteCarloCoverageParams:
     )
 
 
+@dataclass
+class _CoveredSoFar:
+    """Which of the run's samples the regions seen so far cover (kept per run)."""
+
+    covered: np.ndarray
+    seen: list[Region]
+
+
 class MonteCarloCoverage:
     """Fraction of M free samples (fixed for the run) inside the union of regions.
 
-    The samples come from ``ctx.run_rng("coverage")`` on the first call and are reused;
-    which samples are covered is cached and updated with the new regions only, as long
-    as the regions list grows by appending (otherwise it is recomputed).
+    The samples come from ``ctx.run_rng("coverage")`` on the first call of a run and are
+    reused (``ctx.memo``); which samples are covered is kept per run too and updated
+    with the new regions only, as long as the regions list grows by appending
+    (otherwise it is recomputed).
     """
 
     def __init__(self, params: MonteCarloCoverageParams) -> None:
         self.params = params
-        self._key: tuple | None = None
-        self._samples: np.ndarray | None = None
-        self._covered: np.ndarray | None = None
-        self._seen: list[Region] = []
 
     def samples(self, ctx) -> np.ndarray:
         """The run's M free coverage samples (drawn on first use)."""
-        key = (id(ctx.checker), ctx.seed)
-        if self._samples is None or self._key != key:
-            m = self.params.num_samples
-            max_draws = max(m, int(np.ceil(self.params.max_draws_factor * m)))
-            pts, draws = draw_free_points(ctx.checker, ctx.run_rng("coverage"), m, max_draws)
-            if pts.shape[0] < m:
-                raise StageError(
-                    "coverage",
-                    "monte-carlo",
-                    f"found only {pts.shape[0]} of {m} collision-free samples in "
-                    f"{draws} uniform draws over the configuration box; C-free is too "
-                    "small a share of the box (raise coverage.max_draws_factor, or "
-                    "tighten the joint limits / domain)",
-                )
-            self._key = key
-            self._samples = pts
-            self._covered = np.zeros(m, dtype=bool)
-            self._seen = []
-        return self._samples
+        return ctx.memo(("monte-carlo-samples", self.params), lambda: self._draw(ctx))
+
+    def _draw(self, ctx) -> np.ndarray:
+        m = self.params.num_samples
+        max_draws = max(m, int(np.ceil(self.params.max_draws_factor * m)))
+        pts, draws = draw_free_points(ctx.checker, ctx.run_rng("coverage"), m, max_draws)
+        if pts.shape[0] < m:
+            raise StageError(
+                "coverage",
+                "monte-carlo",
+                f"found only {pts.shape[0]} of {m} collision-free samples in "
+                f"{draws} uniform draws over the configuration box; C-free is too "
+                "small a share of the box (raise coverage.max_draws_factor, or "
+                "tighten the joint limits / domain)",
+            )
+        return pts
 
     def estimate(self, ctx, regions: Sequence[Region]) -> CoverageEstimate:
         p = self.params
         samples = self.samples(ctx)
+        state = ctx.memo(("monte-carlo-covered", p),
+                         lambda: _CoveredSoFar(np.zeros(samples.shape[0], dtype=bool), []))
         regions = list(regions)
-        seen = self._seen
+        seen = state.seen
         grows = len(regions) >= len(seen) and all(a is b for a, b in zip(seen, regions))
         if not grows:
-            self._covered = np.zeros(samples.shape[0], dtype=bool)
+            state.covered = np.zeros(samples.shape[0], dtype=bool)
             seen = []
         new = regions[len(seen):]
-        covered = self._covered
+        covered = state.covered
         if new:
             todo = ~covered
             if todo.any():
                 covered[todo] = in_any_region(new, samples[todo])
-        self._seen = regions
+        state.seen = regions
         m = samples.shape[0]
         hits = int(covered.sum())
         fraction = hits / m

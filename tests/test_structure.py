@@ -178,3 +178,46 @@ def test_backend_without_its_method_is_one_clear_error(tmp_path, tiny2d):
     proc = _vcc("validate", tiny2d, "--set", "inflator.backend=half", env=env)
     assert proc.returncode == 2 and "inflator.backend" in proc.stderr
     assert "half-done 1.0" in proc.stderr and "inflate()" in proc.stderr
+
+
+# -- optional extras ------------------------------------------------------------------
+BLOCKER = '''
+import os, sys
+_BLOCK = set(os.environ["VCC_TEST_BLOCK"].split(","))
+class _Blocker:
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in _BLOCK:
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+        return None
+sys.meta_path.insert(0, _Blocker())
+'''
+OPTIONAL = "pydrake,pybullet,fcl,rerun,ortools,yourdfpy,trimesh,numba,ray"
+
+
+@pytest.fixture
+def bare_env(tmp_path):
+    """The environment of an install without any extra: optional libraries unimportable."""
+    import os
+
+    site = tmp_path / "bare-site"
+    site.mkdir()
+    (site / "sitecustomize.py").write_text(BLOCKER)
+    env = dict(os.environ, PYTHONPATH=str(site), VCC_TEST_BLOCK=OPTIONAL)
+    return env
+
+
+def test_bare_install_runs_polytope_pipelines(bare_env, tmp_path):
+    from .test_plugin_author import ROOT
+
+    proc = _vcc("run", ROOT / "pipelines" / "rooms2d.toml", "--out", tmp_path / "r", env=bare_env)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "r" / "regions.yaml").is_file()
+
+
+def test_backend_without_its_extra_names_the_install_command(bare_env, tiny2d):
+    proc = _vcc("validate", tiny2d, "--set", "clique_cover.backend=cpsat", env=bare_env)
+    assert proc.returncode == 2
+    assert "clique_cover.backend" in proc.stderr and "ortools" in proc.stderr
+    assert "pip install 'vcc-pipeline[cpsat]'" in proc.stderr
+    proc = _vcc("validate", tiny2d, "--set", "trace.rerun=x.rrd", env=bare_env)
+    assert proc.returncode == 2 and "pip install 'vcc-pipeline[rerun]'" in proc.stderr

@@ -185,7 +185,10 @@ class Backend:
     :mod:`vcc_pipeline.capabilities`) the run's scene or checker must have; scene and
     visibility backends declare in ``provides`` the capabilities of the objects they
     return. ``suffixes`` (scene backends only) are the file suffixes the backend is the
-    default for, e.g. ``(".urdf", ".sdf")``.
+    default for, e.g. ``(".urdf", ".sdf")``. ``needs`` names the Python modules the
+    backend imports when it works (e.g. ``("pydrake",)``) and ``extra`` the optional
+    dependency group that installs them, so choosing a backend whose library is missing
+    is one input error naming the ``pip install`` command.
     """
 
     stage: str
@@ -196,6 +199,8 @@ class Backend:
     requires: tuple[type, ...] = ()
     provides: tuple[type, ...] = ()
     suffixes: tuple[str, ...] = ()
+    needs: tuple[str, ...] = ()
+    extra: str | None = None
 
     def __post_init__(self) -> None:
         if self.stage not in ALL_STAGES:
@@ -206,6 +211,13 @@ class Backend:
         if self.suffixes and self.stage != SCENE_STAGE:
             raise ValueError(f"backend {self.stage}.{self.name!r}: only scene backends have suffixes")
         object.__setattr__(self, "suffixes", tuple(s.lower() for s in self.suffixes))
+
+    def missing_modules(self) -> list[str]:
+        """The modules of ``needs`` that cannot be imported here."""
+        return missing_modules(self.needs)
+
+    def install_hint(self) -> str:
+        return install_hint(self.needs, self.extra)
 
     def interface_problem(self) -> str | None:
         """What the factory lacks of the stage's interface (classes only), or None."""
@@ -228,6 +240,39 @@ class Tracer:
     factory: Callable[..., object]
     params: type
     description: str = ""
+    needs: tuple[str, ...] = ()
+    extra: str | None = None
+
+    def missing_modules(self) -> list[str]:
+        return missing_modules(self.needs)
+
+    def install_hint(self) -> str:
+        return install_hint(self.needs, self.extra)
+
+
+#: The distribution of the built-in backends (named in install hints).
+DISTRIBUTION = "vcc-pipeline"
+
+
+def missing_modules(modules: tuple[str, ...]) -> list[str]:
+    """Those of ``modules`` that cannot be found (without importing them)."""
+    import importlib.util
+
+    missing = []
+    for name in modules:
+        try:
+            found = importlib.util.find_spec(name) is not None
+        except (ImportError, ValueError):
+            found = False
+        if not found:
+            missing.append(name)
+    return missing
+
+
+def install_hint(modules: tuple[str, ...], extra: str | None) -> str:
+    if extra:
+        return f"install it with: pip install '{DISTRIBUTION}[{extra}]'"
+    return f"install the package that provides {', '.join(modules)}"
 
 
 class _Adapter:

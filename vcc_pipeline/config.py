@@ -322,11 +322,22 @@ def _choose_backend(
             str(exc), file=file, key=f"{stage}.backend", value=name,
             allowed=registry.choices(stage) or ["(no backend installed)"],
         ) from None
+    _check_installed(registered.spec, f"{stage} backend {name!r}", f"{stage}.backend", file)
     params = parse_params(
         registered.spec.params, table, file=file, section=stage, base_dir=base_dir,
         cwd_keys=cwd_keys, ignore=frozenset({"backend"}),
     )
     return StageChoice(stage, name, params, registered)
+
+
+def _check_installed(spec: Any, what: str, key: str, file: Path | None) -> None:
+    """A backend (or tracer) whose library is not installed: one error with the fix."""
+    missing = spec.missing_modules()
+    if missing:
+        raise ConfigError(
+            f"{what} needs the Python module {', '.join(missing)}, which is not installed; "
+            f"{spec.install_hint()}", file=file, key=key, value=spec.name,
+        )
 
 
 def _parse_trace(
@@ -356,6 +367,7 @@ def _parse_trace(
         params = parse_params(rt.spec.params, own, file=file, section="trace",
                               base_dir=base_dir, cwd_keys=cwd_keys)
         if getattr(params, name) is not None:
+            _check_installed(rt.spec, f"tracer {name!r}", f"trace.{name}", file)
             active[name] = TraceChoice(name, params, rt)
     return active
 

@@ -28,6 +28,8 @@ def vcc_register_backends():
             name="cpsat",
             factory=CpsatCliqueCover,
             params=CpsatCliqueCoverParams,
+            needs=("ortools",),
+            extra="cpsat",
             description=(
                 "repeated exact maximum clique (OR-Tools CP-SAT on the paper's integer "
                 "program with clique inequalities of the complement, greedy warm start, "

@@ -63,6 +63,8 @@ def vcc_register_backends():
             name="rerun",
             factory=make_tracer,
             params=RerunParams,
+            needs=("rerun",),
+            extra="rerun",
             description="a Rerun recording (.rrd) of each run: samples, visibility edges, "
             "cliques, ellipsoids, regions and obstacles in C-space, metrics/ time series "
             "and the warnings, on the 'iteration' and 'wall_time' timelines",

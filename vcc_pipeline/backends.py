@@ -161,7 +161,9 @@ class VisibilityBackend:
         raise NotImplementedError
 
     def visibility_graph(self, ctx: RunContext, points: np.ndarray) -> sp.csr_array:
-        return ctx.checker.visibility_graph(points)
+        from .checker import visibility_graph_reporting
+
+        return visibility_graph_reporting(ctx.checker, points, ctx.progress_callback("visibility", "pairs"))
 
 
 def _capabilities(value: object, what: str, stage: str, name: str) -> tuple[type, ...]:

@@ -9,10 +9,20 @@ pairs in chunks (backends override it when they can do better).
 
 from __future__ import annotations
 
+import inspect
+import time
+from collections.abc import Callable
+
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["CollisionChecker"]
+__all__ = ["CollisionChecker", "visibility_graph_reporting"]
+
+#: Pairs per batch of the default graph: the most, and what a reporting graph aims at
+#: (batches of about this many seconds, so progress reaches the status line often).
+_MAX_CHUNK = 1 << 16
+_MIN_CHUNK = 1 << 10
+_TARGET_CHUNK_S = 0.25
 
 
 class CollisionChecker:
@@ -66,16 +76,29 @@ class CollisionChecker:
             free[inside] = self._segments_free(a[inside], b[inside])
         return free
 
-    def visibility_graph(self, points: np.ndarray) -> sp.csr_array:
-        """Symmetric boolean K x K adjacency of mutually visible points, empty diagonal."""
+    def visibility_graph(
+        self, points: np.ndarray, progress: Callable[[int, int], None] | None = None
+    ) -> sp.csr_array:
+        """Symmetric boolean K x K adjacency of mutually visible points, empty diagonal.
+
+        ``progress(done, total)``, if given, hears the pairs checked so far after each
+        batch (batches are then sized to take about a quarter of a second)."""
         pts = self._as_points(points)
         k = pts.shape[0]
         iu, ju = np.triu_indices(k, 1)
-        visible = np.zeros(iu.shape[0], dtype=bool)
-        chunk = 1 << 16
-        for s in range(0, iu.shape[0], chunk):
+        total = iu.shape[0]
+        visible = np.zeros(total, dtype=bool)
+        chunk = _MAX_CHUNK if progress is None else _MIN_CHUNK
+        s = 0
+        while s < total:
+            t0 = time.perf_counter()
             sl = slice(s, s + chunk)
             visible[sl] = self.check_segments(pts[iu[sl]], pts[ju[sl]])
+            s = min(total, s + chunk)
+            if progress is not None:
+                progress(s, total)
+                rate = chunk / max(time.perf_counter() - t0, 1e-6)
+                chunk = int(np.clip(rate * _TARGET_CHUNK_S, _MIN_CHUNK, _MAX_CHUNK))
         return adjacency_from_pairs(k, iu[visible], ju[visible])
 
     # -- to implement -------------------------------------------------------------
@@ -94,6 +117,31 @@ class CollisionChecker:
                 f"expected configurations of shape (N, {self.dimension}), got {pts.shape}"
             )
         return pts
+
+
+def visibility_graph_reporting(
+    checker: CollisionChecker, points: np.ndarray, progress: Callable[[int, int], None]
+) -> sp.csr_array:
+    """``checker.visibility_graph(points)``, reporting pairs done to ``progress``.
+
+    A checker whose ``visibility_graph`` takes a ``progress`` argument reports as it
+    goes; for one that does not, progress is reported before and after."""
+    k = int(np.shape(points)[0]) if np.ndim(points) == 2 else 1
+    total = k * (k - 1) // 2
+    if _takes_progress(type(checker).visibility_graph):
+        return checker.visibility_graph(points, progress=progress)
+    progress(0, total)
+    graph = checker.visibility_graph(points)
+    progress(total, total)
+    return graph
+
+
+def _takes_progress(method) -> bool:
+    try:
+        params = inspect.signature(method).parameters
+    except (TypeError, ValueError):
+        return False
+    return "progress" in params or any(p.kind is p.VAR_KEYWORD for p in params.values())
 
 
 def adjacency_from_pairs(k: int, i: np.ndarray, j: np.ndarray) -> sp.csr_array:

@@ -20,7 +20,7 @@ from typing import Any
 from .backends import SCENE_STAGE, STAGES
 from .capabilities import describe as describe_capabilities
 from .errors import ConfigError, PluginError
-from .params import param, params_as_dict, parse_params
+from .params import did_you_mean, param, params_as_dict, parse_params
 from .registry import (
     DISABLE_AUTOLOAD_ENV,
     RegisteredBackend,
@@ -254,7 +254,8 @@ def validate_pipeline(
 
     for section, value in data.items():
         if section not in SECTIONS:
-            raise ConfigError("unknown section", file=file, key=section, allowed=SECTIONS)
+            raise ConfigError("unknown section" + did_you_mean(section, SECTIONS), file=file,
+                              key=section, allowed=SECTIONS)
         if not isinstance(value, dict):
             raise ConfigError(
                 "expected a table", file=file, key=section, value=value,
@@ -353,7 +354,8 @@ def _parse_trace(
             hint = "" if owner else (
                 "; no tracer plugin is installed (the Rerun tracer, vcc_rerun, may not be installed)"
             )
-            raise ConfigError(f"unknown trace key{hint}", file=file, key=f"trace.{key}",
+            raise ConfigError(f"unknown trace key{did_you_mean(key, owner)}{hint}", file=file,
+                              key=f"trace.{key}",
                               value=value, allowed=sorted(owner) or None)
     active = {}
     for name, rt in sorted(registry.tracers.items()):

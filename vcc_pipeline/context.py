@@ -19,7 +19,30 @@ if TYPE_CHECKING:
 log = logging.getLogger("vcc_pipeline")
 T = TypeVar("T")
 
-__all__ = ["RunContext", "RunWarning"]
+__all__ = ["RunContext", "RunWarning", "StageProgress", "ProgressCallback"]
+
+#: ``callback(done, total)``: what a loop without a run context reports (e.g. a checker's
+#: visibility graph); :meth:`RunContext.progress_callback` makes one.
+ProgressCallback = Callable[[int, "int | None"], None]
+
+#: Shortest interval between two progress notifications of one stage (seconds).
+PROGRESS_INTERVAL_S = 0.2
+
+
+@dataclass(frozen=True)
+class StageProgress:
+    """How far the stage under way has got: ``done`` of ``total`` (None: unknown) ``unit``."""
+
+    stage: str
+    done: int
+    total: int | None
+    unit: str
+    iteration: int
+
+    def text(self) -> str:
+        """``12,345/124,750 pairs`` (or ``12,345 draws`` without a total)."""
+        of = f"/{self.total:,}" if self.total is not None else ""
+        return f"{self.done:,}{of} {self.unit}".rstrip()
 
 
 @dataclass(frozen=True)
@@ -59,6 +82,37 @@ class RunContext:
     warnings: list[RunWarning] = field(default_factory=list)
     scene: Any = None
     _memo: dict[Hashable, Any] = field(default_factory=dict, repr=False)
+    _listeners: list[Any] = field(default_factory=list, repr=False)
+    _last_progress: dict[str, float] = field(default_factory=dict, repr=False)
+
+    def listen(self, listener: Any) -> None:
+        """Register an observer for live events: its optional ``on_progress(StageProgress)``
+        and ``on_warning(RunWarning)`` methods are called as they happen."""
+        self._listeners.append(listener)
+
+    def progress(self, stage: str, done: int, total: int | None = None, unit: str = "") -> None:
+        """Report that ``stage`` has done ``done`` of ``total`` ``unit`` (e.g. pairs).
+
+        Cheap to call in a loop: listeners hear at most one report per stage every
+        0.2 s, plus every report with ``done >= total`` (the end of the loop)."""
+        if not self._listeners:
+            return
+        now = time.monotonic()
+        finished = total is not None and done >= total
+        if not finished and now - self._last_progress.get(stage, -1e9) < PROGRESS_INTERVAL_S:
+            return
+        self._last_progress[stage] = now
+        event = StageProgress(stage, int(done), None if total is None else int(total), unit,
+                              self.iteration)
+        for listener in self._listeners:
+            notify = getattr(listener, "on_progress", None)
+            if notify is not None:
+                notify(event)
+
+    def progress_callback(self, stage: str, unit: str) -> ProgressCallback:
+        """``callback(done, total)`` reporting ``stage``'s progress in ``unit``, for code
+        that has no run context (a checker's visibility graph, a sampling helper)."""
+        return lambda done, total=None: self.progress(stage, done, total, unit)
 
     def memo(self, key: Hashable, make: Callable[[], T]) -> T:
         """``make()``, computed once per run for ``key`` (the per-run cache for stages:
@@ -112,3 +166,7 @@ class RunContext:
         w = RunWarning(self.iteration, stage, backend, message)
         self.warnings.append(w)
         log.warning("iteration %d, %s (%s): %s", self.iteration, stage, backend, message)
+        for listener in self._listeners:
+            notify = getattr(listener, "on_warning", None)
+            if notify is not None:
+                notify(w)

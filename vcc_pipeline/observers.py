@@ -68,27 +68,45 @@ class StageTimer:
 
 
 class ProgressDisplay:
-    """One live status line on a terminal: iteration, stage, regions, coverage vs alpha.
+    """One live status line on a terminal: iteration, stage and its progress inside the
+    stage (pairs, cliques, draws: :meth:`RunContext.progress`), regions, coverage vs alpha.
 
-    Writes nothing unless ``stream`` is a terminal (or ``force`` is set).
+    The line is drawn only when ``stream`` is a terminal (or ``force`` is set). With
+    ``show_warnings``, each run warning is printed as it happens, in a short form, on a
+    line of its own above the status line (also when ``stream`` is not a terminal).
     """
 
-    def __init__(self, stream: TextIO | None = None, force: bool = False) -> None:
+    #: longest warning printed as it happens (the full text is in summary.json)
+    SHORT_WARNING = 120
+
+    def __init__(self, stream: TextIO | None = None, force: bool = False,
+                 show_warnings: bool = True) -> None:
         self.stream = stream if stream is not None else sys.stderr
         self.enabled = force or bool(getattr(self.stream, "isatty", lambda: False)())
+        self.show_warnings = show_warnings
         self._ctx = None
         self._regions = 0
         self._coverage: float | None = None
+        self._stage = "start"
+        self._running = False
+        self._detail = ""
 
     def _show(self, stage: str, running: bool = True) -> None:
         """``running``: a stage of iteration ``ctx.iteration`` (shown 1-based) is under
         way; otherwise show the number of finished iterations."""
+        if self._stage != stage or self._running != running:
+            self._detail = ""
+        self._stage, self._running = stage, running
+        self._draw()
+
+    def _draw(self) -> None:
         if not self.enabled or self._ctx is None:
             return
         ctx = self._ctx
-        shown = ctx.iteration + 1 if running else ctx.iteration
+        shown = ctx.iteration + 1 if self._running else ctx.iteration
         alpha = ctx.coverage_threshold
         cov = "   -  " if self._coverage is None else f"{self._coverage:6.3f}"
+        stage = f"{self._stage} {self._detail}" if self._detail else self._stage
         line = (
             f"iter {shown:3d}/{ctx.config.pipeline.max_iterations} | "
             f"{stage:<15} | regions {self._regions:4d} | coverage {cov} / {alpha:.3f} | "
@@ -97,6 +115,25 @@ class ProgressDisplay:
         self.stream.write("\r\x1b[2K" + line)
         self.stream.flush()
 
+    def on_progress(self, event) -> None:
+        """A :class:`~vcc_pipeline.context.StageProgress` of the stage under way."""
+        if event.stage == self._stage:
+            self._detail = event.text()
+            self._draw()
+
+    def on_warning(self, warning) -> None:
+        """A :class:`~vcc_pipeline.context.RunWarning`: printed at once, short."""
+        if not self.show_warnings:
+            return
+        text = " ".join(warning.message.split())
+        if len(text) > self.SHORT_WARNING:
+            text = text[: self.SHORT_WARNING - 3] + "..."
+        clear = "\r\x1b[2K" if self.enabled else ""
+        self.stream.write(f"{clear}vcc: warning: iteration {warning.iteration + 1}, "
+                          f"{warning.stage}: {text}\n")
+        self.stream.flush()
+        self._draw()
+
     def _around(self, stage: str):
         self._show(stage)
         return (yield)
@@ -104,6 +141,7 @@ class ProgressDisplay:
     @hookimpl
     def vcc_run_start(self, ctx):
         self._ctx = ctx
+        ctx.listen(self)
         self._show("start", running=False)
 
     @hookimpl(wrapper=True)

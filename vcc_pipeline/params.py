@@ -16,6 +16,7 @@ these ``| None``. :func:`parse_params` turns a TOML table into an instance, or r
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import types
 import typing
@@ -25,7 +26,13 @@ from typing import Any, Literal, get_args, get_origin
 
 from .errors import ConfigError
 
-__all__ = ["param", "parse_params", "describe_params", "ParamInfo", "NoParams"]
+__all__ = ["param", "parse_params", "describe_params", "ParamInfo", "NoParams", "did_you_mean"]
+
+
+def did_you_mean(name: str, choices: typing.Iterable[str]) -> str:
+    """``"; did you mean 'x'?"`` for the choices closest to ``name`` (difflib), or ``""``."""
+    close = difflib.get_close_matches(str(name), list(choices), n=3, cutoff=0.6)
+    return f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
 
 
 def param(
@@ -117,7 +124,8 @@ def parse_params(
         if key not in fields:
             allowed = sorted(fields) or ["(no parameters)"]
             raise ConfigError(
-                "unknown key", file=file, key=f"{section}.{key}", allowed=allowed
+                "unknown key" + did_you_mean(key, fields), file=file, key=f"{section}.{key}",
+                allowed=allowed,
             )
     values = {}
     for name, f in fields.items():

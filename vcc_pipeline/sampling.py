@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from scipy.stats import beta
@@ -21,6 +21,7 @@ def draw_free_points(
     *,
     regions: Sequence[Region] = (),
     max_batch: int = 65536,
+    progress: Callable[[int, int], None] | None = None,
 ) -> tuple[np.ndarray, int]:
     """Up to ``count`` collision-free points uniform in the checker's box, outside
     every region, by batched rejection sampling.
@@ -28,7 +29,7 @@ def draw_free_points(
     Draws at most ``max_draws`` candidates. Batch sizes adapt to the acceptance rate
     seen so far; they depend only on earlier draws, so the result is a deterministic
     function of the generator's state. Returns ``(points, draws)`` where ``points`` has
-    at most ``count`` rows.
+    at most ``count`` rows. ``progress(found, draws)`` hears the counts after each batch.
     """
     lower = np.asarray(checker.lower, dtype=float)
     upper = np.asarray(checker.upper, dtype=float)
@@ -55,6 +56,8 @@ def draw_free_points(
             cand = cand[:missing]
             found.append(cand)
             num_found += cand.shape[0]
+        if progress is not None:
+            progress(num_found, draws)
     points = np.concatenate(found, axis=0) if found else np.zeros((0, n))
     return np.ascontiguousarray(points, dtype=np.float64), draws
 

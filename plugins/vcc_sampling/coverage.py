@@ -59,7 +59,9 @@ class MonteCarloCoverage:
     def _draw(self, ctx) -> np.ndarray:
         m = self.params.num_samples
         max_draws = max(m, int(np.ceil(self.params.max_draws_factor * m)))
-        pts, draws = draw_free_points(ctx.checker, ctx.run_rng("coverage"), m, max_draws)
+        pts, draws = draw_free_points(
+            ctx.checker, ctx.run_rng("coverage"), m, max_draws,
+            progress=lambda found, n: ctx.progress("coverage", found, m, f"free samples, {n:,} draws"))
         if pts.shape[0] < m:
             raise StageError(
                 "coverage",

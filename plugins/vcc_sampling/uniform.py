@@ -44,6 +44,8 @@ class UniformSampler:
             max_draws,
             regions=list(regions),
             max_batch=p.max_batch,
+            progress=lambda found, draws: ctx.progress(
+                "sampler", found, k, f"free samples, {draws:,} draws"),
         )
         if points.shape[0] < k:
             ctx.warn(

@@ -115,15 +115,54 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _validate(args) -> int:
+    from .api import Pipeline
+
     config = load_pipeline(args.pipeline, args.overrides)
-    checker = load_checker(config)
+    facts = Pipeline(config).describe()
     print(
-        f"{args.pipeline}: valid ({config.name}: {checker.dimension}-D scene "
+        f"{args.pipeline}: valid ({config.name}: {facts['dimension']}-D scene "
         f"{config.scene_file}; "
         + ", ".join(f"{s}={config.stages[s].backend}" for s in STAGES)
         + ")"
     )
+    for line in describe_lines(facts):
+        print(line)
     return EXIT_OK
+
+
+def describe_lines(facts: dict) -> list[str]:
+    """``vcc validate``'s report of :meth:`vcc_pipeline.api.Pipeline.describe`'s facts."""
+    names = facts["dof_names"] or [f"x{i}" for i in range(facts["dimension"])]
+    what = "DOFs" if facts["dof_names"] else "dimensions"
+    width = max(len(n) for n in names) if names else 0
+    lines = [f"{what} ({len(names)}), with limits:"]
+    lines += [f"  {n:<{width}}  [{lo:.4g}, {hi:.4g}]"
+              for n, lo, hi in zip(names, facts["lower"], facts["upper"])]
+    if facts["links"] is not None:
+        lines.append(f"links ({len(facts['links'])}): {', '.join(facts['links'])}")
+    parts = []
+    if facts["obstacles"] is not None:
+        parts.append(f"{facts['obstacles']}")
+    if facts["boxes"] is not None:
+        parts.append(f"{facts['boxes']} [scene] boxes")
+    if parts:
+        lines.append("obstacles: " + ", ".join(parts))
+    lines.append(f"collision-free: {100 * facts['free_fraction']:.1f}% of the box "
+                 f"({facts['free_samples']} samples, {facts['free_time_s']:.3f} s)")
+    rates = [f"{facts['point_checks_per_s']:,.0f} points/s"]
+    if facts["segment_checks_per_s"]:
+        rates.append(f"{facts['segment_checks_per_s']:,.0f} segments/s")
+    if facts["graph_pairs_per_s"]:
+        rates.append(f"visibility graph {facts['graph_pairs_per_s']:,.0f} pairs/s "
+                     f"(on {facts['graph_points_timed']} points)")
+    lines.append("check rates: " + ", ".join(rates))
+    if facts["num_samples"] is not None:
+        est = [f"{v:.2g} s {what_}" for what_, v in
+               (("sampling", facts["sampling_s"]), ("visibility graph", facts["visibility_s"]))
+               if v is not None]
+        lines.append(f"one iteration at K = {facts['num_samples']} ({facts['pairs']:,} pairs): "
+                     f"about {' + '.join(est) or 'unknown'} (clique cover and inflation not included)")
+    return lines
 
 
 #: keys a resumed run may change: they decide when it stops, not what it computes
@@ -241,7 +280,8 @@ def _run(args) -> int:
     writer = ResultsWriter(out, state.records if state else None)
     try:
         with _Interrupts(out):
-            result = Run(config, [ProgressDisplay(), writer], checker=loaded.checker,
+            display = ProgressDisplay(show_warnings=not args.verbose)
+            result = Run(config, [display, writer], checker=loaded.checker,
                          scene=loaded.scene, run_id=run_id, resume=state).execute()
     except VccError as exc:
         print(f"vcc: run failed: {exc}\nvcc: what was computed is in {out}", file=sys.stderr)
@@ -252,18 +292,43 @@ def _run(args) -> int:
             file=sys.stderr,
         )
         return EXIT_FAILURE
-    cov = result.coverage
-    cov_text = "n/a" if cov is None else f"{cov.fraction:.3f} (lower bound {cov.lower_bound:.3f})"
-    print(
-        f"{config.name}: {len(result.regions)} regions, coverage {cov_text}, "
-        f"alpha {config.coverage_threshold}, {result.iterations} iterations, "
-        f"{result.wall_time_s:.1f} s, stopped by {result.terminated_by}; "
-        f"{len(result.warnings)} warnings; results in {out}"
-    )
+    _print_warnings(result.warnings)
+    print(closing_line(config, result, out))
     if result.terminated_by == "interrupted":
         print(f"vcc: interrupted; continue with: vcc run --resume {out}", file=sys.stderr)
         return EXIT_FAILURE
     return EXIT_OK
+
+
+def closing_line(config, result, out: Path) -> str:
+    """The line ``vcc run`` ends with: regions, coverage, why it stopped, warnings, the
+    final collision check (with the ``vcc verify`` command) and the output folder."""
+    cov = result.coverage
+    cov_text = "n/a" if cov is None else f"{cov.fraction:.3f} (lower bound {cov.lower_bound:.3f})"
+    text = (
+        f"{config.name}: {len(result.regions)} regions, coverage {cov_text}, "
+        f"alpha {config.coverage_threshold}, {result.iterations} iterations, "
+        f"{result.wall_time_s:.1f} s, stopped by {result.terminated_by}; "
+        f"{len(result.warnings)} warnings; "
+    )
+    check = result.final_check
+    if check is not None and check["num_regions"]:
+        pipeline = config.source if config.source is not None else "PIPELINE"
+        text += (
+            f"{check['regions_in_collision']} of {check['num_regions']} regions had sampled "
+            f"collisions in the final check ({check['samples_per_region']} samples each; "
+            f"vcc verify {out / 'regions.yaml'} --pipeline {pipeline} checks more); "
+        )
+    return text + f"results in {out}"
+
+
+def _print_warnings(warnings) -> None:
+    """Every warning of the run, in full, on stderr (short forms were shown live)."""
+    if not warnings:
+        return
+    print(f"vcc: {len(warnings)} warnings in this run:", file=sys.stderr)
+    for w in warnings:
+        print(f"  iteration {w.iteration + 1}, {w.stage} ({w.backend}): {w.message}", file=sys.stderr)
 
 
 def _verify(args) -> int:

@@ -121,6 +121,7 @@ def summary_dict(
     }
     if result.error is not None:
         out["error"] = result.error
+    out["final_check"] = result.final_check  # regions with sampled collisions (runner)
     return out
 
 

@@ -27,7 +27,8 @@ from .scenes import instantiate, load, load_checker
 from .geometry import CoverageEstimate, Ellipsoid, Region
 from .observers import StageTimer
 
-__all__ = ["Run", "RunState", "RunResult", "IterationRecord", "load_checker"]
+__all__ = ["Run", "RunState", "RunResult", "IterationRecord", "load_checker",
+           "final_collision_check", "FINAL_CHECK_SAMPLES"]
 
 TERMINATIONS = ("coverage", "iteration_limit", "time_limit", "interrupted", "error")
 
@@ -88,6 +89,38 @@ class RunResult:
     records: list[IterationRecord] = field(default_factory=list)
     warnings: list[RunWarning] = field(default_factory=list)
     error: str | None = None
+    #: the run's own final collision check of its regions (:func:`final_collision_check`);
+    #: None when the run was interrupted or failed
+    final_check: dict | None = None
+
+
+#: Samples per region in the final collision check of a run (``vcc verify`` does more).
+FINAL_CHECK_SAMPLES = 200
+
+
+def final_collision_check(regions: list[Region], checker: CollisionChecker, seed: int,
+                          samples: int = FINAL_CHECK_SAMPLES) -> dict:
+    """A cheap look for collisions inside each region: ``samples`` points per region,
+    about uniform (hit-and-run, :func:`vcc_pipeline.verify.uniform_in_polytope`),
+    checked with ``checker``. Returns ``regions_in_collision``, ``samples_per_region``
+    and each region's ``collision_fractions`` (None where the region has no interior)."""
+    from .verify import uniform_in_polytope
+
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 0xF17A1]))
+    fractions: list[float | None] = []
+    for region in regions:
+        try:
+            pts = uniform_in_polytope(region, samples, rng)
+        except ValueError:
+            fractions.append(None)
+            continue
+        fractions.append(float((~checker.check_points(pts)).mean()))
+    return {
+        "regions_in_collision": sum(1 for f in fractions if f),
+        "num_regions": len(regions),
+        "samples_per_region": samples,
+        "collision_fractions": fractions,
+    }
 
 
 @dataclass
@@ -212,6 +245,9 @@ class Run:
             error = f"{type(exc).__name__}: {exc}"
             raise
         finally:
+            final = None
+            if terminated_by in ("coverage", "iteration_limit", "time_limit"):
+                final = self._final_check(ctx, regions)
             result = RunResult(
                 regions=regions,
                 coverage=coverage,
@@ -222,9 +258,18 @@ class Run:
                 records=records,
                 warnings=ctx.warnings,
                 error=error,
+                final_check=final,
             )
             hook.vcc_run_end(ctx=ctx, result=result)
         return result
+
+    @staticmethod
+    def _final_check(ctx: RunContext, regions: list[Region]) -> dict | None:
+        try:
+            return final_collision_check(regions, ctx.checker, ctx.seed)
+        except Exception as exc:  # a report, not part of the result: never fail the run
+            ctx.warn("coverage", f"final collision check failed: {type(exc).__name__}: {exc}")
+            return None
 
     def _iteration(self, hook, ctx: RunContext, regions: list[Region]) -> tuple[dict, list[Region]]:
         """One Algorithm-1 iteration: the new regions and the record's first fields."""

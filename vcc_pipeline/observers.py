@@ -7,6 +7,7 @@ no stage knows about them.
 
 from __future__ import annotations
 
+import shutil
 import sys
 import time
 from typing import TextIO
@@ -112,7 +113,8 @@ class ProgressDisplay:
             f"{stage:<15} | regions {self._regions:4d} | coverage {cov} / {alpha:.3f} | "
             f"{ctx.elapsed():7.1f} s"
         )
-        self.stream.write("\r\x1b[2K" + line)
+        width = shutil.get_terminal_size((120, 24)).columns - 1
+        self.stream.write("\r\x1b[2K" + line[:width])
         self.stream.flush()
 
     def on_progress(self, event) -> None:

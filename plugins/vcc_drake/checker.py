@@ -122,9 +122,9 @@ class DrakeChecker(CollisionChecker):
             )
         return out
 
-    def visibility_graph(self, points: np.ndarray) -> sp.csr_array:
+    def visibility_graph(self, points: np.ndarray, progress=None) -> sp.csr_array:
         """Symmetric boolean K x K adjacency (points outside the joint limits or in
-        collision get no edges)."""
+        collision get no edges); ``progress(done, total)`` hears the pairs done."""
         pts = self._as_points(points)
         k = pts.shape[0]
         self.segment_checks += k * (k - 1) // 2
@@ -140,7 +140,7 @@ class DrakeChecker(CollisionChecker):
         if self.graph_method == "drake":
             rows, cols = self._drake_graph(sub)
         else:
-            rows, cols = self._coarse_to_fine_graph(sub)
+            rows, cols = self._coarse_to_fine_graph(sub, progress)
         rows, cols = idx[rows], idx[cols]
         r = np.concatenate([rows, cols])
         c = np.concatenate([cols, rows])
@@ -156,7 +156,7 @@ class DrakeChecker(CollisionChecker):
         mask = (sub.data != 0) & (sub.row < sub.col)
         return sub.row[mask].astype(np.int64), sub.col[mask].astype(np.int64)
 
-    def _coarse_to_fine_graph(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _coarse_to_fine_graph(self, pts: np.ndarray, progress=None) -> tuple[np.ndarray, np.ndarray]:
         """Upper-triangle edges (i < j) of the free points ``pts`` (all known free)."""
         iu, ju = np.triu_indices(pts.shape[0], 1)
         steps = np.maximum(
@@ -171,6 +171,8 @@ class DrakeChecker(CollisionChecker):
         for lo, hi in zip(bounds[:-1], bounds[1:]):
             if hi > lo:
                 self._refine(pts, iu, ju, steps, alive, order[lo:hi])
+            if progress is not None:
+                progress(int(hi), iu.size)
         return iu[alive], ju[alive]
 
     def _refine(self, pts, iu, ju, steps, alive, chunk) -> None:

@@ -333,6 +333,7 @@ class DrakeInflator:
         if workers <= 1:
             threads = resolve_threads(getattr(p, "num_threads", 1))
             for kind, pp, i, c, m, s in tasks:
+                ctx.progress("inflator", len(results), len(tasks), "cliques")
                 try:
                     results[i] = (inflate_one(checker, kind, pp, c, m, s, threads), None)
                 except Exception as exc:
@@ -364,7 +365,8 @@ class DrakeInflator:
         threads = resolve_threads(getattr(p, "num_threads", 1))
         obstacles = [(np.asarray(r.A, dtype=float), np.asarray(r.b, dtype=float)) for r in regions]
         out: list[Region] = []
-        for kind, pp, i, c, m, s in tasks:
+        for done, (kind, pp, i, c, m, s) in enumerate(tasks):
+            ctx.progress("inflator", done, len(tasks), "cliques")
             if any(np.all(oa @ c <= ob) for oa, ob in obstacles):
                 ctx.warn("inflator", f"clique {i}: seed {np.round(c, 4).tolist()} lies in a "
                          "region found before (regions_as_obstacles); no region grown")
@@ -400,6 +402,7 @@ class DrakeInflator:
                 for fut in futures:
                     i, ab, err = fut.result()
                     results[i] = (ab, err)
+                    ctx.progress("inflator", len(results), len(tasks), "cliques")
             except BrokenProcessPool:
                 self.close()
                 missing = len([t for t in tasks if t[2] not in results])

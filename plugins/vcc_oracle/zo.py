@@ -227,10 +227,11 @@ class OracleZoInflator:
         workers = min(workers, len(tasks))
         results = None
         if workers > 1:
-            results = self._in_pool(checker, workers, tasks)
+            results = self._in_pool(checker, workers, tasks, ctx)
         if results is None:
             results = {}
             for i, c, m, pts, pp, s in tasks:
+                ctx.progress("inflator", len(results), len(tasks), "cliques")
                 try:
                     results[i] = (grow_region(checker.check_points, checker.lower, checker.upper,
                                               c, m, pts, pp, np.random.default_rng(s)), None)
@@ -250,7 +251,7 @@ class OracleZoInflator:
             out.append(Region(A, b, seed=centers[i].copy(), iteration=ctx.iteration))
         return out
 
-    def _in_pool(self, checker, workers, tasks):
+    def _in_pool(self, checker, workers, tasks, ctx):
         try:
             blob = pickle.dumps(checker)
         except Exception:
@@ -259,6 +260,7 @@ class OracleZoInflator:
         results = {}
         for i, res, err in pool.map(_worker_task, tasks):
             results[i] = (res, err)
+            ctx.progress("inflator", len(results), len(tasks), "cliques")
         return results
 
     def close(self) -> None:

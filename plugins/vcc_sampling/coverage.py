@@ -61,7 +61,7 @@ class MonteCarloCoverage:
         max_draws = max(m, int(np.ceil(self.params.max_draws_factor * m)))
         pts, draws = draw_free_points(
             ctx.checker, ctx.run_rng("coverage"), m, max_draws,
-            progress=lambda found, n: ctx.progress("coverage", found, m, f"free samples, {n:,} draws"))
+            progress=lambda found, n: ctx.progress("coverage", found, m, f"free ({n:,} draws)"))
         if pts.shape[0] < m:
             raise StageError(
                 "coverage",

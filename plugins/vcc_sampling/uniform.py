@@ -45,7 +45,7 @@ class UniformSampler:
             regions=list(regions),
             max_batch=p.max_batch,
             progress=lambda found, draws: ctx.progress(
-                "sampler", found, k, f"free samples, {draws:,} draws"),
+                "sampler", found, k, f"free ({draws:,} draws)"),
         )
         if points.shape[0] < k:
             ctx.warn(

@@ -175,13 +175,13 @@ class RobotChecker(CollisionChecker):
         return free
 
     # -- visibility graph ---------------------------------------------------------------
-    def visibility_graph(self, points: np.ndarray) -> sp.csr_array:
+    def visibility_graph(self, points: np.ndarray, progress=None) -> sp.csr_array:
         pts = self._as_points(points)
         k = pts.shape[0]
         iu, ju = np.triu_indices(k, 1)
         workers = min(self.num_threads, os.cpu_count() or 1)
         if workers <= 1 or iu.shape[0] < _PARALLEL_MIN_PAIRS:
-            return super().visibility_graph(pts)
+            return super().visibility_graph(pts, progress=progress)
         self.segment_checks += iu.shape[0]
         inside = np.all((pts >= self.lower) & (pts <= self.upper), axis=1)
         keep = inside[iu] & inside[ju]
@@ -189,12 +189,23 @@ class RobotChecker(CollisionChecker):
         pool = self._pool.get(workers, _worker_init, self.rebuild_args())
         chunks = np.array_split(np.arange(iu.shape[0]), 8 * workers)
         futures = [pool.submit(_worker_segments, pts[iu[c]], pts[ju[c]]) for c in chunks if c.size]
-        visible = np.concatenate([f.result() for f in futures]) if futures else np.zeros(0, bool)
+        visible = _collect(futures, progress, iu.shape[0])
         return adjacency_from_pairs(k, iu[visible], ju[visible])
 
     def close(self) -> None:
         """Stop the worker processes (also done at interpreter exit)."""
         self._pool.close()
+
+
+def _collect(futures, progress, total: int) -> np.ndarray:
+    """The futures' masks in order, telling ``progress`` the pairs done as each arrives."""
+    out, done = [], 0
+    for f in futures:
+        out.append(f.result())
+        done += out[-1].shape[0]
+        if progress is not None:
+            progress(done, total)
+    return np.concatenate(out) if out else np.zeros(0, bool)
 
 
 def _rebuild(cls, file, options, edge_step):

@@ -167,7 +167,8 @@ class DrakeChecker(CollisionChecker):
         order = np.arange(iu.size)
         ends = np.cumsum(steps // 2 + 1)
         bounds = np.searchsorted(ends, np.arange(_GRAPH_BATCH, int(ends[-1]), _GRAPH_BATCH))
-        bounds = np.unique(np.concatenate([[0], bounds, [iu.size]]))
+        extra = np.linspace(0, iu.size, 41).astype(np.int64) if progress is not None else order[:0]
+        bounds = np.unique(np.concatenate([[0], bounds, extra, [iu.size]]))  # extra: progress
         for lo, hi in zip(bounds[:-1], bounds[1:]):
             if hi > lo:
                 self._refine(pts, iu, ju, steps, alive, order[lo:hi])

@@ -138,3 +138,13 @@ def test_api_is_public_and_documented():
                  "scene", "checker"):
         assert getattr(api.Pipeline, name).__doc__, name
     assert os.path.basename(api.__file__) == "api.py"
+
+
+def test_package_attribute_loads_the_api_lazily():
+    import subprocess
+    import sys
+
+    code = ("import sys, vcc_pipeline; before = 'vcc_pipeline.api' in sys.modules; "
+            "f = vcc_pipeline.api.load; print(before, f.__module__)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "vcc_pipeline.api"]

@@ -10,6 +10,15 @@ from .params import NoParams, param
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str):
+    # ``vcc_pipeline.api`` without importing it (runner, results, verify) with the package
+    if name == "api":
+        import importlib
+
+        return importlib.import_module(".api", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 __all__ = [
     "STAGES",
     "Backend",

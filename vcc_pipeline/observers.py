@@ -7,7 +7,7 @@ no stage knows about them.
 
 from __future__ import annotations
 
-import shutil
+import os
 import sys
 import time
 from typing import TextIO
@@ -113,9 +113,15 @@ class ProgressDisplay:
             f"{stage:<15} | regions {self._regions:4d} | coverage {cov} / {alpha:.3f} | "
             f"{ctx.elapsed():7.1f} s"
         )
-        width = shutil.get_terminal_size((120, 24)).columns - 1
-        self.stream.write("\r\x1b[2K" + line[:width])
+        self.stream.write("\r\x1b[2K" + line[: self._width() - 1])
         self.stream.flush()
+
+    def _width(self) -> int:
+        """The terminal's width (a longer line would wrap and break the redraw)."""
+        try:
+            return os.get_terminal_size(self.stream.fileno()).columns
+        except (AttributeError, OSError, ValueError):
+            return 120
 
     def on_progress(self, event) -> None:
         """A :class:`~vcc_pipeline.context.StageProgress` of the stage under way."""

@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from vcc_pipeline import CollisionChecker, RunContext
+from vcc_pipeline import CollisionChecker, RunContext, hookimpl
 from vcc_pipeline import context as context_module
 from vcc_pipeline.checker import visibility_graph_reporting
 from vcc_pipeline.config import load_pipeline
@@ -135,8 +135,24 @@ def test_a_run_shows_sampler_graph_and_inflator_progress(tiny2d):
     text = stream.getvalue()
     assert "| sampler 120/120 free (" in text            # K = 120 of the fixture
     assert "| visibility 7,140/7,140 pairs" in text      # 120 * 119 / 2
-    assert "| inflator 0/" in text and " cliques" in text
     assert "| coverage 1,500/1,500 free (" in text
+
+
+def test_oracle_zo_reports_cliques(tiny2d):
+    config = load_pipeline(tiny2d, ["inflator.backend=oracle-zo", "inflator.num_workers=1",
+                                    "pipeline.max_iterations=1"])
+    stream, events = _Tty(), _Events()
+
+    class Listen:
+        @hookimpl
+        def vcc_run_start(self, ctx):
+            ctx.listen(events)
+
+    result = Run(config, [ProgressDisplay(stream), Listen()]).execute()
+    cliques = [e for _, e in events.progress if e.stage == "inflator"]
+    assert cliques and cliques[0].done == 0 and cliques[0].unit == "cliques"
+    assert cliques[0].total == len(result.records[0].clique_sizes)
+    assert f"| inflator 0/{cliques[0].total} cliques" in stream.getvalue()
 
 
 def test_warnings_are_printed_short_as_they_happen(tiny2d):

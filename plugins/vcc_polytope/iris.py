@@ -133,7 +133,6 @@ class IrisInflator:
         centers = np.array([np.asarray(e.center, dtype=float) for e in ellipsoids])
         free = checker.check_points(centers)
         for k, (ell, ok) in enumerate(zip(ellipsoids, free)):
-            ctx.progress("inflator", k, len(ellipsoids), "cliques")
             c = centers[k]
             if not ok:
                 ctx.warn("inflator", f"ellipsoid {k}: centre {np.round(c, 6).tolist()} "

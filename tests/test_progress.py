@@ -178,3 +178,27 @@ def test_warnings_print_without_a_terminal_and_can_be_silenced(tiny2d):
     ctx.warn("sampler", "found only 3 of 120 free uncovered samples")
     assert plain.getvalue() == "vcc: warning: iteration 1, sampler: found only 3 of 120 free uncovered samples\n"
     assert quiet.getvalue() == ""
+
+
+def test_vcc_run_prints_warnings_short_then_in_full(tiny2d, tmp_path, capsys):
+    from vcc_pipeline.cli import main
+
+    # one draw per sample: ~10 % of them hit an obstacle, so the sampler warns
+    args = ["run", str(tiny2d), "--out", str(tmp_path / "o"), "--set", "sampler.max_draws_factor=1",
+            "--set", "pipeline.max_iterations=1"]
+    assert main(args) == 0
+    captured = capsys.readouterr()
+    err = captured.err
+    short = [l for l in err.splitlines() if l.startswith("vcc: warning: iteration 1, sampler: found only")]
+    assert short, err
+    import json
+
+    warnings = json.loads((tmp_path / "o" / "summary.json").read_text())["warnings"]
+    assert len(short) == len(warnings) >= 1
+    head = f"vcc: {len(warnings)} warnings in this run:\n"
+    assert head in err and err.index("vcc: warning:") < err.index(head)
+    full = err.split(head, 1)[1].splitlines()
+    assert full == [f"  iteration {w['iteration'] + 1}, {w['stage']} ({w['backend']}): {w['message']}"
+                    for w in warnings]
+    assert "the uncovered free space is too small to hit by uniform sampling" in full[0]
+    assert f"; {len(warnings)} warnings; " in captured.out

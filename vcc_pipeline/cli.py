@@ -146,7 +146,8 @@ def describe_lines(facts: dict) -> list[str]:
     if facts["boxes"] is not None:
         parts.append(f"{facts['boxes']} [scene] boxes")
     if parts:
-        lines.append("obstacles: " + ", ".join(parts))
+        fixed = " (and the file's fixed links)" if facts["links"] is not None else ""
+        lines.append("obstacles: " + ", ".join(parts) + fixed)
     lines.append(f"collision-free: {100 * facts['free_fraction']:.1f}% of the box "
                  f"({facts['free_samples']} samples, {facts['free_time_s']:.3f} s)")
     rates = [f"{facts['point_checks_per_s']:,.0f} points/s"]

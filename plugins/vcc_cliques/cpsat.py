@@ -244,6 +244,28 @@ def _solve_subproblem(cp_model, adj, verts, target, hint, limit, workers, seed, 
     return None, int(verts.size), name, solver.deterministic_time, len(sets)
 
 
+def _candidate_indices(k: int, candidates: np.ndarray | None) -> np.ndarray:
+    """Sorted vertex indices from a mask, an index array, or None (all ``k``)."""
+    if candidates is None:
+        return np.arange(k, dtype=np.intp)
+    c = np.asarray(candidates)
+    return np.flatnonzero(c) if c.dtype == bool else np.unique(c.astype(np.intp))
+
+
+def _later_neighbourhoods(adj: np.ndarray, verts: np.ndarray, min_size: int) -> list:
+    """``(v_i, later neighbours of v_i)`` along the smallest-last order of ``verts``,
+    those with at least ``min_size`` later neighbours, most promising (largest) first."""
+    order = degeneracy_order(adj, verts)
+    later_sets = []
+    for i, v in enumerate(order):
+        later = order[i + 1:][adj[v, order[i + 1:]]]
+        if later.size >= min_size:
+            later_sets.append((int(v), np.sort(later)))
+    # Most promising (largest neighbourhoods) first: a larger best prunes the rest.
+    later_sets.sort(key=lambda t: (-t[1].size, t[0]))
+    return later_sets
+
+
 def cpsat_max_clique(
     adj: np.ndarray,
     candidates: np.ndarray | None = None,
@@ -273,27 +295,13 @@ def cpsat_max_clique(
     """
     from ortools.sat.python import cp_model
 
-    k = adj.shape[0]
-    if candidates is None:
-        cand = np.arange(k, dtype=np.intp)
-    else:
-        c = np.asarray(candidates)
-        cand = np.flatnonzero(c) if c.dtype == bool else np.unique(c.astype(np.intp))
+    cand = _candidate_indices(adj.shape[0], candidates)
     best = np.zeros(0, dtype=np.intp) if hint is None else np.sort(np.asarray(hint, np.intp))
     if best.size == 0 and cand.size:
         best = cand[:1].copy()
     t_start = time.perf_counter()
     verts = core_vertices(adj, cand, best.size)  # degree >= |best| to beat it
-    order = degeneracy_order(adj, verts)
-    rank = np.full(k, -1, dtype=np.intp)
-    rank[order] = np.arange(order.size)
-    later_sets = []
-    for i, v in enumerate(order):
-        later = order[i + 1:][adj[v, order[i + 1:]]]
-        if later.size >= best.size:
-            later_sets.append((int(v), np.sort(later)))
-    # Most promising (largest neighbourhoods) first: a larger best prunes the rest.
-    later_sets.sort(key=lambda t: (-t[1].size, t[0]))
+    later_sets = _later_neighbourhoods(adj, verts, best.size)
     used = 0.0
     unsolved_bound = 0
     solves = infeasible = 0

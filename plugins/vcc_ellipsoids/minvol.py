@@ -249,18 +249,7 @@ def khachiyan_mvee(
                 break
             xinv, omega = fresh(u)
             continue
-        drop = False
-        if eps_plus >= eps_minus:
-            idx = j
-            lam = (omega[j] - n1) / (n1 * (omega[j] - 1.0))
-        else:
-            # Away step: move weight off the supporting point of smallest omega,
-            # possibly all of it (a drop step).
-            idx = k
-            lam_min = -u[k] / (1.0 - u[k])
-            lam = (omega[k] - n1) / (n1 * (omega[k] - 1.0)) if omega[k] > 1.0 else lam_min
-            if lam <= lam_min:
-                lam, drop = lam_min, True
+        idx, lam, drop = _khachiyan_step(omega, u, j, k, n1, eps_plus >= eps_minus)
         # X' = (1 - lam) X + lam q q^T: Sherman-Morrison updates of X^-1 and omega.
         t = lam / (1.0 - lam)
         denom = 1.0 + t * omega[idx]
@@ -277,14 +266,36 @@ def khachiyan_mvee(
         xinv = (xinv - (t / denom) * (g[:, None] * g[None, :])) / (1.0 - lam)
     u = np.clip(u, 0.0, None)
     u /= u.sum()
+    center, matrix = _ellipsoid_of_weights(z, u)
+    return KhachiyanResult(center, matrix, u, it, converged)
+
+
+def _khachiyan_step(omega: np.ndarray, u: np.ndarray, j: int, k: int, n1: int,
+                    toward: bool) -> tuple[int, float, bool]:
+    """The point to move weight to (``toward``) or away from, the step and whether the
+    away step drops the point's whole weight."""
+    if toward:
+        return j, (omega[j] - n1) / (n1 * (omega[j] - 1.0)), False
+    # Away step: move weight off the supporting point of smallest omega, possibly all
+    # of it (a drop step).
+    lam_min = -u[k] / (1.0 - u[k])
+    lam = (omega[k] - n1) / (n1 * (omega[k] - 1.0)) if omega[k] > 1.0 else lam_min
+    if lam <= lam_min:
+        return k, lam_min, True
+    return k, lam, False
+
+
+def _ellipsoid_of_weights(z: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centre and shape matrix of the ellipsoid of the weights ``u`` on the points ``z``,
+    scaled to contain every point."""
+    d = z.shape[1]
     center = z.T @ u
     dz = z - center
     cov = (dz.T * u) @ dz
     evals, evecs = np.linalg.eigh((cov + cov.T) / 2.0)
     evals = np.maximum(evals, 1e-300)
     matrix = (evecs / (d * evals)) @ evecs.T
-    matrix = _scale_to_contain(matrix, dz, exact=True)
-    return KhachiyanResult(center, matrix, u, it, converged)
+    return center, _scale_to_contain(matrix, dz, exact=True)
 
 
 def cvxpy_mvee(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, str]:
@@ -366,21 +377,7 @@ def mvee(
             c_z = np.array([(lo + hi) / 2.0])
             shape_z = np.array([[((hi - lo) / 2.0) ** 2]])
         else:
-            if solver == "cvxpy":
-                c_z, e_z, status = cvxpy_mvee(z)
-                info["status"] = status
-                if status != "optimal" or not (
-                    np.all(np.isfinite(c_z)) and np.all(np.isfinite(e_z))
-                ):
-                    info["converged"] = False
-                    info["solver"] = "khachiyan (cvxpy fallback)"
-                    res = khachiyan_mvee(z, tolerance, max_iterations)
-                    c_z, e_z = res.center, res.matrix
-            else:
-                res = khachiyan_mvee(z, tolerance, max_iterations)
-                c_z, e_z = res.center, res.matrix
-                info["converged"] = res.converged
-                info["iterations"] = res.iterations
+            c_z, e_z = _full_rank_mvee(z, solver, tolerance, max_iterations, info)
             lam, vec = np.linalg.eigh((e_z + e_z.T) / 2.0)
             shape_z = (vec / np.clip(lam, 1e-300, None)) @ vec.T  # E_z^-1
         center_hull = sigma * c_z
@@ -407,6 +404,25 @@ def mvee(
     # Residual spread off the hull (below rank_tolerance) and rounding: grow to contain.
     matrix = _scale_to_contain(matrix, pts - center, exact=False)
     return center, matrix, info
+
+
+def _full_rank_mvee(z: np.ndarray, solver: str, tolerance: float, max_iterations: int,
+                    info: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Centre and matrix of the MVEE of full-rank points ``z``; records in ``info`` how
+    it was solved (CVXPY falls back to Khachiyan when it does not reach an optimum)."""
+    if solver == "cvxpy":
+        c_z, e_z, status = cvxpy_mvee(z)
+        info["status"] = status
+        if status == "optimal" and np.all(np.isfinite(c_z)) and np.all(np.isfinite(e_z)):
+            return c_z, e_z
+        info["converged"] = False
+        info["solver"] = "khachiyan (cvxpy fallback)"
+        res = khachiyan_mvee(z, tolerance, max_iterations)
+        return res.center, res.matrix
+    res = khachiyan_mvee(z, tolerance, max_iterations)
+    info["converged"] = res.converged
+    info["iterations"] = res.iterations
+    return res.center, res.matrix
 
 
 def _check_spd(matrix: np.ndarray, center: np.ndarray) -> bool:

@@ -95,7 +95,7 @@ def test_two_variants_two_seeds_and_resume(tmp_path, capsys):
     assert third.ran == [runs[1]] and len(third.skipped) == 3
 
 
-def test_study_validation(tmp_path, registry):
+def test_study_validation(tmp_path, registry, capsys):
     write(tmp_path / "scene.toml", SCENE_2D)
     write(tmp_path / "pipeline.toml", PIPELINE_2D)
 
@@ -124,6 +124,8 @@ def test_study_validation(tmp_path, registry):
     # through the CLI: exit status 2 and the message on stderr
     bad = _study(tmp_path, 'base = "pipeline.toml"\nbogus = 1\n', name="bad.toml")
     assert vcc(["ablate", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"vcc: error: {bad}: bogus: unknown key (allowed: name, base, seeds, set, grid)")
 
 
 def test_study_keys_and_paths(tmp_path, registry):

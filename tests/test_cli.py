@@ -38,46 +38,60 @@ def test_validate_ok(tiny2d, capsys):
 
 
 @pytest.mark.parametrize(
-    "old, new, needle",
+    "old, new, needle, allowed",
     [
-        ('backend = "greedy"', 'backend = "nope"', "clique_cover.backend"),
-        ("coverage_threshold = 0.85", "coverage_threshold = 2", "pipeline.coverage_threshold"),
-        ("num_samples = 120", "num_samples = 2", "sampler.num_samples"),
-        ('file = "scene.toml"', 'file = "missing.toml"', "scene.file"),
-        ("max_iterations = 20", "max_iterationz = 20", "pipeline.max_iterationz"),
+        ('backend = "greedy"', 'backend = "nope"', "clique_cover.backend = 'nope'",
+         ["cpsat", "greedy", "singletons"]),
+        ("coverage_threshold = 0.85", "coverage_threshold = 2", "pipeline.coverage_threshold = 2.0",
+         ["0 < value <= 1"]),
+        ("num_samples = 120", "num_samples = 2", "sampler.num_samples = 2", [">= 4"]),
+        ('file = "scene.toml"', 'file = "missing.toml"', "scene.file = '{dir}/missing.toml': scene file not found",
+         []),
+        ("max_iterations = 20", "max_iterationz = 20", "pipeline.max_iterationz: unknown key",
+         ["coverage_threshold", "max_iterations", "seed", "time_limit_s"]),
     ],
 )
-def test_bad_input_exits_2(tmp_path, tiny2d, capsys, old, new, needle):
+def test_bad_input_exits_2(tmp_path, tiny2d, capsys, old, new, needle, allowed):
+    """One message: the file, the key (and value), and the allowed values where there is a set."""
     path = write(tmp_path / "bad.toml", PIPELINE_2D.replace(old, new))
     for cmd in (["validate", str(path)], ["run", str(path), "--out", str(tmp_path / "o")]):
         assert main(cmd) == 2
         err = capsys.readouterr().err
-        assert needle in err and str(path) in err
-        assert "Traceback" not in err
+        assert err.startswith(f"vcc: error: {path}: {needle.format(dir=tmp_path)}"), err
+        if allowed:
+            listed = err.split("(allowed: ", 1)[1]
+            assert all(a in listed for a in allowed), err
+        assert "Traceback" not in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()  # nothing started
 
 
 @pytest.mark.parametrize(
     "scene, needle",
     [
-        ("[domain]\nlower = [1.0, 0.0]\nupper = [0.0, 1.0]\n", "domain"),
-        ("[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\n[[obstacles]]\nlower = [0.1, 0.1, 0.1]\nupper = [0.2, 0.2, 0.2]\n", "obstacles"),
-        ("[domain\n", "scene"),
+        ("[domain]\nlower = [1.0, 0.0]\nupper = [0.0, 1.0]\n",
+         "domain.upper[0] = 0.0: domain upper bound must exceed the lower bound 1.0 on axis 0 "
+         "(allowed: a number > 1.0)"),
+        ("[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\n[[obstacles]]\nlower = [0.1, 0.1, 0.1]\nupper = [0.2, 0.2, 0.2]\n",
+         "obstacles[0].lower = [0.1, 0.1, 0.1]: expected 2 numbers (the domain's dimension), got 3 "
+         "(allowed: an array of 2 numbers)"),
+        ("[domain\n", "not valid TOML: Expected ']' at the end of a table declaration (at line 1, column 8)"),
     ],
 )
 def test_bad_scene_exits_2(tmp_path, tiny2d, capsys, scene, needle):
     (tiny2d.parent / "scene.toml").write_text(scene)
     assert main(["validate", str(tiny2d)]) == 2
     err = capsys.readouterr().err
-    assert needle in err and "scene.toml" in err and "Traceback" not in err
+    assert err.strip() == f"vcc: error: {tiny2d.parent / 'scene.toml'}: {needle}"
 
 
 def test_usage_error_exits_2(capsys):
     assert main(["run"]) == 2
-    assert "needs a PIPELINE" in capsys.readouterr().err
+    assert "vcc run needs a PIPELINE file (or --resume DIR)" in capsys.readouterr().err
     with pytest.raises(SystemExit) as info:
         main(["run", "p.toml", "--bogus"])
     assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "unrecognized arguments: --bogus" in err and "{run,validate,ablate,verify,plugins}" in err
 
 
 def test_stage_failure_exits_1_and_keeps_results(tmp_path, tiny2d, capsys, monkeypatch):
@@ -112,4 +126,5 @@ def test_console_script(tiny2d):
     proc = subprocess.run([vcc, "validate", str(tiny2d)], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     proc = subprocess.run([vcc, "run", str(tiny2d) + ".nope"], capture_output=True, text=True)
-    assert proc.returncode == 2 and "not found" in proc.stderr
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == f"vcc: error: {tiny2d}.nope: pipeline file not found"

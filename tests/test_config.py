@@ -158,7 +158,10 @@ def test_parse_override(text, expected):
     assert parse_override(text) == expected
 
 
-@pytest.mark.parametrize("text", ["novalue", "=3", "a..b=1"])
-def test_parse_override_rejects(text):
-    with pytest.raises(ConfigError):
+@pytest.mark.parametrize("text, shown", [("novalue", "'novalue'"), ("=3", "''"), ("a..b=1", "'a..b'")])
+def test_parse_override_rejects(text, shown):
+    """The message names the option (--set), the bad text and the accepted form."""
+    with pytest.raises(ConfigError) as info:
         parse_override(text)
+    assert info.value.key == "--set" and info.value.allowed == "KEY.PATH=VALUE"
+    assert str(info.value).startswith("--set: ") and shown in str(info.value)

@@ -128,16 +128,40 @@ def test_root_link_is_welded_and_stl_is_converted(tmp_path):
     assert (tmp_path / "stl.urdf").read_text().count("bar.stl") == 1  # file untouched
 
 
-def test_cli_scene_errors_exit_2(tmp_path, capsys):
+def _flipper_pipeline(tmp_path):
     pipe = tmp_path / "p.toml"
     pipe.write_text(PIPELINE.read_text().replace("../scenes/flipper3.urdf", str(FLIPPER)))
-    assert main(["validate", str(pipe), "--set", "scene.lower=[0.0]"]) == 2
-    assert "scene.lower" in capsys.readouterr().err
+    return pipe
+
+
+def test_cli_scene_errors_exit_2(tmp_path, capsys):
+    pipe = _flipper_pipeline(tmp_path)
     assert main(["validate", str(pipe), "--set", "scene.bogus=1"]) == 2
-    assert "scene.bogus" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err.startswith(f"vcc: error: {pipe}: scene.bogus: unknown key (allowed: "), err
+    assert all(k in err for k in ("base_link", "lower", "upper", "weld_joints", "padding")), err
     _urdf(tmp_path, "continuous", limits=False, name="cont.urdf")
     assert main(["validate", str(pipe), "--set", f"scene.file={tmp_path / 'cont.urdf'}"]) == 2
-    assert "unbounded" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err.startswith(f"vcc: error: {tmp_path / 'cont.urdf'}: joint limits are unbounded for j1"), err
+    assert "[scene] lower / upper" in err
+
+
+def test_cli_wrong_number_of_limits_names_key_and_dofs(tmp_path, capsys):
+    pipe = _flipper_pipeline(tmp_path)
+    assert main(["validate", str(pipe), "--set", "scene.lower=[0.0]"]) == 2
+    err = capsys.readouterr().err
+    assert "scene.lower = [0.0]: has 1 entries; the model has 3 DOFs" in err, err
+    assert "(arm_shoulder, arm_elbow, flipper_hinge)" in err
+
+
+@pytest.mark.xfail(strict=True, reason="vcc_urdf/urdf.py raises ConfigError(key='scene.lower') "
+                   "without file=: the message names neither the pipeline nor the URDF")
+def test_cli_wrong_number_of_limits_names_the_file(tmp_path, capsys):
+    pipe = _flipper_pipeline(tmp_path)
+    assert main(["validate", str(pipe), "--set", "scene.lower=[0.0]"]) == 2
+    err = capsys.readouterr().err
+    assert str(pipe) in err or str(FLIPPER) in err, err
 
 
 def test_pipeline_loads_checker():

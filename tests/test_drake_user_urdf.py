@@ -109,14 +109,28 @@ def _bad_inputs(tmp_path: Path) -> dict[str, tuple[list[str], str]]:
     return cases
 
 
-CASES = ["missing model file", "unreadable mesh", "unconvertible stl", "missing mesh",
-         "no movable joint", "unbounded joint limits", "joint to a link that does not exist",
-         "base_link that does not exist", "weld a joint that does not exist",
-         "robot model that does not exist", "wrong number of limits"]
+# case -> what the message must contain besides its phrase: the file at fault ({tmp}: the
+# test's folder), the key, the allowed values where there is a closed set.
+NEEDLES = {
+    "missing model file": [f"{FLIPPER}: scene.file = '{{tmp}}/nowhere.urdf': scene file not found"],
+    "unreadable mesh": ["{tmp}/bad_mesh.urdf: ", "{tmp}/garbage.obj"],
+    "unconvertible stl": ["{tmp}/broken.stl: "],
+    "missing mesh": ["{tmp}/missing_mesh.urdf: ", "'gone.obj'"],
+    "no movable joint": ["{tmp}/fixed.urdf: the model has no movable joint"],
+    "unbounded joint limits": ["{tmp}/cont.urdf: joint limits are unbounded for shoulder", "[scene] lower / upper"],
+    "joint to a link that does not exist": ["{tmp}/nolink.urdf: ", "'link_that_is_not_there'", "'elbow'"],
+    "base_link that does not exist": ["scene.base_link = 'nope'", "(allowed: base, link1, link2, obstacle)"],
+    "weld a joint that does not exist": ["scene.weld_joints = 'nope'", "(allowed: shoulder, elbow)"],
+    "robot model that does not exist": ["scene.robot_models = 'nope'", "(allowed: users_arm)"],
+    "wrong number of limits": ["scene.lower = [0.0]: has 1 entries; the model has 2 DOFs (shoulder, elbow)"],
+}
+# Messages that name the key but no file (neither the pipeline nor the URDF): raised by
+# vcc_urdf / vcc_drake without file=; to be fixed there.
+NO_FILE = ["base_link that does not exist", "weld a joint that does not exist",
+           "robot model that does not exist", "wrong number of limits"]
 
 
-@pytest.mark.parametrize("case", CASES)
-def test_bad_robot_input_is_one_clear_error_exit_2(tmp_path, case, capsys):
+def _bad_robot_error(tmp_path, case, capsys) -> str:
     sets, phrase = _bad_inputs(tmp_path)[case]
     args = [a for s in sets for a in ("--set", s)]
     assert main(["validate", str(FLIPPER), *args]) == 2
@@ -124,11 +138,27 @@ def test_bad_robot_input_is_one_clear_error_exit_2(tmp_path, case, capsys):
     assert phrase in err, err
     assert "Traceback" not in err
     assert len(err.strip().splitlines()) <= 3, err  # one message, not a dump
+    return err
+
+
+@pytest.mark.parametrize("case", list(NEEDLES))
+def test_bad_robot_input_is_one_clear_error_exit_2(tmp_path, case, capsys):
+    err = _bad_robot_error(tmp_path, case, capsys)
+    for needle in NEEDLES[case]:
+        assert needle.format(tmp=tmp_path) in err, err
+
+
+@pytest.mark.parametrize("case", [
+    pytest.param(c, marks=pytest.mark.xfail(strict=True, reason="the message names no file (vcc_urdf/vcc_drake)"))
+    if c in NO_FILE else c for c in NEEDLES])
+def test_bad_robot_input_names_the_file(tmp_path, case, capsys):
+    err = _bad_robot_error(tmp_path, case, capsys)
+    assert str(FLIPPER) in err or str(tmp_path) in err, err
 
 
 def test_bad_input_stops_vcc_run_before_any_work(tmp_path, capsys):
     cont = _write(tmp_path / "cont.urdf", two_link_arm("continuous", j1_limits=False))
     out = tmp_path / "out"
     assert main(["run", str(FLIPPER), "--set", f"scene.file={cont}", *SMALL, "--out", str(out)]) == 2
-    assert "unbounded" in capsys.readouterr().err
+    assert f"{cont}: joint limits are unbounded for shoulder" in capsys.readouterr().err
     assert not (out / "summary.json").exists()

@@ -1,11 +1,14 @@
 """Hostile input: random and mutated pipeline and scene files never cause a traceback.
 
 `vcc validate` on any file ends with status 0 (the file happened to be valid) or 2 with
-a message naming the file; any other outcome (an exception escaping, status 1) fails.
+one message naming the file; any other outcome (an exception escaping, status 1) fails.
+Hand-picked bad inputs check that the message also names the key and the allowed values.
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
 import shutil
 import string
 import tempfile
@@ -77,8 +80,9 @@ def _toml_value(v) -> str:
     return "[" + ", ".join(_toml_value(x) for x in v) + "]"
 
 
-def _check(pipeline_text: str, scene_text: str, scene_name: str = "rooms2d.toml",
-           capsys=None) -> None:
+def _check(pipeline_text: str, scene_text: str, scene_name: str = "rooms2d.toml") -> tuple[int, str, Path]:
+    """``vcc validate`` on the files in a fresh folder: (status, stderr, folder). Status 2
+    must be one message that names one of the files given (the pipeline or its scene)."""
     root = Path(tempfile.mkdtemp(prefix="vcc-hostile-"))
     try:
         (root / "pipelines").mkdir()
@@ -88,15 +92,23 @@ def _check(pipeline_text: str, scene_text: str, scene_name: str = "rooms2d.toml"
         (root / "scenes" / scene_name).write_text(scene_text, encoding="utf-8", errors="surrogatepass")
         for mesh in (ROOT / "scenes").glob("*.obj"):
             shutil.copy(mesh, root / "scenes")
-        code = main(["validate", str(path)])
-        assert code in (0, 2), f"exit status {code}"
-        if capsys is not None:
-            err = capsys.readouterr().err
-            if code == 2:
-                assert "vcc: error:" in err and "Traceback" not in err
-                assert str(root) in err or "scene" in err or "--set" in err, err
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err):
+            code = main(["validate", str(path)])
+        err = err.getvalue()
+        assert code in (0, 2), f"exit status {code}: {err}"
+        if code == 2:
+            assert err.startswith("vcc: error: ") and "Traceback" not in err, err
+            assert str(root) in err, err  # names the file at fault
+        return code, err, root
     finally:
         shutil.rmtree(root, ignore_errors=True)
+
+
+def _error(pipeline_text: str, scene_text: str) -> tuple[str, Path]:
+    code, err, root = _check(pipeline_text, scene_text)
+    assert code == 2, err
+    return err, root
 
 
 @SETTINGS
@@ -159,9 +171,59 @@ def test_mutated_urdf(text):
     _check(FLIPPER, text, scene_name="flipper3.urdf")
 
 
-def test_messages_name_the_problem(tmp_path, capsys):
-    _check(PIPELINE.replace("num_samples = 200", "num_samples = -5"), SCENE, capsys=capsys)
-    _check(PIPELINE, SCENE.replace("upper = [10.0, 10.0]", "upper = [10.0]", 1), capsys=capsys)
+def test_messages_name_the_problem():
+    """Each message names the file, the key, the bad value and what is allowed."""
+    err, root = _error(PIPELINE.replace("num_samples = 200", "num_samples = -5"), SCENE)
+    assert f"{root / 'pipelines' / 'p.toml'}: sampler.num_samples = -5: out of range" in err
+    assert "(allowed: 1 <= value)" in err
+    err, root = _error(PIPELINE, SCENE.replace("upper = [10.0, 10.0]", "upper = [10.0]", 1))
+    assert f"{root / 'scenes' / 'rooms2d.toml'}: domain.upper = [10.0]:" in err
+    assert "(allowed: an array of 2 numbers)" in err
+
+
+@pytest.mark.parametrize("old, new, where, allowed", [
+    ('backend = "greedy"', 'backend = "nope"', "clique_cover.backend = 'nope'", ["greedy", "cpsat", "singletons"]),
+    ("[pipeline]", "[pipeline]\nbogus = 1", "pipeline.bogus: unknown key",
+     ["coverage_threshold", "max_iterations", "seed", "time_limit_s"]),
+    ("[sampler]", "[sampler]\nnum_sample = 3", "sampler.num_sample: unknown key", ["num_samples"]),
+    ("[pipeline]", "[pipelin]", "pipelin", ["pipeline", "sampler", "scene"]),
+])
+def test_pipeline_messages_name_key_and_allowed_values(old, new, where, allowed):
+    assert old in PIPELINE
+    err, root = _error(PIPELINE.replace(old, new, 1), SCENE)
+    assert f"{root / 'pipelines' / 'p.toml'}: " in err and where in err, err
+    listed = err.split("(allowed: ", 1)[1]
+    assert all(a in listed for a in allowed), err
+
+
+@pytest.mark.parametrize("scene, where, allowed", [
+    ("[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\nbogus = 1\n", "domain.bogus: unknown key", "lower, upper"),
+    ("[domain]\nlower = [0.0, 0.0]\nupper = [4.0, 4.0]\n[[obstacles]]\nlower = [1.0, 1.0]\n",
+     "obstacles[0].upper: required key is missing", "an array of 2 numbers"),
+    ("[domain]\nlower = [1.0, 0.0]\nupper = [0.0, 1.0]\n", "domain.upper[0] = 0.0:", "a number > 1.0"),
+    ("[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\n[[obstacles]]\nlower = [0.1, 0.1, 0.1]\n"
+     "upper = [0.2, 0.2, 0.2]\n", "obstacles[0].lower = [0.1, 0.1, 0.1]:", "an array of 2 numbers"),
+])
+def test_scene_messages_name_key_and_allowed_values(scene, where, allowed):
+    err, root = _error(PIPELINE, scene)
+    assert f"{root / 'scenes' / 'rooms2d.toml'}: {where}" in err, err
+    assert f"(allowed: {allowed})" in err, err
+
+
+def test_config_error_can_be_given_its_file():
+    """A backend raises without the file; its caller names it (``ConfigError.with_file``)."""
+    from vcc_pipeline.errors import ConfigError
+
+    bare = ConfigError("no link of that name", key="scene.base_link", value="nope", allowed=["base", "l1"])
+    named = bare.with_file("p.toml")
+    assert str(named) == "p.toml: scene.base_link = 'nope': no link of that name (allowed: base, l1)"
+    assert (named.file, named.key, named.value, named.allowed) == ("p.toml", "scene.base_link", "nope", ["base", "l1"])
+    assert named.with_file("other.toml") is named
+
+
+def test_unparsable_scene_names_the_file_and_line():
+    err, root = _error(PIPELINE, "[domain\n")
+    assert f"{root / 'scenes' / 'rooms2d.toml'}: not valid TOML:" in err and "line 1" in err, err
 
 
 def test_scene_paths_resolve_against_the_file(tmp_path, capsys):
@@ -172,4 +234,5 @@ def test_scene_paths_resolve_against_the_file(tmp_path, capsys):
     p.write_text(PIPELINE.replace('"../scenes/rooms2d.toml"', '"../../elsewhere/scene.toml"'))
     assert main(["validate", str(p)]) == 2
     err = capsys.readouterr().err
-    assert str((tmp_path.parent / "elsewhere" / "scene.toml").resolve()) in err
+    missing = (tmp_path.parent / "elsewhere" / "scene.toml").resolve()
+    assert f"{p}: scene.file = '{missing}': scene file not found" in err, err

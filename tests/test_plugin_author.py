@@ -111,7 +111,10 @@ def test_autoload_disabled_keeps_builtins_only(example_site, tiny2d):
     names = {(r["stage"], r["name"]) for r in json.loads(_vcc("plugins", "--json", env=env).stdout)}
     assert ("sampler", "uniform") in names and ("sampler", "qmc") not in names
     proc = _vcc("validate", tiny2d, "--set", "sampler.backend=qmc", env=env)
-    assert proc.returncode == 2 and "VCC_DISABLE_PLUGIN_AUTOLOAD" in proc.stderr
+    assert proc.returncode == 2
+    assert proc.stderr.startswith(f"vcc: error: {tiny2d}: sampler.backend = 'qmc': "), proc.stderr
+    assert "VCC_DISABLE_PLUGIN_AUTOLOAD is set, so these plugins were not loaded: qmc from vcc-qmc-sampler" in proc.stderr
+    assert "(allowed: uniform " in proc.stderr
     env["VCC_PLUGINS"] = "vcc_qmc_sampler.plugin"
     proc = _vcc("validate", tiny2d, "--set", "sampler.backend=qmc", env=env)
     assert proc.returncode == 0, proc.stderr
@@ -123,8 +126,10 @@ def test_required_plugins(example_site, tiny2d):
     assert ok.returncode == 0, ok.stderr
     old = _vcc("validate", tiny2d, "--set", 'pipeline.required_plugins=["vcc-qmc-sampler>=2"]', env=env)
     assert old.returncode == 2 and "version 0.1.0" in old.stderr and "pip install" in old.stderr
+    assert f"{tiny2d}: pipeline.required_plugins[0]" in old.stderr, old.stderr
     missing = _vcc("validate", tiny2d, "--set", 'pipeline.required_plugins=["vcc-nonexistent"]', env=env)
     assert missing.returncode == 2
+    assert f"{tiny2d}: pipeline.required_plugins[0]" in missing.stderr, missing.stderr
     assert "pipeline.required_plugins[0]" in missing.stderr
     assert "not installed" in missing.stderr and "pip install 'vcc-nonexistent'" in missing.stderr
 
@@ -150,7 +155,10 @@ def test_broken_plugin_is_reported_and_skipped(tmp_path, tiny2d):
     assert "broken-plugin 1.0" in proc.stderr and "needs libfoo" in proc.stderr
     assert _vcc("validate", tiny2d, env=env).returncode == 0  # a pipeline not needing it
     proc = _vcc("validate", tiny2d, "--set", "sampler.backend=fancy", env=env)
-    assert proc.returncode == 2 and "broken-plugin" in proc.stderr
+    assert proc.returncode == 2
+    assert proc.stderr.startswith(f"vcc: error: {tiny2d}: sampler.backend = 'fancy': "), proc.stderr
+    assert "failed to load (it may be one of them): plug from broken-plugin 1.0" in proc.stderr
+    assert "(allowed: uniform " in proc.stderr
 
 
 def test_duplicate_backend_names_both_distributions(tmp_path):
@@ -167,5 +175,6 @@ def test_duplicate_backend_names_both_distributions(tmp_path):
         """)
     proc = _vcc("plugins", env=_env(site))
     assert proc.returncode == 2
+    assert "backend sampler.'uniform' is declared twice" in proc.stderr
     assert "copycat 1.0" in proc.stderr and "vcc-pipeline" in proc.stderr
     assert "Traceback" not in proc.stderr

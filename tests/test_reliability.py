@@ -164,14 +164,20 @@ def test_sigterm_during_a_stuck_stage(tmp_path):
     assert len(yaml.safe_load((out / "regions.yaml").read_text())) == summary["num_regions"] > 0
 
 
-def test_resume_refuses_a_changed_pipeline(tiny2d, tmp_path):
+def test_resume_refuses_a_changed_pipeline(tiny2d, tmp_path, capsys):
     from vcc_pipeline.cli import main
 
     out = tmp_path / "out"
     assert main(["run", str(tiny2d), "--out", str(out), "--set", "pipeline.max_iterations=1",
                  "--set", "pipeline.coverage_threshold=1.0"]) == 0
+    capsys.readouterr()
     assert main(["run", "--resume", str(out), "--set", "clique_cover.min_clique_size=9"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"vcc: error: {out / 'checkpoint.json'}: clique_cover.min_clique_size: "), err
+    assert "(allowed: pipeline.max_iterations, pipeline.time_limit_s, trace may change)" in err
     assert main(["run", "--resume", str(tmp_path / "nothing")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"vcc: error: {tmp_path / 'nothing' / 'checkpoint.json'}: no checkpoint here"), err
     # the limits may change: continue for one more iteration
     assert main(["run", "--resume", str(out), "--set", "pipeline.max_iterations=2"]) == 0
     assert json.loads((out / "summary.json").read_text())["iterations"] == 2

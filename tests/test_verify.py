@@ -60,8 +60,11 @@ def test_verify_table_and_bad_input(tiny2d, tmp_path, capsys):
     out = capsys.readouterr().out
     assert "coverage of C-free" in out and "region_0000" in out
     assert main(["verify", str(tmp_path / "none.yaml"), "--pipeline", str(tiny2d)]) == 2
+    assert capsys.readouterr().err.strip() == f"vcc: error: {tmp_path / 'none.yaml'}: regions file not found"
     (tmp_path / "junk.yaml").write_text("a: [1, 2\n")
     assert main(["verify", str(tmp_path / "junk.yaml"), "--pipeline", str(tiny2d)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"vcc: error: {tmp_path / 'junk.yaml'}: not a regions file") and "line 1" in err, err
 
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in (ROOT / "pipelines").glob("*.toml")))

@@ -29,6 +29,7 @@ class ConfigError(InputError):
         value: object = None,
         allowed: Iterable[str] | str | None = None,
     ) -> None:
+        self.message = message
         self.file = file
         self.key = key
         self.value = value
@@ -44,6 +45,15 @@ class ConfigError(InputError):
             listed = allowed if isinstance(allowed, str) else ", ".join(allowed)
             text += f" (allowed: {listed})"
         super().__init__(text)
+
+    def with_file(self, file: Path | str) -> ConfigError:
+        """The same error naming ``file``, for a caller that knows which file the key came
+        from (a backend validating its options does not); unchanged if it names one."""
+        if self.file is not None:
+            return self
+        named = ConfigError(self.message, file=file, key=self.key, value=self.value, allowed=self.allowed)
+        named.__cause__ = self.__cause__
+        return named
 
 
 class SceneError(InputError):

@@ -218,7 +218,8 @@ def _method_cells(env: str, method: str, rs: list[dict]) -> str:
     """One row of the main table: a method's runs in one environment."""
     pr, ps, pt = PAPER[env][method]
     if not rs:
-        return f"| {env} | {method.upper()} | 0 | not run | {pr} ± {ps} | not run | {pt:.2g} | - | - | - | - |"
+        return (f"| {env} | {method.upper()} | 0 | not run | {pr} ± {ps} | not run | {pt:.2g} "
+                "| - | - | - | - |")
     reg = _ms([r["regions"] for r in rs])
     tim = _ms([r["wall_time_s"] for r in rs])
     est = _ms([r["coverage_estimate"] for r in rs if r["coverage_estimate"] is not None])
@@ -242,12 +243,14 @@ def table_lines(rows: list[dict], envs: list[str]) -> list[str]:
     lines = [
         "## Table",
         "",
-        "| environment | method | seeds | regions (ours) | regions (paper) | time s (ours) | time s (paper) | coverage est. | coverage measured | runs stopped by | settings |",
+        "| environment | method | seeds | regions (ours) | regions (paper) | time s (ours) | time s (paper) "
+        "| coverage est. | coverage measured | runs stopped by | settings |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for env in envs:
         for method in ("vcc", "ios"):
-            lines.append(_method_cells(env, method, [r for r in rows if r["env"] == env and r["method"] == method]))
+            runs = [r for r in rows if r["env"] == env and r["method"] == method]
+            lines.append(_method_cells(env, method, runs))
     lines += ["", "Paper settings (alpha, K, s_min): " + "; ".join(
         f"{e} {PAPER[e]['alpha']}, {PAPER[e]['K']}, {PAPER[e]['s_min']}" for e in envs) + ". "
         "Regions and times: mean ± sample standard deviation over the seeds. "
@@ -288,7 +291,8 @@ def ratio_lines(rows: list[dict], envs: list[str]) -> list[str]:
 def runs_lines(rows: list[dict], envs: list[str]) -> list[str]:
     """Every run, one line each."""
     out = ["## Runs", "",
-           "| environment | method | seed | regions | time s | iterations | stopped by | coverage est. | measured (CI) | regions in collision (sampled) |",
+           "| environment | method | seed | regions | time s | iterations | stopped by | coverage est. "
+           "| measured (CI) | regions in collision (sampled) |",
            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in sorted((r for r in rows if r["env"] in envs),
                     key=lambda r: (envs.index(r["env"]), r["method"], r["seed"])):
@@ -298,9 +302,10 @@ def runs_lines(rows: list[dict], envs: list[str]) -> list[str]:
             f"| {r['iterations']} | {r['terminated_by']} | {_f(r['coverage_estimate'], 3)} "
             f"| {r['coverage_measured']:.3f} ({lo:.3f}-{hi:.3f}) | {r['regions_in_collision']} |")
     level = _recorded([r.get("verify") or {} for r in rows if r["env"] in envs], "confidence")
-    out += ["", "CI: Clopper-Pearson interval of the measured coverage, at the confidence the "
-            "rows record: " + (", ".join(map(str, level)) or
-                               f"not recorded (the default of `VerifyOptions.confidence`, {_DEFAULT_CONFIDENCE})") + "."]
+    recorded = ", ".join(map(str, level)) or (
+        f"not recorded (the default of `VerifyOptions.confidence`, {_DEFAULT_CONFIDENCE})")
+    out += ["", f"CI: Clopper-Pearson interval of the measured coverage, at the confidence the "
+            f"rows record: {recorded}."]
     return out
 
 

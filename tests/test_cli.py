@@ -45,8 +45,8 @@ def test_validate_ok(tiny2d, capsys):
         ("coverage_threshold = 0.85", "coverage_threshold = 2", "pipeline.coverage_threshold = 2.0",
          ["0 < value <= 1"]),
         ("num_samples = 120", "num_samples = 2", "sampler.num_samples = 2", [">= 4"]),
-        ('file = "scene.toml"', 'file = "missing.toml"', "scene.file = '{dir}/missing.toml': scene file not found",
-         []),
+        ('file = "scene.toml"', 'file = "missing.toml"',
+         "scene.file = '{dir}/missing.toml': scene file not found", []),
         ("max_iterations = 20", "max_iterationz = 20", "pipeline.max_iterationz: unknown key",
          ["coverage_threshold", "max_iterations", "seed", "time_limit_s"]),
     ],
@@ -71,7 +71,8 @@ def test_bad_input_exits_2(tmp_path, tiny2d, capsys, old, new, needle, allowed):
         ("[domain]\nlower = [1.0, 0.0]\nupper = [0.0, 1.0]\n",
          "domain.upper[0] = 0.0: domain upper bound must exceed the lower bound 1.0 on axis 0 "
          "(allowed: a number > 1.0)"),
-        ("[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\n[[obstacles]]\nlower = [0.1, 0.1, 0.1]\nupper = [0.2, 0.2, 0.2]\n",
+        ("[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\n"
+         "[[obstacles]]\nlower = [0.1, 0.1, 0.1]\nupper = [0.2, 0.2, 0.2]\n",
          "obstacles[0].lower = [0.1, 0.1, 0.1]: expected 2 numbers (the domain's dimension), got 3 "
          "(allowed: an array of 2 numbers)"),
         ("[domain\n", "not valid TOML: Expected ']' at the end of a table declaration (at line 1, column 8)"),

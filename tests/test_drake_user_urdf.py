@@ -117,7 +117,8 @@ NEEDLES = {
     "unconvertible stl": ["{tmp}/broken.stl: "],
     "missing mesh": ["{tmp}/missing_mesh.urdf: ", "'gone.obj'"],
     "no movable joint": ["{tmp}/fixed.urdf: the model has no movable joint"],
-    "unbounded joint limits": ["{tmp}/cont.urdf: joint limits are unbounded for shoulder", "[scene] lower / upper"],
+    "unbounded joint limits": ["{tmp}/cont.urdf: joint limits are unbounded for shoulder",
+                               "[scene] lower / upper"],
     "joint to a link that does not exist": ["{tmp}/nolink.urdf: ", "'link_that_is_not_there'", "'elbow'"],
     "base_link that does not exist": ["scene.base_link = 'nope'", "(allowed: base, link1, link2, obstacle)"],
     "weld a joint that does not exist": ["scene.weld_joints = 'nope'", "(allowed: shoulder, elbow)"],
@@ -149,7 +150,7 @@ def test_bad_robot_input_is_one_clear_error_exit_2(tmp_path, case, capsys):
 
 
 @pytest.mark.parametrize("case", [
-    pytest.param(c, marks=pytest.mark.xfail(strict=True, reason="the message names no file (vcc_urdf/vcc_drake)"))
+    pytest.param(c, marks=pytest.mark.xfail(strict=True, reason="names no file (vcc_urdf/vcc_drake)"))
     if c in NO_FILE else c for c in NEEDLES])
 def test_bad_robot_input_names_the_file(tmp_path, case, capsys):
     err = _bad_robot_error(tmp_path, case, capsys)

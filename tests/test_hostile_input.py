@@ -182,7 +182,8 @@ def test_messages_name_the_problem():
 
 
 @pytest.mark.parametrize("old, new, where, allowed", [
-    ('backend = "greedy"', 'backend = "nope"', "clique_cover.backend = 'nope'", ["greedy", "cpsat", "singletons"]),
+    ('backend = "greedy"', 'backend = "nope"', "clique_cover.backend = 'nope'",
+     ["greedy", "cpsat", "singletons"]),
     ("[pipeline]", "[pipeline]\nbogus = 1", "pipeline.bogus: unknown key",
      ["coverage_threshold", "max_iterations", "seed", "time_limit_s"]),
     ("[sampler]", "[sampler]\nnum_sample = 3", "sampler.num_sample: unknown key", ["num_samples"]),
@@ -197,7 +198,8 @@ def test_pipeline_messages_name_key_and_allowed_values(old, new, where, allowed)
 
 
 @pytest.mark.parametrize("scene, where, allowed", [
-    ("[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\nbogus = 1\n", "domain.bogus: unknown key", "lower, upper"),
+    ("[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\nbogus = 1\n", "domain.bogus: unknown key",
+     "lower, upper"),
     ("[domain]\nlower = [0.0, 0.0]\nupper = [4.0, 4.0]\n[[obstacles]]\nlower = [1.0, 1.0]\n",
      "obstacles[0].upper: required key is missing", "an array of 2 numbers"),
     ("[domain]\nlower = [1.0, 0.0]\nupper = [0.0, 1.0]\n", "domain.upper[0] = 0.0:", "a number > 1.0"),
@@ -217,7 +219,8 @@ def test_config_error_can_be_given_its_file():
     bare = ConfigError("no link of that name", key="scene.base_link", value="nope", allowed=["base", "l1"])
     named = bare.with_file("p.toml")
     assert str(named) == "p.toml: scene.base_link = 'nope': no link of that name (allowed: base, l1)"
-    assert (named.file, named.key, named.value, named.allowed) == ("p.toml", "scene.base_link", "nope", ["base", "l1"])
+    assert (named.file, named.key, named.value) == ("p.toml", "scene.base_link", "nope")
+    assert named.allowed == ["base", "l1"]
     assert named.with_file("other.toml") is named
 
 

@@ -113,7 +113,8 @@ def test_autoload_disabled_keeps_builtins_only(example_site, tiny2d):
     proc = _vcc("validate", tiny2d, "--set", "sampler.backend=qmc", env=env)
     assert proc.returncode == 2
     assert proc.stderr.startswith(f"vcc: error: {tiny2d}: sampler.backend = 'qmc': "), proc.stderr
-    assert "VCC_DISABLE_PLUGIN_AUTOLOAD is set, so these plugins were not loaded: qmc from vcc-qmc-sampler" in proc.stderr
+    assert ("VCC_DISABLE_PLUGIN_AUTOLOAD is set, so these plugins were not loaded: "
+            "qmc from vcc-qmc-sampler") in proc.stderr
     assert "(allowed: uniform " in proc.stderr
     env["VCC_PLUGINS"] = "vcc_qmc_sampler.plugin"
     proc = _vcc("validate", tiny2d, "--set", "sampler.backend=qmc", env=env)

@@ -86,15 +86,17 @@ def test_tiny_comparison_on_village(table1, tmp_path):
     assert status.stopped == () and status.budgets == ("tiny",)
     assert status.seeds == {"vcc": [0], "ios": [0]}
     assert status.mean_regions == {"vcc": vcc, "ios": ios}
+    ios_cov = by_method["ios"]["coverage_estimate"]
     assert status.comparison == table1.Comparison(
-        "fewer", (table1.SeedOutcome(0, vcc, ios, "coverage", by_method["ios"]["coverage_estimate"], "fewer"),))
+        "fewer", (table1.SeedOutcome(0, vcc, ios, "coverage", ios_cov, "fewer"),))
     assert table1.env_status(rows, "iiwa7") is None
 
     text = out.read_text()
     # Every number in the file is one of its rows' (or computed from them: means, std 0
     # of one seed, the IOS / VCC ratios), the paper's, or one of the command's.
     pool = set(_leaves(rows)) | set(_leaves(argv)) | {0.0}
-    pool |= set(_leaves([[*p["vcc"], *p["ios"], p["alpha"], p["K"], p["s_min"]] for p in table1.PAPER.values()]))
+    paper = table1.PAPER.values()
+    pool |= set(_leaves([[*p["vcc"], *p["ios"], p["alpha"], p["K"], p["s_min"]] for p in paper]))
     pool |= {p["ios"][k] / p["vcc"][k] for p in table1.PAPER.values() for k in (0, 2)}
     pool |= {ios / vcc, by_method["ios"]["wall_time_s"] / by_method["vcc"]["wall_time_s"]}
     assert _unexplained(text, pool) == []
@@ -115,8 +117,8 @@ def test_tiny_comparison_on_village(table1, tmp_path):
 
 
 def _row(method, seed, regions, stop, cov):
-    return dict(env="e", method=method, seed=seed, regions=regions, terminated_by=stop,
-                coverage_estimate=cov)
+    return {"env": "e", "method": method, "seed": seed, "regions": regions, "terminated_by": stop,
+            "coverage_estimate": cov}
 
 
 def test_ios_stopped_early_with_more_regions_is_a_lower_bound(table1):

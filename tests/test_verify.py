@@ -64,7 +64,8 @@ def test_verify_table_and_bad_input(tiny2d, tmp_path, capsys):
     (tmp_path / "junk.yaml").write_text("a: [1, 2\n")
     assert main(["verify", str(tmp_path / "junk.yaml"), "--pipeline", str(tiny2d)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith(f"vcc: error: {tmp_path / 'junk.yaml'}: not a regions file") and "line 1" in err, err
+    assert err.startswith(f"vcc: error: {tmp_path / 'junk.yaml'}: not a regions file"), err
+    assert "line 1" in err
 
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in (ROOT / "pipelines").glob("*.toml")))

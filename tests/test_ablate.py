@@ -144,7 +144,7 @@ def test_study_keys_and_paths(tmp_path, registry):
     assert study.variants[0].name == "min_clique_size=4,num_samples=50"
     # a path set in a study resolves against the study file's folder
     scene = str((tmp_path / "s" / "other-scene.toml").resolve())
-    assert all(f"scene.file={json.dumps(scene)}" in v.overrides for v in study.variants)
+    assert all(v.overrides["scene.file"] == scene for v in study.variants)
     tasks = plan_runs(study)
     assert [t.run_id for t in tasks][:2] == ["min_clique_size=4,num_samples=50-seed3",
                                               "min_clique_size=4,num_samples=60-seed3"]

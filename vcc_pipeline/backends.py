@@ -82,12 +82,15 @@ class Tracer:
     output path); the tracer is on when that key is set. Its other fields are further
     ``[trace]`` keys, by convention prefixed ``<name>_``. ``factory(params)`` returns a
     pluggy plugin object (hook wrappers and lifecycle hooks) registered in each run.
+    ``suffix`` is the file suffix of its output (e.g. ``".rrd"``): ``vcc ablate`` names
+    each run's trace ``trace<suffix>``.
     """
 
     name: str
     factory: Callable[..., object]
     params: type
     description: str = ""
+    suffix: str = ""
 
 
 class _Adapter:

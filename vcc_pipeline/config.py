@@ -416,3 +416,18 @@ def _check_cross_stage(stages: dict[str, StageChoice], file) -> None:
             f"= {s_min}): no clique could ever be kept",
             file=file, key="sampler.num_samples", value=k, allowed=f">= {s_min}",
         )
+
+
+def apply_overrides(
+    data: dict[str, Any], overrides: dict[str, Any], *, file: Path | None = None
+) -> dict[str, Any]:
+    """A deep copy of pipeline ``data`` with each ``"section.key"`` of ``overrides`` set
+    to its value, as given (Python values, not TOML text); ``file`` names the pipeline
+    in errors. Validate the result with :func:`validate_pipeline`."""
+    data = copy.deepcopy(data)
+    for key, value in overrides.items():
+        path = key.split(".")
+        if not all(path):
+            raise ConfigError(f"bad key path {key!r}", file=file, key=key, allowed="SECTION.KEY")
+        _apply_override(data, path, copy.deepcopy(value), file)
+    return data

@@ -129,3 +129,24 @@ def vcc_iteration_end(ctx: RunContext, record: IterationRecord, regions: list[Re
 @hookspec
 def vcc_run_end(ctx: RunContext, result: RunResult) -> None:
     """Called once when the run stops, however it stops, with the final result."""
+
+
+# -- studies ---------------------------------------------------------------------------
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    from .study import Study, StudyRun
+
+
+@hookspec
+def vcc_study_end(study: Study, runs: list[StudyRun], out_dir: Path) -> Path | None:
+    """Called once by ``vcc ablate`` after a study's runs are done and its
+    ``results.csv`` and ``results.md`` are written, on every registered plugin module.
+
+    Receives the validated :class:`~vcc_pipeline.study.Study` (``study.tracer`` is the
+    name of the tracer its runs were traced with, or None), its finished runs in plan
+    order (:class:`~vcc_pipeline.study.StudyRun`: ``variant``, ``seed``, ``run_id``,
+    ``run_dir``, ``summary``, ``trace``) and the study's output folder. Returns the path
+    of a file it wrote for the whole study (a combined recording, for one), or None.
+    Each plugin is called on its own: one that raises is reported, the others still run.
+    """

@@ -75,6 +75,8 @@ class Registry:
     disabled: list[str] = field(default_factory=list)
     #: distributions whose plugins loaded
     distributions: set[str] = field(default_factory=set)
+    #: the registration plugin manager (``manager.hook.vcc_study_end``, for one)
+    manager: pluggy.PluginManager | None = field(default=None, repr=False, compare=False)
 
     def add(self, spec: Backend, origin: str) -> None:
         key = (spec.stage, spec.name)
@@ -159,7 +161,7 @@ def load_registry(
     that fails to import is recorded in ``Registry.broken`` and skipped.
     """
     pm = make_registration_manager()
-    registry = Registry()
+    registry = Registry(manager=pm)
     origins: dict[str, str] = {}
     if entry_points:
         only_builtins = autoload_disabled()

@@ -33,6 +33,7 @@ __all__ = [
     "write_regions_yaml",
     "load_regions_yaml",
     "summary_dict",
+    "build_summary",
     "ResultsWriter",
     "atomic_write_text",
     "checkpoint_dict",
@@ -95,33 +96,78 @@ def load_regions_yaml(path: Path) -> dict[str, Region]:
     return out
 
 
+def build_summary(
+    *,
+    pipeline: dict[str, Any],
+    run_id: str,
+    num_regions: int,
+    coverage: tuple[float | None, float | None, int | None],
+    iterations: int,
+    terminated_by: str,
+    wall_time_s: float,
+    stage_time_s: dict[str, float],
+    dimension: int | None,
+    backends: dict[str, dict[str, Any]],
+    iteration_records: list[dict],
+    warnings: list[dict],
+    error: str | None = None,
+    note: str | None = None,
+) -> dict[str, Any]:
+    """The ``summary.json`` schema, from plain values: the one builder behind
+    :func:`summary_dict` (a finished run) and :func:`write_interrupted_summary` (a run
+    stopped hard, from its checkpoint). ``pipeline`` is the resolved configuration;
+    ``coverage`` is (fraction, lower bound, samples)."""
+    out = {
+        "name": pipeline["pipeline"]["name"],
+        "run_id": run_id,
+        "num_regions": num_regions,
+        "coverage": coverage[0],
+        "coverage_lower_bound": coverage[1],
+        "coverage_samples": coverage[2],
+        "coverage_threshold": pipeline["pipeline"]["coverage_threshold"],
+        "iterations": iterations,
+        "terminated_by": terminated_by,
+        "wall_time_s": wall_time_s,
+        "stage_time_s": stage_time_s,
+        "seed": pipeline["pipeline"]["seed"],
+        "dimension": dimension,
+        "pipeline": pipeline,
+        "backends": backends,
+        "iteration_records": iteration_records,
+        "warnings": warnings,
+        "vcc_pipeline_version": __version__,
+    }
+    if error is not None:
+        out["error"] = error
+    if note is not None:
+        out["note"] = note
+    return out
+
+
+def _backends(config: PipelineConfig) -> dict[str, dict[str, Any]]:
+    return {s: {"name": c.backend, "origin": c.origin} for s, c in config.stages.items()}
+
+
 def summary_dict(
     config: PipelineConfig, result: RunResult, dimension: int, run_id: str = ""
 ) -> dict[str, Any]:
+    """The ``summary.json`` of a run that ended (however it ended)."""
     cov = result.coverage
-    out = {
-        "name": config.name,
-        "run_id": run_id,
-        "num_regions": len(result.regions),
-        "coverage": None if cov is None else cov.fraction,
-        "coverage_lower_bound": None if cov is None else cov.lower_bound,
-        "coverage_samples": None if cov is None else cov.num_samples,
-        "coverage_threshold": config.coverage_threshold,
-        "iterations": result.iterations,
-        "terminated_by": result.terminated_by,
-        "wall_time_s": result.wall_time_s,
-        "stage_time_s": result.stage_time_s,
-        "seed": config.seed,
-        "dimension": dimension,
-        "pipeline": config.resolved(),
-        "backends": {s: {"name": c.backend, "origin": c.origin} for s, c in config.stages.items()},
-        "iteration_records": [r.as_dict() for r in result.records],
-        "warnings": [w.as_dict() for w in result.warnings],
-        "vcc_pipeline_version": __version__,
-    }
-    if result.error is not None:
-        out["error"] = result.error
-    return out
+    return build_summary(
+        pipeline=config.resolved(),
+        run_id=run_id,
+        num_regions=len(result.regions),
+        coverage=(None, None, None) if cov is None else (cov.fraction, cov.lower_bound, cov.num_samples),
+        iterations=result.iterations,
+        terminated_by=result.terminated_by,
+        wall_time_s=result.wall_time_s,
+        stage_time_s=result.stage_time_s,
+        dimension=dimension,
+        backends=_backends(config),
+        iteration_records=[r.as_dict() for r in result.records],
+        warnings=[w.as_dict() for w in result.warnings],
+        error=result.error,
+    )
 
 
 CHECKPOINT = "checkpoint.json"
@@ -136,6 +182,7 @@ def checkpoint_dict(ctx, records, regions: list[Region]) -> dict[str, Any]:
         "run_id": ctx.run_id,
         "source": None if ctx.config.source is None else str(ctx.config.source),
         "pipeline": ctx.config.resolved(),
+        "backends": _backends(ctx.config),
         "elapsed_s": ctx.elapsed(),
         "regions": [
             {
@@ -195,27 +242,28 @@ def write_interrupted_summary(run_dir: Path) -> bool:
         return False
     records = data["records"]
     last = records[-1] if records else {}
-    summary = {
-        "name": data["pipeline"]["pipeline"]["name"],
-        "run_id": data["run_id"],
-        "num_regions": len(data["regions"]),
-        "coverage": last.get("coverage"),
-        "coverage_lower_bound": last.get("coverage_lower_bound"),
-        "coverage_samples": last.get("coverage_samples"),
-        "coverage_threshold": data["pipeline"]["pipeline"]["coverage_threshold"],
-        "iterations": len(records),
-        "terminated_by": "interrupted",
-        "wall_time_s": data["elapsed_s"],
-        "stage_time_s": {k: sum(r["stage_time_s"].get(k, 0.0) for r in records)
-                         for k in (records[0]["stage_time_s"] if records else {})},
-        "seed": data["pipeline"]["pipeline"]["seed"],
-        "dimension": len(data["regions"][0]["A"][0]) if data["regions"] else None,
-        "pipeline": data["pipeline"],
-        "iteration_records": records,
-        "warnings": data["warnings"],
-        "vcc_pipeline_version": __version__,
-        "note": "stopped while a stage was running; results are those of the last finished iteration",
+    pipeline = data["pipeline"]
+    # checkpoints written before they held the backends: names only
+    backends = data.get("backends") or {
+        stage: {"name": table["backend"], "origin": None}
+        for stage, table in pipeline.items() if isinstance(table, dict) and "backend" in table
     }
+    summary = build_summary(
+        pipeline=pipeline,
+        run_id=data["run_id"],
+        num_regions=len(data["regions"]),
+        coverage=(last.get("coverage"), last.get("coverage_lower_bound"), last.get("coverage_samples")),
+        iterations=len(records),
+        terminated_by="interrupted",
+        wall_time_s=data["elapsed_s"],
+        stage_time_s={k: sum(r["stage_time_s"].get(k, 0.0) for r in records)
+                      for k in (records[0]["stage_time_s"] if records else {})},
+        dimension=len(data["regions"][0]["A"][0]) if data["regions"] else None,
+        backends=backends,
+        iteration_records=records,
+        warnings=data["warnings"],
+        note="stopped while a stage was running; results are those of the last finished iteration",
+    )
     atomic_write_text(Path(run_dir) / "summary.json", json.dumps(summary, indent=2) + "\n")
     return True
 

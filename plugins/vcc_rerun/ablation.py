@@ -26,7 +26,7 @@ import rerun.blueprint as rrb
 
 from .geometry import palette
 
-__all__ = ["write_ablation_recording"]
+__all__ = ["write_ablation_recording", "study_series", "write_study_recording"]
 
 
 def _part(text: str) -> str:
@@ -96,3 +96,30 @@ def write_ablation_recording(path: Path | str, study: str, series: list[dict], t
     finally:
         rec.flush()
         rec.disconnect()
+
+
+def study_series(runs) -> list[dict]:
+    """The series :func:`write_ablation_recording` takes, from a study's finished runs
+    (``vcc_study_end``'s ``runs``: each with ``variant``, ``seed``, ``run_id`` and
+    ``summary``, the run's ``summary.json``)."""
+    out = []
+    for run in runs:
+        recs = run.summary.get("iteration_records", [])
+        out.append({
+            "variant": run.variant,
+            "seed": run.seed,
+            "run_id": run.run_id,
+            "iteration": [0] + [int(r["iteration"]) + 1 for r in recs],
+            "wall_time_s": [0.0] + [float(r["elapsed_s"]) for r in recs],
+            "coverage": [0.0] + [float(r["coverage"]) for r in recs],
+            "regions": [0] + [int(r["num_regions"]) for r in recs],
+        })
+    return out
+
+
+def write_study_recording(path: Path, study, runs, table_file: Path) -> Path:
+    """Write the combined recording of a study to ``path`` (its results table read from
+    ``table_file`` when it exists) and return ``path``."""
+    table = Path(table_file).read_text(encoding="utf-8") if Path(table_file).is_file() else ""
+    write_ablation_recording(path, study.name, study_series(runs), table)
+    return Path(path)

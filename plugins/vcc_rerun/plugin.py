@@ -1,7 +1,8 @@
-"""Declares the ``rerun`` tracer to vcc-pipeline (entry point ``rerun = vcc_rerun.plugin``).
+"""Declares the ``rerun`` tracer to vcc-pipeline (entry point ``rerun = vcc_rerun.plugin``)
+and writes a study's combined recording (``vcc_study_end``).
 
 Importing this module does not import the Rerun SDK: the tracer class is loaded when a
-run switches it on.
+run switches it on, the recording writer when a study traced with it ends.
 """
 
 from __future__ import annotations
@@ -12,7 +13,11 @@ from pathlib import Path
 import vcc_pipeline
 from vcc_pipeline import ConfigError, Tracer, param
 
-__all__ = ["RerunParams", "make_tracer", "vcc_register_backends"]
+__all__ = ["RerunParams", "make_tracer", "vcc_register_backends", "vcc_study_end"]
+
+NAME = "rerun"
+#: the combined recording of a study, in its output folder
+STUDY_RECORDING = "ablation.rrd"
 
 
 @dataclass(frozen=True)
@@ -60,11 +65,28 @@ def make_tracer(params: RerunParams):
 def vcc_register_backends():
     return [
         Tracer(
-            name="rerun",
+            name=NAME,
             factory=make_tracer,
             params=RerunParams,
             description="a Rerun recording (.rrd) of each run: samples, visibility edges, "
             "cliques, ellipsoids, regions and obstacles in C-space, metrics/ time series "
             "and the warnings, on the 'iteration' and 'wall_time' timelines",
+            suffix=".rrd",
         )
     ]
+
+
+@vcc_pipeline.hookimpl
+def vcc_study_end(study, runs, out_dir):
+    """Write ``OUT/ablation.rrd`` (every run's coverage and region count side by side)
+    for a study traced with the ``rerun`` tracer; other studies: nothing (None)."""
+    if study.tracer != NAME:
+        return None
+    try:
+        from .ablation import write_study_recording
+    except ImportError as exc:
+        raise vcc_pipeline.PluginError(
+            f"no combined {STUDY_RECORDING}: it needs the Rerun SDK ({exc}); "
+            "install it with: pip install rerun-sdk"
+        ) from exc
+    return write_study_recording(Path(out_dir) / STUDY_RECORDING, study, runs, Path(out_dir) / "results.md")

@@ -1,0 +1,166 @@
+"""Executors: where a study's runs go. Local processes, or a Ray cluster (Ray is
+imported only when that executor is chosen)."""
+
+from __future__ import annotations
+
+import importlib
+import json
+import multiprocessing
+import os
+import shutil
+import tempfile
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+from ..errors import InputError
+from ..workers import exit_with_parent
+from .plan import RunTask
+
+__all__ = ["EXECUTORS", "Done", "execute_run", "warm_up", "run_local", "run_ray", "run_tasks"]
+
+#: Called in the driver with each task and its outcome (``{"summary": ...}`` or
+#: ``{"error": ...}``) as runs finish.
+Done = Callable[[RunTask, dict], None]
+
+
+def execute_run(task: RunTask, run_dir: str | Path) -> dict:
+    """Run one task into ``run_dir``; returns ``{"summary": ...}`` or ``{"error": ...}``.
+    Never raises (the error text crosses process boundaries)."""
+    from ..config import apply_overrides, validate_pipeline
+    from ..results import ResultsWriter
+    from ..runner import Run
+
+    run_dir = Path(run_dir)
+    try:
+        values: dict = {"pipeline.seed": task.seed}
+        if task.tracer is not None:
+            values[f"trace.{task.tracer}"] = str((run_dir / task.trace_file).resolve())
+        data = apply_overrides(task.data, values, file=Path(task.base))
+        config = validate_pipeline(data, file=Path(task.base))
+        run_dir.mkdir(parents=True, exist_ok=True)
+        for stale in ("summary.json", task.trace_file):
+            if stale:
+                (run_dir / stale).unlink(missing_ok=True)
+        Run(config, [ResultsWriter(run_dir)], run_id=task.run_id).execute()
+    except BaseException as exc:  # noqa: BLE001 - reported to the driver
+        text = f"{type(exc).__name__}: {exc}"
+        if isinstance(exc, KeyboardInterrupt):
+            text = "interrupted"
+        return {"error": text}
+    try:
+        return {"summary": json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))}
+    except (OSError, ValueError) as exc:
+        return {"error": f"the run left no readable summary.json: {exc}"}
+
+
+def _execute_collect(task: RunTask) -> dict:
+    """For remote workers: run into a temporary folder and return its files' bytes."""
+    with tempfile.TemporaryDirectory(prefix="vcc-ablate-") as tmp:
+        run_dir = Path(tmp) / task.run_id
+        out = execute_run(task, run_dir)
+        if run_dir.is_dir():
+            out["files"] = {p.name: p.read_bytes() for p in run_dir.iterdir()
+                            if p.is_file() and not p.name.startswith(".")}
+        return out
+
+
+_WARM = False
+
+
+def _execute_collect_warm(task: RunTask) -> dict:
+    global _WARM
+    if not _WARM:
+        warm_up()
+        _WARM = True
+    return _execute_collect(task)
+
+
+def warm_up() -> None:
+    """Worker start-up: load the plugins and build each tracer once, so the imports they
+    need (a tracer's SDK, for one) are not timed as part of the worker's first run."""
+    from ..registry import load_registry
+
+    exit_with_parent()
+    for rt in load_registry().tracers.values():
+        try:
+            rt.spec.factory(rt.spec.params())
+        except Exception:  # a tracer that cannot be built with its defaults: no warm-up
+            pass
+
+
+def run_local(tasks: list[RunTask], runs_dir: Path, workers: int, done: Done) -> None:
+    """Run the tasks in ``workers`` local processes (spawned, so no fork of threads)."""
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=warm_up) as pool:
+        futures = {pool.submit(execute_run, t, runs_dir / t.run_id): t for t in tasks}
+        try:
+            for fut in as_completed(futures):
+                task = futures[fut]
+                try:
+                    out = fut.result()
+                except Exception as exc:  # a worker died
+                    out = {"error": f"worker failed: {type(exc).__name__}: {exc}"}
+                done(task, out)
+        except KeyboardInterrupt:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+
+
+def _import_ray():
+    try:
+        return importlib.import_module("ray")
+    except ImportError:
+        raise InputError(
+            "--executor ray needs Ray, which is not installed: pip install 'vcc-pipeline[ray]' "
+            "(or pip install 'ray>=2.9'); or use --executor local"
+        ) from None
+
+
+def _unpack(runs_dir: Path, task: RunTask, files: dict[str, bytes]) -> None:
+    run_dir = runs_dir / task.run_id
+    if run_dir.exists():
+        shutil.rmtree(run_dir)
+    run_dir.mkdir(parents=True)
+    for fname, blob in files.items():
+        (run_dir / fname).write_bytes(blob)
+
+
+def run_ray(tasks: list[RunTask], runs_dir: Path, workers: int | None, done: Done) -> None:
+    """Run the tasks as Ray tasks (the cluster at ``RAY_ADDRESS``, or a local one); each
+    worker runs into a temporary folder and sends the run's files back."""
+    ray = _import_ray()
+    if not ray.is_initialized():
+        address = os.environ.get("RAY_ADDRESS") or None
+        kwargs = {} if address or workers is None else {"num_cpus": workers}
+        ray.init(address=address, ignore_reinit_error=True, log_to_driver=False, **kwargs)
+    remote = ray.remote(num_cpus=1)(_execute_collect_warm)
+    refs = {remote.remote(t): t for t in tasks}
+    pending = list(refs)
+    try:
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            for ref in ready:
+                task = refs[ref]
+                try:
+                    out = ray.get(ref)
+                except Exception as exc:
+                    out = {"error": f"ray task failed: {type(exc).__name__}: {exc}"}
+                files = out.pop("files", {})
+                if files:
+                    _unpack(runs_dir, task, files)
+                done(task, out)
+    except KeyboardInterrupt:
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        raise
+
+
+EXECUTORS = {"local": run_local, "ray": run_ray}
+
+
+def run_tasks(executor: str, tasks: list[RunTask], runs_dir: Path, workers: int, done: Done) -> None:
+    """Run ``tasks`` with the named executor; raises InputError for an unknown one."""
+    if executor not in EXECUTORS:
+        raise InputError(f"unknown executor {executor!r} (allowed: {', '.join(EXECUTORS)})")
+    EXECUTORS[executor](tasks, runs_dir, workers, done)

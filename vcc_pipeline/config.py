@@ -394,6 +394,13 @@ def _choose_scene(
     return scene_file, _choose_backend(SCENE_STAGE, rest, registry, file, base_dir, cwd_keys)
 
 
+def default_scene_backend(scene_file: str | Path, registry: Registry) -> str | None:
+    """The scene backend that reads files of ``scene_file``'s suffix by default, if one."""
+    suffix = Path(scene_file).suffix.lower()
+    names = [rb.spec.name for rb in registry.by_stage(SCENE_STAGE) if suffix in rb.spec.suffixes]
+    return names[0] if len(names) == 1 else None
+
+
 def _scene_backend_for(scene_file: Path, registry: Registry, file: Path | None) -> str:
     suffix = scene_file.suffix.lower()
     names = [rb.spec.name for rb in registry.by_stage(SCENE_STAGE) if suffix in rb.spec.suffixes]
@@ -483,3 +490,18 @@ def _check_cross_stage(stages: dict[str, StageChoice], file) -> None:
             f"= {s_min}): no clique could ever be kept",
             file=file, key="sampler.num_samples", value=k, allowed=f">= {s_min}",
         )
+
+
+def apply_overrides(
+    data: dict[str, Any], overrides: dict[str, Any], *, file: Path | None = None
+) -> dict[str, Any]:
+    """A deep copy of pipeline ``data`` with each ``"section.key"`` of ``overrides`` set
+    to its value, as given (Python values, not TOML text); ``file`` names the pipeline
+    in errors. Validate the result with :func:`validate_pipeline`."""
+    data = copy.deepcopy(data)
+    for key, value in overrides.items():
+        path = key.split(".")
+        if not all(path):
+            raise ConfigError(f"bad key path {key!r}", file=file, key=key, allowed="SECTION.KEY")
+        _apply_override(data, path, copy.deepcopy(value), file)
+    return data

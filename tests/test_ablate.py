@@ -125,7 +125,7 @@ def test_study_validation(tmp_path, registry, capsys):
     bad = _study(tmp_path, 'base = "pipeline.toml"\nbogus = 1\n', name="bad.toml")
     assert vcc(["ablate", str(bad), "--out", str(tmp_path / "o")]) == 2
     assert capsys.readouterr().err.strip() == (
-        f"vcc: error: {bad}: bogus: unknown key (allowed: name, base, seeds, set, grid)")
+        f"vcc: error: {bad}: bogus: unknown key (allowed: name, base, seeds, set, grid, tracer)")
 
 
 def test_study_keys_and_paths(tmp_path, registry):

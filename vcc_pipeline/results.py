@@ -145,7 +145,8 @@ def build_summary(
 
 
 def _backends(config: PipelineConfig) -> dict[str, dict[str, Any]]:
-    return {s: {"name": c.backend, "origin": c.origin} for s, c in config.stages.items()}
+    choices = {"scene": config.scene, **config.stages}
+    return {s: {"name": c.backend, "origin": c.origin} for s, c in choices.items()}
 
 
 def summary_dict(

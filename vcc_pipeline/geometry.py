@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import polytope
+
 __all__ = ["Ellipsoid", "Region", "CoverageEstimate", "in_any_region"]
 
 
@@ -53,8 +55,7 @@ class Region:
 
     def contains(self, points: np.ndarray, tol: float = 0.0) -> np.ndarray:
         """Boolean mask of the rows of ``points`` (N, n) that lie in the region."""
-        pts = np.atleast_2d(points)
-        return np.all(pts @ self.A.T <= self.b + tol, axis=1)
+        return polytope.contains(self.A, self.b, points, tol)
 
 
 @dataclass(frozen=True)

@@ -1,14 +1,17 @@
-"""Sampling helpers shared by stages and by ``vcc verify``."""
+"""Sampling helpers shared by stages and by ``vcc verify``.
+
+The Clopper-Pearson bounds live in :mod:`vcc_pipeline.polytope`; they are re-exported
+here for the code that imports them from this module."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.stats import beta
 
 from .checker import CollisionChecker
 from .geometry import Region, in_any_region
+from .polytope import clopper_pearson, clopper_pearson_lower, clopper_pearson_upper
 
 __all__ = ["draw_free_points", "clopper_pearson", "clopper_pearson_lower", "clopper_pearson_upper"]
 
@@ -57,25 +60,3 @@ def draw_free_points(
             num_found += cand.shape[0]
     points = np.concatenate(found, axis=0) if found else np.zeros((0, n))
     return np.ascontiguousarray(points, dtype=np.float64), draws
-
-
-
-def clopper_pearson_lower(successes: int, trials: int, confidence: float) -> float:
-    """One-sided Clopper-Pearson lower confidence bound on a binomial proportion."""
-    if trials <= 0 or successes <= 0:
-        return 0.0
-    return float(beta.ppf(1.0 - confidence, successes, trials - successes + 1))
-
-
-def clopper_pearson_upper(successes: int, trials: int, confidence: float) -> float:
-    """One-sided Clopper-Pearson upper confidence bound on a binomial proportion."""
-    if trials <= 0 or successes >= trials:
-        return 1.0
-    return float(beta.ppf(confidence, successes + 1, trials - successes))
-
-
-def clopper_pearson(successes: int, trials: int, confidence: float) -> tuple[float, float]:
-    """Two-sided Clopper-Pearson interval at ``confidence``."""
-    tail = (1.0 + confidence) / 2.0
-    return (clopper_pearson_lower(successes, trials, tail),
-            clopper_pearson_upper(successes, trials, tail))

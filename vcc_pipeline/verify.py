@@ -14,12 +14,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linprog
 
+from . import polytope
 from .checker import CollisionChecker
 from .errors import StageError
 from .geometry import Region, in_any_region
-from .sampling import clopper_pearson, clopper_pearson_upper, draw_free_points
+from .polytope import clopper_pearson, clopper_pearson_upper
+from .sampling import draw_free_points
 
 __all__ = ["VerifyOptions", "verify_regions", "uniform_in_polytope", "chebyshev_center"]
 
@@ -34,49 +35,20 @@ class VerifyOptions:
 
 def chebyshev_center(region: Region) -> tuple[np.ndarray, float]:
     """Centre and radius of the largest ball inside the region (radius <= 0: empty or flat)."""
-    m, n = region.A.shape
-    norms = np.linalg.norm(region.A, axis=1)
-    c = np.zeros(n + 1)
-    c[-1] = -1.0
-    res = linprog(c, A_ub=np.hstack([region.A, norms[:, None]]), b_ub=region.b,
-                  bounds=[(None, None)] * n + [(0, None)], method="highs")
-    if res.status != 0:
-        return np.zeros(n), -1.0
-    return res.x[:n], float(res.x[-1])
+    ball = polytope.chebyshev_center(region.A, region.b)
+    if ball is None:
+        return np.zeros(region.dimension), -1.0
+    return ball
 
 
 def uniform_in_polytope(region: Region, count: int, rng: np.random.Generator,
                         chains: int = 64, thin: int | None = None) -> np.ndarray:
-    """About-uniform points in a bounded, full-dimensional region by hit-and-run.
+    """About-uniform points in a bounded, full-dimensional region by hit-and-run
+    (:func:`vcc_pipeline.polytope.uniform_samples` from its Chebyshev centre).
 
     ``chains`` chains start at the Chebyshev centre, take a burn-in of ``20 n`` steps and
     then emit a point every ``thin`` (default ``n``) steps. Returns (count, n)."""
-    A, b = region.A, region.b
-    n = A.shape[1]
-    center, radius = chebyshev_center(region)
-    if radius <= 0:
-        raise ValueError("the region is empty or has no interior")
-    thin = thin or n
-    chains = max(1, min(chains, count))
-    x = np.repeat(center[None, :], chains, axis=0)
-    per_chain = -(-count // chains)
-    out = []
-    burn = 20 * n
-    for step in range(burn + per_chain * thin):
-        d = rng.normal(size=(chains, n))
-        d /= np.linalg.norm(d, axis=1, keepdims=True)
-        slack = b[None, :] - x @ A.T            # >= 0 inside
-        ad = d @ A.T
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = slack / ad
-        hi = np.where(ad > 0, t, np.inf).min(axis=1)
-        lo = np.where(ad < 0, t, -np.inf).max(axis=1)
-        if not (np.all(np.isfinite(hi)) and np.all(np.isfinite(lo))):
-            raise ValueError("the region is unbounded")
-        x = x + rng.uniform(lo, hi)[:, None] * d
-        if step >= burn and (step - burn) % thin == thin - 1:
-            out.append(x.copy())
-    return np.concatenate(out)[:count]
+    return polytope.uniform_samples(region.A, region.b, count, rng, chains=chains, thin=thin)
 
 
 def verify_regions(regions: dict[str, Region], checker: CollisionChecker,

@@ -40,6 +40,7 @@ from typing import Literal
 import numpy as np
 
 from vcc_pipeline import Ellipsoid, Region, StageError, param
+from vcc_pipeline.polytope import chebyshev_center, intersection, least_distance
 from vcc_pipeline.workers import WorkerPool
 
 from .checker import DrakeChecker, resolve_threads
@@ -235,8 +236,6 @@ def separate_from(A, b, center, matrix, obstacles):
     it overlaps: the hyperplane through the polytope's point ``x*`` nearest to
     ``center`` in the metric ``matrix``, normal ``matrix (x* - center)`` (it supports
     the polytope at ``x*`` and leaves ``center`` on the near side)."""
-    from vcc_polytope.iris import _least_distance  # LDP by NNLS
-
     c = np.asarray(center, dtype=float)
     E = 0.5 * (matrix + matrix.T)
     L = np.linalg.cholesky(E + 1e-12 * np.trace(E) * np.eye(E.shape[0]))
@@ -245,7 +244,7 @@ def separate_from(A, b, center, matrix, obstacles):
     for oa, ob in obstacles:
         if not _interiors_overlap(np.vstack(rows), np.concatenate(offs), oa, ob):
             continue
-        y = _least_distance(oa @ Linv_T, ob - oa @ c)  # y = L^T (x - c)
+        y = least_distance(oa @ Linv_T, ob - oa @ c)  # y = L^T (x - c)
         if y is None or not np.linalg.norm(y) > 0:
             continue  # the seed is inside (the caller rules this out) or it is empty
         x = c + Linv_T @ y
@@ -258,18 +257,9 @@ def separate_from(A, b, center, matrix, obstacles):
 
 def _interiors_overlap(A1, b1, A2, b2, tol: float = 1e-9) -> bool:
     """Whether ``{A1 x <= b1}`` and ``{A2 x <= b2}`` share a ball of radius > ``tol``
-    (an LP)."""
-    from scipy.optimize import linprog
-
-    A = np.vstack([A1, A2])
-    b = np.concatenate([b1, b2])
-    norms = np.linalg.norm(A, axis=1)
-    n = A.shape[1]
-    cost = np.zeros(n + 1)
-    cost[-1] = -1.0
-    res = linprog(cost, A_ub=np.hstack([A, norms[:, None]]), b_ub=b,
-                  bounds=[(None, None)] * n + [(None, 1.0)], method="highs")
-    return res.status == 0 and res.x[-1] > tol
+    (the radius capped at 1 so that the LP stays bounded)."""
+    ball = chebyshev_center(*intersection((A1, b1), (A2, b2)), radius_bounds=(None, 1.0))
+    return ball is not None and ball[1] > tol
 
 
 # -- worker processes -------------------------------------------------------------------

@@ -35,9 +35,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linprog
-from scipy.stats import beta
 
 from vcc_pipeline import Ellipsoid, Region, param
+from vcc_pipeline.polytope import clopper_pearson_upper, hit_and_run
 from vcc_pipeline.workers import WorkerPool
 
 __all__ = ["OracleZoParams", "OracleZoInflator", "grow_region"]
@@ -66,28 +66,6 @@ class OracleZoParams:
 
 
 # -- one region -------------------------------------------------------------------------
-def _hit_and_run(A, b, x0, count, steps, rng):
-    n = x0.shape[0]
-    x = np.repeat(x0[None, :], count, axis=0)
-    for _ in range(steps):
-        d = rng.normal(size=(count, n))
-        d /= np.linalg.norm(d, axis=1, keepdims=True)
-        slack = np.maximum(b[None, :] - x @ A.T, 0.0)
-        ad = d @ A.T
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = slack / ad
-        hi = np.where(ad > 0, t, np.inf).min(axis=1)
-        lo = np.where(ad < 0, t, -np.inf).max(axis=1)
-        x = x + rng.uniform(lo, hi)[:, None] * d
-    return x
-
-
-def _upper_bound(k: int, n: int, confidence: float) -> float:
-    if k >= n:
-        return 1.0
-    return float(beta.ppf(confidence, k + 1, n - k))
-
-
 def _separating_plane(x: np.ndarray, pts: np.ndarray, c: np.ndarray):
     """A plane a.y <= b through ``x`` with every point of ``pts`` and ``c`` inside,
     at the largest margin (LP on a in [-1, 1]^n); None when there is none."""
@@ -121,12 +99,12 @@ def grow_region(check_points, lower, upper, center, matrix, clique_points, p: Or
     info = {"rounds": 0, "passed": False, "fraction": 1.0}
     for k in range(1, p.max_iterations + 1):
         info["rounds"] = k
-        x = _hit_and_run(A, b, c, count, p.mixing_steps, rng)
+        x = hit_and_run(A, b, c, p.mixing_steps, rng, chains=count)
         free = check_points(x)
         bad = x[~free]
         info["fraction"] = bad.shape[0] / count
         confidence = 1.0 - 6 * p.delta / (math.pi ** 2 * k * k)
-        if _upper_bound(bad.shape[0], count, confidence) <= p.epsilon:
+        if clopper_pearson_upper(bad.shape[0], count, confidence) <= p.epsilon:
             info["passed"] = True
             break
         # Bisection towards the centre: lo is free (t = 0 is c), hi collides (t = 1).

@@ -47,12 +47,12 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.optimize import linprog, nnls
 from scipy.spatial import HalfspaceIntersection
 
 from vcc_pipeline.errors import StageError
 from vcc_pipeline.geometry import Ellipsoid, Region
 from vcc_pipeline.params import param
+from vcc_pipeline.polytope import chebyshev_center, least_distance
 
 from .checker import PolytopeChecker
 from .scene import Obstacle, PolytopeScene
@@ -239,7 +239,7 @@ def inflate_region(
         for o in np.argsort(near, kind="stable"):
             if not excluded[o]:
                 sl = slice(fstart[o], fstart[o + 1])
-                add_hyperplane(int(o), _least_distance(G[sl], h[sl]))
+                add_hyperplane(int(o), least_distance(G[sl], h[sl]))
     else:
         gnorm = np.sqrt(np.einsum("ij,ij->i", G, G))
         lb = np.maximum.reduceat(np.maximum(-h, 0.0) / gnorm, fstart[:-1])
@@ -252,7 +252,7 @@ def inflate_region(
                 continue
             if not exact:
                 sl = slice(fstart[o], fstart[o + 1])
-                y = _least_distance(G[sl], h[sl])
+                y = least_distance(G[sl], h[sl])
                 ys[o] = y
                 heapq.heappush(heap, (float(np.linalg.norm(y)) if y is not None else d, 1, o))
                 continue
@@ -313,9 +313,10 @@ def mvie(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] |
     A, b = A[keep] / norms[keep, None], b[keep] / norms[keep]
     n = A.shape[1]
     # Centre and scale the problem for the solver: x = s * z + x0.
-    x0 = _chebyshev_center(A, b)
-    if x0 is None:
+    ball = chebyshev_center(A, b, unit_rows=True)
+    if ball is None or ball[1] <= 0:
         return None
+    x0 = ball[0]
     bz = b - A @ x0
     s = float(max(np.max(np.abs(bz)), 1e-12))
     bz = bz / s
@@ -345,19 +346,6 @@ def mvie(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] |
     return Cv, dv, float(logdet)
 
 
-def _chebyshev_center(A: np.ndarray, b: np.ndarray) -> np.ndarray | None:
-    """Centre of the largest ball in ``{A x <= b}`` (rows of unit length), or ``None``
-    when it has no interior."""
-    n = A.shape[1]
-    cost = np.zeros(n + 1)
-    cost[-1] = -1.0
-    res = linprog(cost, A_ub=np.hstack([A, np.ones((A.shape[0], 1))]), b_ub=b,
-                  bounds=[(None, None)] * n + [(0, None)], method="highs")
-    if res.status != 0 or res.x[-1] <= 0:
-        return None
-    return res.x[:n]
-
-
 def region_obstacle(A, b, lower, upper) -> Obstacle | None:
     """The H-polytope ``{A x <= b}`` clipped to the box ``[lower, upper]`` as an
     :class:`Obstacle` (unit rows, vertices by ``HalfspaceIntersection``); ``None`` when
@@ -371,11 +359,11 @@ def region_obstacle(A, b, lower, upper) -> Obstacle | None:
     keep = norms > 0
     A = np.vstack([A[keep] / norms[keep, None], np.eye(n), -np.eye(n)])
     b = np.concatenate([b[keep] / norms[keep], upper, -lower])
-    x0 = _chebyshev_center(A, b)
-    if x0 is None:
+    ball = chebyshev_center(A, b, unit_rows=True)
+    if ball is None or ball[1] <= 0:
         return None
     try:
-        hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), x0)
+        hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), ball[0])
     except Exception:
         return None
     verts = np.unique(np.round(hs.intersections, 12), axis=0)
@@ -412,24 +400,3 @@ def _factor(E: np.ndarray) -> np.ndarray:
         top = max(float(w.max()), 1e-300)
         w = np.maximum(w, top * 1e-12)
         return np.linalg.cholesky((U * w) @ U.T)
-
-
-def _least_distance(G: np.ndarray, h: np.ndarray) -> np.ndarray | None:
-    """argmin ||y|| subject to G y <= h, by NNLS (Lawson & Hanson's LDP).
-
-    LDP: min ||y|| s.t. P y >= q with P = -G, q = -h. Solve the NNLS
-    min_{u >= 0} ||[P^T; q^T] u - e_{n+1}||; with residual r, y = -r[:n] / r[n].
-    A zero residual means the set is empty (returns None).
-    """
-    n = G.shape[1]
-    M = np.vstack([-G.T, -h[None, :]])
-    f = np.zeros(n + 1)
-    f[n] = 1.0
-    try:
-        u, _ = nnls(M, f)
-    except RuntimeError:
-        return None
-    r = M @ u - f
-    if not abs(r[n]) > 1e-14:
-        return None
-    return -r[:n] / r[n]

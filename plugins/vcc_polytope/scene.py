@@ -33,10 +33,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.optimize import linprog
 from scipy.spatial import HalfspaceIntersection, QhullError
 
 from vcc_pipeline.errors import SceneError
+from vcc_pipeline.polytope import chebyshev_center
 
 __all__ = [
     "Obstacle",
@@ -463,22 +463,14 @@ def build_scene(
 
 
 def _chebyshev(A, b, box=None):
-    """Centre and radius of the largest ball in {A x <= b} (rows of unit length), or
-    (None, None) when the set is empty. ``box`` bounds it further (lower, upper)."""
-    n = A.shape[1]
-    if box is not None:
-        lo, hi = box
-        A = np.vstack([A, np.eye(n), -np.eye(n)])
-        b = np.concatenate([b, hi, -lo])
-    norms = np.linalg.norm(A, axis=1)
-    c = np.zeros(n + 1)
-    c[-1] = -1.0
-    A_ub = np.hstack([A, norms[:, None]])
-    res = linprog(c, A_ub=A_ub, b_ub=b, bounds=[(None, None)] * n + [(None, None)],
-                  method="highs")
-    if res.status != 0 or res.x is None or res.x[-1] < -1e-9 * max(1.0, np.abs(b).max()):
+    """Centre and radius of the largest ball in {A x <= b} (a negative radius: the
+    point violating the faces least), or (None, None) when the set is empty beyond a
+    relative tolerance. ``box`` bounds it further (lower, upper)."""
+    ball = chebyshev_center(A, b, box=box, radius_bounds=(None, None))
+    scale = np.abs(b if box is None else np.concatenate([b, box[0], box[1]])).max()
+    if ball is None or ball[1] < -1e-9 * max(1.0, scale):
         return None, None
-    return res.x[:n], float(res.x[-1])
+    return ball
 
 
 def _dedupe(points: np.ndarray, tol: float) -> np.ndarray:

@@ -4,8 +4,8 @@ Everything is drawn in three coordinates: a 2-D scene is lifted to the plane z =
 3-D scene is drawn as it is, and a scene with n > 3 is projected onto three chosen
 coordinates (``axes``). A polytope ``{x : A x <= b}`` becomes a triangle mesh: its
 vertices by :class:`scipy.spatial.HalfspaceIntersection` (with an interior point from
-the region's seed or, failing that, the Chebyshev centre), projected, then the convex
-hull's triangles.
+the region's seed or, failing that, the Chebyshev centre from
+:mod:`vcc_pipeline.polytope`), projected, then the convex hull's triangles.
 """
 
 from __future__ import annotations
@@ -13,8 +13,9 @@ from __future__ import annotations
 import colorsys
 
 import numpy as np
-from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
+
+from vcc_pipeline.polytope import chebyshev_center  # re-exported: part of this module's API
 
 __all__ = [
     "Mesh",
@@ -45,22 +46,6 @@ def lift(points: np.ndarray, axes: tuple[int, ...]) -> np.ndarray:
     return out
 
 
-def chebyshev_center(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float] | None:
-    """Centre and radius of the largest ball in ``{A x <= b}`` (None when empty or
-    unbounded)."""
-    m, n = A.shape
-    norms = np.linalg.norm(A, axis=1)
-    c = np.zeros(n + 1)
-    c[-1] = -1.0
-    res = linprog(
-        c, A_ub=np.hstack([A, norms[:, None]]), b_ub=b,
-        bounds=[(None, None)] * n + [(0, None)], method="highs",
-    )
-    if res.status != 0 or res.x[-1] <= 0:
-        return None
-    return res.x[:n], float(res.x[-1])
-
-
 def polytope_vertices(A: np.ndarray, b: np.ndarray, interior: np.ndarray | None = None) -> np.ndarray | None:
     """The vertices (V, n) of the bounded polytope ``{A x <= b}``, or None when it is
     empty, flat or unbounded. ``interior`` (e.g. the region's seed) is used when it is
@@ -76,7 +61,7 @@ def polytope_vertices(A: np.ndarray, b: np.ndarray, interior: np.ndarray | None 
             point = x
     if point is None:
         found = chebyshev_center(A, b)
-        if found is None:
+        if found is None or found[1] <= 0:
             return None
         point = found[0]
     try:

@@ -12,6 +12,7 @@ Two estimates, from samples independent of the run that made the regions:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -22,7 +23,7 @@ from .geometry import Region, in_any_region
 from .polytope import clopper_pearson, clopper_pearson_upper
 from .sampling import draw_free_points
 
-__all__ = ["VerifyOptions", "verify_regions", "uniform_in_polytope", "chebyshev_center"]
+__all__ = ["VerifyOptions", "verify_regions", "uniform_in_polytope"]
 
 
 @dataclass(frozen=True)
@@ -31,14 +32,6 @@ class VerifyOptions:
     region_samples: int = 1000    # samples inside each region
     confidence: float = 0.95
     seed: int = 0
-
-
-def chebyshev_center(region: Region) -> tuple[np.ndarray, float]:
-    """Centre and radius of the largest ball inside the region (radius <= 0: empty or flat)."""
-    ball = polytope.chebyshev_center(region.A, region.b)
-    if ball is None:
-        return np.zeros(region.dimension), -1.0
-    return ball
 
 
 def uniform_in_polytope(region: Region, count: int, rng: np.random.Generator,
@@ -70,7 +63,7 @@ def verify_regions(regions: dict[str, Region], checker: CollisionChecker,
     inside = in_any_region(list(regions.values()), free)
     hits = int(inside.sum())
     lo, hi = clopper_pearson(hits, free.shape[0], options.confidence)
-    rows = []
+    rows: list[dict[str, Any]] = []
     for name, region in regions.items():
         try:
             pts = uniform_in_polytope(region, options.region_samples, rng)

@@ -241,25 +241,35 @@ def inflate_region(
                 sl = slice(fstart[o], fstart[o + 1])
                 add_hyperplane(int(o), least_distance(G[sl], h[sl]))
     else:
-        gnorm = np.sqrt(np.einsum("ij,ij->i", G, G))
-        lb = np.maximum.reduceat(np.maximum(-h, 0.0) / gnorm, fstart[:-1])
-        heap = [(float(lb[o]), 0, o) for o in range(nobs)]
-        heapq.heapify(heap)
-        ys: dict[int, np.ndarray | None] = {}
-        while heap:
-            d, exact, o = heapq.heappop(heap)
-            if excluded[o]:
-                continue
-            if not exact:
-                sl = slice(fstart[o], fstart[o + 1])
-                y = least_distance(G[sl], h[sl])
-                ys[o] = y
-                heapq.heappush(heap, (float(np.linalg.norm(y)) if y is not None else d, 1, o))
-                continue
-            add_hyperplane(o, ys[o])
+        _nearest_first(G, h, fstart, excluded, add_hyperplane)
     A = np.vstack([np.array(rows), dom_A])
     b = np.concatenate([np.array(offsets), dom_b])
     return A, b
+
+
+def _nearest_first(G, h, fstart, excluded, add_hyperplane) -> None:
+    """Call ``add_hyperplane(o, y)`` for the obstacles not yet ``excluded``, by exact
+    metric distance ``|y|`` (``y`` the obstacle's least-distance point in y-space).
+
+    A heap keyed first by a lower bound on the distance (the largest distance to the
+    plane of a facet the centre violates), replaced by the exact distance when an
+    obstacle reaches the top; ``add_hyperplane`` updates ``excluded`` in place."""
+    gnorm = np.sqrt(np.einsum("ij,ij->i", G, G))
+    lb = np.maximum.reduceat(np.maximum(-h, 0.0) / gnorm, fstart[:-1])
+    heap = [(float(lb[o]), 0, o) for o in range(excluded.shape[0])]
+    heapq.heapify(heap)
+    ys: dict[int, np.ndarray | None] = {}
+    while heap:
+        d, exact, o = heapq.heappop(heap)
+        if excluded[o]:
+            continue
+        if not exact:
+            sl = slice(fstart[o], fstart[o + 1])
+            y = least_distance(G[sl], h[sl])
+            ys[o] = y
+            heapq.heappush(heap, (float(np.linalg.norm(y)) if y is not None else d, 1, o))
+            continue
+        add_hyperplane(o, ys[o])
 
 
 def iris(

@@ -26,6 +26,7 @@ from .errors import InputError, StageError
 from .scenes import instantiate, load, load_checker
 from .geometry import CoverageEstimate, Ellipsoid, Region
 from .observers import StageTimer
+from .polytope import is_bounded
 
 __all__ = ["Run", "RunState", "RunResult", "IterationRecord", "load_checker"]
 
@@ -397,7 +398,7 @@ def _check_regions(ctx: RunContext, regions) -> list[Region]:
             problem = "has non-finite A or b"
         elif r.seed is not None and not _contains_seed(r):
             problem = "does not contain its seed"
-        elif _unbounded(r):
+        elif not is_bounded(r.A):
             problem = "is unbounded"
         if problem:
             ctx.warn("inflator", f"region {i} dropped: the region from {_who(config, 'inflator')} {problem}")
@@ -412,13 +413,3 @@ def _contains_seed(r: Region) -> bool:
     return bool(np.all(r.A @ seed <= r.b + 1e-7 * scale))
 
 
-def _unbounded(r: Region) -> bool:
-    """True when {A x <= b} contains a ray. By Stiemke's lemma the polytope is bounded
-    iff A has full column rank and some y > 0 has A^T y = 0 (one LP, y >= 1 by scaling)."""
-    from scipy.optimize import linprog
-
-    m, n = r.A.shape
-    if m <= n or np.linalg.matrix_rank(r.A) < n:
-        return True
-    res = linprog(np.zeros(m), A_eq=r.A.T, b_eq=np.zeros(n), bounds=(1, None), method="highs")
-    return res.status != 0

@@ -394,63 +394,10 @@ def build_scene(
     dropped: list[DroppedObstacle] = []
     for src in sources:
         if src.kind == "box":
-            lo = src.lower - padding
-            hi = src.upper + padding
-            clo = np.maximum(lo, lower)
-            chi = np.minimum(hi, upper)
-            if np.any(clo > chi):
-                dropped.append(DroppedObstacle(src.index, src.name, "outside the domain"))
-                continue
-            if np.any((clo == chi) & (lo < hi)):
-                dropped.append(DroppedObstacle(
-                    src.index, src.name, "meets the domain only on its boundary"))
-                continue
-            A = dom_A.copy()
-            b = np.concatenate([chi, -clo])
-            verts = np.unique(np.array(list(itertools.product(*zip(clo, chi)))), axis=0)
-            obstacles.append(Obstacle(A, b, verts, src.name, "box", src.index))
-            continue
-        A_own, b_own = src.A, src.b + padding  # rows have unit length
-        A = np.vstack([A_own, dom_A])
-        b = np.concatenate([b_own, dom_b])
-        center, radius = _chebyshev(A, b)
-        if center is None:
-            # Empty inside the domain; say whether it is empty altogether.
-            far = _chebyshev(A_own, b_own, box=(lower - 10 * scale, upper + 10 * scale))[0]
-            reason = "outside the domain" if far is not None else "empty (A x <= b has no solution)"
-            dropped.append(DroppedObstacle(src.index, src.name, reason))
-            continue
-        if radius <= _FLAT_RELATIVE * scale:
-            span = upper - lower
-            _, r_big = _chebyshev(A_own, b_own, box=(lower - span, upper + span))
-            if r_big is not None and r_big > _FLAT_RELATIVE * scale:
-                dropped.append(DroppedObstacle(
-                    src.index, src.name, "meets the domain only on its boundary"))
-                continue
-            if check_flat:
-                raise SceneError(
-                    f"{file}: obstacles[{src.index}] ({src.name!r}): the H-polytope "
-                    f"A x <= b has an empty interior inside the domain (it is flat or "
-                    f"a single point); give it some thickness, or write a flat obstacle "
-                    f"as a box with lower = upper on one axis"
-                )
-            dropped.append(DroppedObstacle(src.index, src.name, "empty interior"))
-            continue
-        try:
-            hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), center)
-        except QhullError as exc:
-            raise SceneError(
-                f"{file}: obstacles[{src.index}] ({src.name!r}): cannot compute the "
-                f"vertices of the H-polytope (Qhull: {str(exc).splitlines()[0]}); "
-                f"check A and b, or give the obstacle more thickness"
-            ) from exc
-        verts = _dedupe(hs.intersections, 1e-10 * scale)
-        # Keep the domain faces the clipped obstacle reaches (others are redundant).
-        s = verts @ dom_A.T - dom_b
-        touch = np.any(s >= -1e-7 * scale, axis=0)
-        A_clip = np.vstack([A_own, dom_A[touch]])
-        b_clip = np.concatenate([b_own, dom_b[touch]])
-        obstacles.append(Obstacle(A_clip, b_clip, verts, src.name, "polytope", src.index))
+            out = _clip_box(src, lower, upper, padding, dom_A)
+        else:
+            out = _clip_polytope(src, lower, upper, padding, (dom_A, dom_b), scale, check_flat, file)
+        (obstacles if isinstance(out, Obstacle) else dropped).append(out)
     return PolytopeScene(
         lower=lower.copy(),
         upper=upper.copy(),
@@ -460,6 +407,66 @@ def build_scene(
         file=file,
         padding=float(padding),
     )
+
+
+def _clip_box(src: SourceObstacle, lower, upper, padding: float, dom_A) -> Obstacle | DroppedObstacle:
+    """A box obstacle grown by ``padding`` and clipped to the domain, or why it is dropped."""
+    lo = src.lower - padding
+    hi = src.upper + padding
+    clo = np.maximum(lo, lower)
+    chi = np.minimum(hi, upper)
+    if np.any(clo > chi):
+        return DroppedObstacle(src.index, src.name, "outside the domain")
+    if np.any((clo == chi) & (lo < hi)):
+        return DroppedObstacle(src.index, src.name, "meets the domain only on its boundary")
+    A = dom_A.copy()
+    b = np.concatenate([chi, -clo])
+    verts = np.unique(np.array(list(itertools.product(*zip(clo, chi)))), axis=0)
+    return Obstacle(A, b, verts, src.name, "box", src.index)
+
+
+def _clip_polytope(src: SourceObstacle, lower, upper, padding: float, domain, scale: float,
+                   check_flat: bool, file: str) -> Obstacle | DroppedObstacle:
+    """An H-polytope obstacle grown by ``padding`` and clipped to the domain (its
+    vertices by Qhull), or why it is dropped."""
+    dom_A, dom_b = domain
+    A_own, b_own = src.A, src.b + padding  # rows have unit length
+    A = np.vstack([A_own, dom_A])
+    b = np.concatenate([b_own, dom_b])
+    center, radius = _chebyshev(A, b)
+    if center is None:
+        # Empty inside the domain; say whether it is empty altogether.
+        far = _chebyshev(A_own, b_own, box=(lower - 10 * scale, upper + 10 * scale))[0]
+        reason = "outside the domain" if far is not None else "empty (A x <= b has no solution)"
+        return DroppedObstacle(src.index, src.name, reason)
+    if radius <= _FLAT_RELATIVE * scale:
+        span = upper - lower
+        _, r_big = _chebyshev(A_own, b_own, box=(lower - span, upper + span))
+        if r_big is not None and r_big > _FLAT_RELATIVE * scale:
+            return DroppedObstacle(src.index, src.name, "meets the domain only on its boundary")
+        if check_flat:
+            raise SceneError(
+                f"{file}: obstacles[{src.index}] ({src.name!r}): the H-polytope "
+                f"A x <= b has an empty interior inside the domain (it is flat or "
+                f"a single point); give it some thickness, or write a flat obstacle "
+                f"as a box with lower = upper on one axis"
+            )
+        return DroppedObstacle(src.index, src.name, "empty interior")
+    try:
+        hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), center)
+    except QhullError as exc:
+        raise SceneError(
+            f"{file}: obstacles[{src.index}] ({src.name!r}): cannot compute the "
+            f"vertices of the H-polytope (Qhull: {str(exc).splitlines()[0]}); "
+            f"check A and b, or give the obstacle more thickness"
+        ) from exc
+    verts = _dedupe(hs.intersections, 1e-10 * scale)
+    # Keep the domain faces the clipped obstacle reaches (others are redundant).
+    s = verts @ dom_A.T - dom_b
+    touch = np.any(s >= -1e-7 * scale, axis=0)
+    A_clip = np.vstack([A_own, dom_A[touch]])
+    b_clip = np.concatenate([b_own, dom_b[touch]])
+    return Obstacle(A_clip, b_clip, verts, src.name, "polytope", src.index)
 
 
 def _chebyshev(A, b, box=None):

@@ -95,7 +95,7 @@ def test_two_variants_two_seeds_and_resume(tmp_path, capsys):
     assert third.ran == [runs[1]] and len(third.skipped) == 3
 
 
-def test_study_validation(tmp_path, registry):
+def test_study_validation(tmp_path, registry, capsys):
     write(tmp_path / "scene.toml", SCENE_2D)
     write(tmp_path / "pipeline.toml", PIPELINE_2D)
 
@@ -124,6 +124,8 @@ def test_study_validation(tmp_path, registry):
     # through the CLI: exit status 2 and the message on stderr
     bad = _study(tmp_path, 'base = "pipeline.toml"\nbogus = 1\n', name="bad.toml")
     assert vcc(["ablate", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"vcc: error: {bad}: bogus: unknown key (allowed: name, base, seeds, set, grid, tracer)")
 
 
 def test_study_keys_and_paths(tmp_path, registry):
@@ -144,7 +146,7 @@ def test_study_keys_and_paths(tmp_path, registry):
     assert study.variants[0].name == "min_clique_size=4,num_samples=50"
     # a path set in a study resolves against the study file's folder
     scene = str((tmp_path / "s" / "other-scene.toml").resolve())
-    assert all(f"scene.file={json.dumps(scene)}" in v.overrides for v in study.variants)
+    assert all(v.overrides["scene.file"] == scene for v in study.variants)
     tasks = plan_runs(study)
     assert [t.run_id for t in tasks][:2] == ["min_clique_size=4,num_samples=50-seed3",
                                               "min_clique_size=4,num_samples=60-seed3"]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +16,7 @@ from vcc_pipeline.runner import RunResult
 
 
 def test_overrides_as_a_dict_or_as_set_strings(tiny2d):
-    a = api.load(tiny2d, {"sampler.num_samples": 50, "clique_cover": {"min_clique_size": 3},
+    a = api.load(tiny2d, {"sampler.num_samples": 50, "clique_cover.min_clique_size": np.int64(3),
                           "pipeline.trim_last_iteration": False})
     b = api.load(tiny2d, ["sampler.num_samples=50", "clique_cover.min_clique_size=3",
                           "pipeline.trim_last_iteration=false"])
@@ -30,7 +31,7 @@ def test_dict_values_keep_their_types(tiny2d, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "elsewhere").mkdir()
     (tmp_path / "elsewhere" / "s.toml").write_text((tiny2d.parent / "scene.toml").read_text())
-    p = api.load(tiny2d, {"scene.file": "elsewhere/s.toml", "pipeline.name": 'a "quoted" name',
+    p = api.load(tiny2d, {"scene.file": Path("elsewhere/s.toml"), "pipeline.name": 'a "quoted" name',
                           "coverage.confidence": 0.9, "pipeline.time_limit_s": np.float64(5)})
     assert p.config.scene_file == (tmp_path / "elsewhere" / "s.toml").resolve()  # as --set: cwd
     assert p.config.name == 'a "quoted" name'
@@ -45,8 +46,10 @@ def test_bad_override_is_one_error_naming_file_and_key(tiny2d):
     assert text.startswith(f"{tiny2d}: sampler.num_sample: unknown key; did you mean 'num_samples'")
     with pytest.raises(ConfigError, match=r"sampler.num_samples = 'many': expected an integer"):
         api.load(tiny2d, {"sampler.num_samples": "many"})
-    with pytest.raises(TypeError, match="cannot write object"):
+    with pytest.raises(ConfigError, match=r"sampler.num_samples = .*object.*: expected an integer"):
         api.load(tiny2d, {"sampler.num_samples": object()})
+    with pytest.raises(ConfigError, match=r"pipeline file not found"):
+        api.load(tiny2d.parent / "missing.toml", {"sampler.num_samples": 3})
 
 
 def test_scene_and_checker_are_loaded_once(tiny2d):

@@ -15,8 +15,6 @@ command uses, and are loaded once per :class:`Pipeline` (on first use).
 
 from __future__ import annotations
 
-import json
-import math
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -27,7 +25,7 @@ import numpy as np
 
 from .capabilities import ConvexObstacles, ConvexScene
 from .checker import CollisionChecker
-from .config import PipelineConfig, load_pipeline
+from .config import PipelineConfig, _read_toml, apply_overrides, load_pipeline, validate_pipeline
 from .geometry import Region
 from .results import load_regions_yaml
 from .runner import Run, RunResult
@@ -41,10 +39,19 @@ def load(path: str | Path, overrides: Mapping[str, Any] | Iterable[str] | None =
          *, seed: int | None = None) -> Pipeline:
     """Read and validate a pipeline file (raises ConfigError naming the file and key).
 
-    ``overrides``: ``{"sampler.num_samples": 200}``, or ``--set`` strings such as
+    ``overrides``: ``{"sampler.num_samples": 200}`` (dotted keys, Python values, as
+    :func:`vcc_pipeline.config.apply_overrides` sets them), or ``--set`` strings such as
     ``["sampler.num_samples=200"]``. Relative paths in overrides resolve against the
     current directory, as on the command line."""
-    return Pipeline(load_pipeline(path, _override_strings(overrides), seed=seed))
+    path = Path(path)
+    if overrides is None or isinstance(overrides, str) or not isinstance(overrides, Mapping):
+        texts = [overrides] if isinstance(overrides, str) else list(overrides or ())
+        return Pipeline(load_pipeline(path, texts, seed=seed))
+    values = {key: _plain(value) for key, value in overrides.items()}
+    data = apply_overrides(_read_toml(path), values, file=path)
+    if seed is not None:
+        data.setdefault("pipeline", {})["seed"] = seed
+    return Pipeline(validate_pipeline(data, file=path, cwd_keys=frozenset(values)))
 
 
 def load_regions(path: str | Path) -> dict[str, Region]:
@@ -158,38 +165,15 @@ def _path_points(path: Any, samples: int, n: int) -> np.ndarray:
     return pts
 
 
-def _override_strings(overrides: Mapping[str, Any] | Iterable[str] | None) -> list[str]:
-    """``--set`` strings for ``overrides`` (a dict: each value written as TOML)."""
-    if overrides is None:
-        return []
-    if isinstance(overrides, str):
-        return [overrides]
-    if not isinstance(overrides, Mapping):
-        return list(overrides)
-    out = []
-    for key, value in overrides.items():
-        if isinstance(value, Mapping):
-            out.extend(_override_strings({f"{key}.{k}": v for k, v in value.items()}))
-        else:
-            out.append(f"{key}={_toml(value)}")
-    return out
-
-
-def _toml(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, np.integer)):
-        return str(int(value))
-    if isinstance(value, (float, np.floating)):
-        v = float(value)
-        if math.isnan(v):
-            return "nan"
-        return repr(v) if math.isfinite(v) else ("inf" if v > 0 else "-inf")
-    if isinstance(value, (str, Path)):
-        return json.dumps(str(value), ensure_ascii=False)  # a TOML basic string as well
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return "[" + ", ".join(_toml(v) for v in value) + "]"
-    raise TypeError(f"cannot write {type(value).__name__} {value!r} as a pipeline value")
+def _plain(value: Any) -> Any:
+    """A pipeline value from a Python one: paths as strings, numpy values as Python's."""
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, (np.ndarray, np.generic)):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
 
 
 # -- what `vcc validate` tells ---------------------------------------------------------

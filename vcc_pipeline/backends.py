@@ -236,6 +236,8 @@ class Tracer:
     output path); the tracer is on when that key is set. Its other fields are further
     ``[trace]`` keys, by convention prefixed ``<name>_``. ``factory(params)`` returns a
     pluggy plugin object (hook wrappers and lifecycle hooks) registered in each run.
+    ``suffix`` is the file suffix of its output (e.g. ``".rrd"``): ``vcc ablate`` names
+    each run's trace ``trace<suffix>``.
     """
 
     name: str
@@ -244,6 +246,7 @@ class Tracer:
     description: str = ""
     needs: tuple[str, ...] = ()
     extra: str | None = None
+    suffix: str = ""
 
     def missing_modules(self) -> list[str]:
         return missing_modules(self.needs)

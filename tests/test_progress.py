@@ -176,7 +176,8 @@ def test_warnings_print_without_a_terminal_and_can_be_silenced(tiny2d):
     for stream, show in ((plain, True), (quiet, False)):
         ProgressDisplay(stream, show_warnings=show).vcc_run_start(ctx)
     ctx.warn("sampler", "found only 3 of 120 free uncovered samples")
-    assert plain.getvalue() == "vcc: warning: iteration 1, sampler: found only 3 of 120 free uncovered samples\n"
+    expected = "vcc: warning: iteration 1, sampler: found only 3 of 120 free uncovered samples\n"
+    assert plain.getvalue() == expected
     assert quiet.getvalue() == ""
 
 
@@ -189,7 +190,8 @@ def test_vcc_run_prints_warnings_short_then_in_full(tiny2d, tmp_path, capsys):
     assert main(args) == 0
     captured = capsys.readouterr()
     err = captured.err
-    short = [l for l in err.splitlines() if l.startswith("vcc: warning: iteration 1, sampler: found only")]
+    prefix = "vcc: warning: iteration 1, sampler: found only"
+    short = [line for line in err.splitlines() if line.startswith(prefix)]
     assert short, err
     import json
 

@@ -144,7 +144,8 @@ def test_did_you_mean_for_overrides_and_trace_keys(tiny2d):
         load_pipeline(tiny2d, ["inflator.backend=irs"])
     with pytest.raises(ConfigError, match=r"samplr: unknown section; did you mean 'sampler'\?"):
         load_pipeline(tiny2d, ["samplr.num_samples=3"])
-    with pytest.raises(ConfigError, match=r"trace.rerum = 'x.rrd': unknown trace key; did you mean 'rerun'\?"):
+    trace = r"trace.rerum = 'x.rrd': unknown trace key; did you mean 'rerun'\?"
+    with pytest.raises(ConfigError, match=trace):
         load_pipeline(tiny2d, ["trace.rerum=x.rrd"])
 
 

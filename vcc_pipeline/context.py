@@ -112,7 +112,11 @@ class RunContext:
     def progress_callback(self, stage: str, unit: str) -> ProgressCallback:
         """``callback(done, total)`` reporting ``stage``'s progress in ``unit``, for code
         that has no run context (a checker's visibility graph, a sampling helper)."""
-        return lambda done, total=None: self.progress(stage, done, total, unit)
+
+        def report(done: int, total: int | None = None) -> None:
+            self.progress(stage, done, total, unit)
+
+        return report
 
     def memo(self, key: Hashable, make: Callable[[], T]) -> T:
         """``make()``, computed once per run for ``key`` (the per-run cache for stages:

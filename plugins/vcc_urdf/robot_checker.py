@@ -197,17 +197,6 @@ class RobotChecker(CollisionChecker):
         self._pool.close()
 
 
-def _collect(futures, progress, total: int) -> np.ndarray:
-    """The futures' masks in order, telling ``progress`` the pairs done as each arrives."""
-    out, done = [], 0
-    for f in futures:
-        out.append(f.result())
-        done += out[-1].shape[0]
-        if progress is not None:
-            progress(done, total)
-    return np.concatenate(out) if out else np.zeros(0, bool)
-
-
 def _rebuild(cls, file, options, edge_step):
     return cls(file, options, edge_step=edge_step, num_threads=1)
 
@@ -222,3 +211,14 @@ def _worker_init(cls, file, options, edge_step) -> None:
 
 def _worker_segments(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return _WORKER.check_segments(a, b)
+
+
+def _collect(futures, progress, total: int) -> np.ndarray:
+    """The futures' masks in order, telling ``progress`` the pairs done as each arrives."""
+    out, done = [], 0
+    for f in futures:
+        out.append(f.result())
+        done += out[-1].shape[0]
+        if progress is not None:
+            progress(done, total)
+    return np.concatenate(out) if out else np.zeros(0, bool)

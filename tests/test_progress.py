@@ -7,6 +7,7 @@ import io
 import time
 
 import numpy as np
+import pytest
 
 from vcc_pipeline import CollisionChecker, RunContext, hookimpl
 from vcc_pipeline import context as context_module
@@ -204,3 +205,35 @@ def test_vcc_run_prints_warnings_short_then_in_full(tiny2d, tmp_path, capsys):
                     for w in warnings]
     assert "the uncovered free space is too small to hit by uniform sampling" in full[0]
     assert f"; {len(warnings)} warnings; " in captured.out
+
+
+def _robot_backends() -> str | None:
+    """Why the robot-checker progress tests cannot run here, or None."""
+    from vcc_pipeline.registry import load_registry
+
+    registry = load_registry()
+    missing = [n for n in ("drake", "fcl") if n not in registry.names("visibility")]
+    if "robot" not in registry.names("scene"):
+        missing.append("the 'robot' scene backend")
+    return f"not registered: {', '.join(missing)}" if missing else None
+
+
+@pytest.mark.skipif(_robot_backends() is not None, reason=str(_robot_backends()))
+@pytest.mark.parametrize("backend, k", [("drake", 80), ("fcl", 210)])  # fcl: > 20000 pairs, workers
+def test_robot_graphs_report_pairs(backend, k):
+    from pathlib import Path
+
+    from vcc_pipeline import api
+
+    pipe = api.load(Path(__file__).resolve().parents[1] / "pipelines" / "flipper3.toml",
+                    {"visibility.backend": backend, "visibility.num_threads": 2,
+                     "inflator.backend": "oracle-zo"})
+    rng = np.random.default_rng(5)
+    box = rng.uniform(pipe.checker.lower, pipe.checker.upper, size=(4 * k, pipe.checker.dimension))
+    pts = box[pipe.check_points(box)][:k]
+    seen = []
+    graph = visibility_graph_reporting(pipe.checker, pts, lambda d, t: seen.append((d, t)))
+    assert len(seen) >= 3, seen                      # reports inside the graph, not only at the end
+    assert seen[-1][0] == seen[-1][1] and all(t == seen[-1][1] for _, t in seen)
+    assert [d for d, _ in seen] == sorted(d for d, _ in seen)
+    assert (graph != pipe.checker.visibility_graph(pts)).nnz == 0

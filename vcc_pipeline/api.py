@@ -198,7 +198,7 @@ def describe_pipeline(config: PipelineConfig, loaded: LoadedScene, samples: int 
                point_checks_per_s=samples / max(dt, 1e-9))
     out.update(_segment_rate(checker, box[free], rng))
     k = getattr(config.stages["sampler"].params, "num_samples", None)
-    out.update(_graph_rate(checker, box[free], k))
+    out.update(_graph_rate(checker, box[free], k, out["segment_checks_per_s"]))
     out.update(_iteration_estimate(config, out))
     return out
 
@@ -242,11 +242,16 @@ def _segment_rate(checker: CollisionChecker, free: np.ndarray, rng: np.random.Ge
     return {"segment_checks_per_s": done / max(spent, 1e-9), "segments_timed": done}
 
 
-def _graph_rate(checker: CollisionChecker, free: np.ndarray, k: int | None) -> dict:
+def _graph_rate(checker: CollisionChecker, free: np.ndarray, k: int | None,
+                segment_rate: float | None) -> dict:
     """Pairs per second of the checker's own visibility graph (what the visibility
-    stage runs; some checkers cull far better than pair by pair), on 32, 64, ... free
-    points while under :data:`RATE_BUDGET_S` and up to K: the rate of the largest."""
-    count, spent, rate, timed = 32, 0.0, None, 0
+    stage runs; some checkers cull far better than pair by pair), on 8 to 32 free points
+    (as many as the segment rate says fit :data:`RATE_BUDGET_S`), then twice as many
+    while under it and up to K: the rate of the largest."""
+    count = 32
+    while count > 8 and segment_rate and count * (count - 1) / 2 / segment_rate > RATE_BUDGET_S:
+        count //= 2
+    spent, rate, timed = 0.0, None, 0
     while count <= free.shape[0] and spent < RATE_BUDGET_S:
         pts = free[:count]
         t0 = time.perf_counter()

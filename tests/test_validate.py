@@ -154,3 +154,12 @@ def test_no_suggestion_when_nothing_is_close(tiny2d):
         load_pipeline(tiny2d, ["sampler.zzzz=1"])
     assert "did you mean" not in str(err.value)
     assert "(allowed: max_batch, max_draws_factor, num_samples)" in str(err.value)
+
+
+def test_did_you_mean_for_a_plugin_authors_stage():
+    from vcc_pipeline import Backend
+
+    with pytest.raises(ValueError) as err:
+        Backend(stage="inflater", name="x", factory=object)
+    assert str(err.value) == ("unknown stage 'inflater' (stages: scene, sampler, visibility, "
+                              "clique_cover, ellipsoid, inflator, coverage); did you mean 'inflator'?")

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 from .hookspecs import hookimpl
-from .params import NoParams
+from .params import NoParams, did_you_mean
 
 if TYPE_CHECKING:
     from pathlib import Path
@@ -206,7 +206,8 @@ class Backend:
 
     def __post_init__(self) -> None:
         if self.stage not in ALL_STAGES:
-            raise ValueError(f"unknown stage {self.stage!r}; stages: {', '.join(ALL_STAGES)}")
+            raise ValueError(f"unknown stage {self.stage!r} (stages: {', '.join(ALL_STAGES)})"
+                             + did_you_mean(self.stage, ALL_STAGES))
         for what in ("requires", "provides"):
             caps = _capabilities(getattr(self, what), what, self.stage, self.name)
             object.__setattr__(self, what, caps)

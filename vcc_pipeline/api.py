@@ -49,8 +49,8 @@ def load(path: str | Path, overrides: Mapping[str, Any] | Iterable[str] | None =
         return Pipeline(load_pipeline(path, texts, seed=seed))
     values = {key: _plain(value) for key, value in overrides.items()}
     data = apply_overrides(_read_toml(path), values, file=path)
-    if seed is not None:
-        data.setdefault("pipeline", {})["seed"] = seed
+    if seed is not None and isinstance(data.setdefault("pipeline", {}), dict):
+        data["pipeline"]["seed"] = seed
     return Pipeline(validate_pipeline(data, file=path, cwd_keys=frozenset(values)))
 
 
@@ -177,7 +177,7 @@ def _plain(value: Any) -> Any:
 
 
 # -- what `vcc validate` tells ---------------------------------------------------------
-#: seconds spent measuring the segment check rate (on growing batches)
+#: seconds spent measuring each of the segment and the visibility-graph rates
 RATE_BUDGET_S = 0.3
 
 

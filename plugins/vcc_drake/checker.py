@@ -30,7 +30,11 @@ import scipy.sparse as sp
 
 from vcc_pipeline import CollisionChecker
 
-from .scene import DrakeScene, DrakeSceneOptions, build_scene
+from vcc_urdf.options import RobotSceneOptions
+from vcc_urdf.robot_checker import as_robot_scene
+from vcc_urdf.scene import RobotSceneData
+
+from .scene import DrakeScene, build_scene
 
 
 def quiet_drake_logging() -> None:
@@ -56,34 +60,32 @@ def resolve_threads(num_threads: int) -> int:
 class DrakeChecker(CollisionChecker):
     """Collision queries on a Drake robot scene.
 
-    ``file`` and ``options`` are kept so worker processes can rebuild the same scene
-    (:meth:`rebuild_args`).
+    Built from a checked robot scene (:class:`vcc_urdf.scene.RobotSceneData`, the
+    ``robot`` scene backend's) or from a file and its options. ``robot_scene`` is kept
+    so worker processes can rebuild the same checker (:meth:`rebuild_args`); ``scene`` is
+    the Drake scene (diagram, plant, SceneGraphCollisionChecker).
     """
-
-    capabilities = frozenset({"drake-scene"})
 
     def __init__(
         self,
-        file: Path,
-        options: DrakeSceneOptions | None = None,
+        scene: RobotSceneData | Path | str,
+        options: RobotSceneOptions | None = None,
         *,
         edge_step: float = 0.05,
         num_threads: int = 0,
         graph_method: str = "coarse-to-fine",
-        scene: DrakeScene | None = None,
     ) -> None:
         super().__init__()
         quiet_drake_logging()
-        self.file = Path(file)
-        self.options = options if options is not None else DrakeSceneOptions()
+        self.robot_scene = as_robot_scene(scene, options)
+        self.file = Path(self.robot_scene.file)
+        self.options = self.robot_scene.options
         self.edge_step = float(edge_step)
         self.num_threads = resolve_threads(num_threads)
         if graph_method not in ("coarse-to-fine", "drake"):
             raise ValueError(f"graph_method must be 'coarse-to-fine' or 'drake', not {graph_method!r}")
         self.graph_method = graph_method
-        self.scene = scene if scene is not None else build_scene(
-            self.file, self.options, edge_step=self.edge_step, num_threads=self.num_threads
-        )
+        self.scene = build_scene(self.robot_scene, edge_step=self.edge_step, num_threads=self.num_threads)
         self.lower = self.scene.lower.copy()
         self.upper = self.scene.upper.copy()
         from pydrake.common import Parallelism
@@ -100,7 +102,13 @@ class DrakeChecker(CollisionChecker):
         return list(self.scene.dof_names)
 
     def rebuild_args(self) -> tuple:
-        return (str(self.file), self.options, self.edge_step)
+        """``(scene, options, edge_step)``: ``DrakeChecker(scene, options,
+        edge_step=edge_step)`` in a worker process builds the same checker."""
+        return (self.robot_scene, None, self.edge_step)
+
+    def drake_plant(self):
+        """The ``(diagram, plant)`` of the scene (pydrake RobotDiagram, MultibodyPlant)."""
+        return self.scene.diagram, self.scene.plant
 
     # -- queries ------------------------------------------------------------------------
     def _points_free(self, points: np.ndarray) -> np.ndarray:

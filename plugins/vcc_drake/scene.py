@@ -1,29 +1,32 @@
-"""Robot scenes for Drake: a URDF/SDF (robot + fixed obstacles) -> a collision checker.
+"""Robot scenes for Drake: a checked robot scene (:class:`vcc_urdf.scene.RobotSceneData`,
+from the ``robot`` scene backend) -> a MultibodyPlant and a SceneGraphCollisionChecker.
 
-:func:`build_scene` is the one way a scene is built, in the main process and in the
-inflators' worker processes alike (Drake objects do not pickle, so workers rebuild the
-scene from the file and the :class:`DrakeSceneOptions`).
+:func:`build_scene` is the one way a Drake scene is built, in the main process and in
+the inflators' worker processes alike (Drake objects do not pickle, so workers rebuild
+it from the picklable scene data). The scene rules (welds, mimic joints, limits, boxes,
+packages) are checked once, Drake-free, by :mod:`vcc_urdf`; here they are applied:
 
-Conventions (DESIGN.md "Scene files"):
-
+- the packages the scene resolved are added to Drake's package map (nothing else is
+  looked up, nothing downloaded);
+- the model text is parsed from memory when it needs changes, line for line the same as
+  the file: ``<mimic>`` elements are blanked (a mimic follower is welded with its leader,
+  and Drake cannot remove a joint of a plant holding a coupler constraint), and collision
+  meshes Drake cannot read are replaced: a .stl (or .STL) by an .obj twin beside it when
+  there is one, otherwise converted with trimesh into a cache (``mesh_cache`` or
+  ``$VCC_CACHE_DIR/meshes`` or ``~/.cache/vcc_pipeline/meshes``). The model file is
+  never edited. Drake's parser warnings are collected and logged as one line naming the
+  user's file and lines;
+- welded joints are looked up by name after every removal (a removed joint is gone);
 - every root link (a link that is the child of no joint) is welded to the world at its
-  default pose, so a URDF whose base link is not attached to ``world`` is fixed-base;
-- every non-fixed joint is a degree of freedom, in Drake's position order; its limits
-  come from the file unless ``[scene] lower`` / ``upper`` override them; unbounded
-  limits (continuous joints) are an error unless overridden;
-- fixed links (welded to the world) and the ``[scene] boxes`` are obstacles;
-- collision meshes: Drake reads .obj; a .stl (or .STL) mesh is replaced by an .obj twin
-  beside it when there is one, otherwise converted with trimesh into a cache
-  (``mesh_cache`` or ``$VCC_CACHE_DIR/meshes`` or ``~/.cache/vcc_pipeline/meshes``).
-  The model file is never edited; a rewritten copy is parsed from memory;
-- ``package://NAME/...`` resolves through a ``package.xml`` above the file, or, when NAME
-  is an installed Python package (``pybullet_data``), to that package's folder.
+  default pose; every remaining non-fixed joint is a DOF, in Drake's position order;
+- fixed links and the ``[scene] boxes`` are obstacles.
 """
 
 from __future__ import annotations
 
 import hashlib
 import logging
+import multiprocessing
 import os
 import re
 from dataclasses import dataclass
@@ -31,60 +34,20 @@ from pathlib import Path
 
 import numpy as np
 
-from vcc_pipeline import ConfigError, SceneError, param
-from vcc_urdf.urdf import joint_limits
+from vcc_pipeline import ConfigError, SceneError
+from vcc_urdf.joints import JointInfo, check_base_link, joint_limits, plan_welds
+from vcc_urdf.options import RobotSceneOptions
+from vcc_urdf.scene import RobotSceneData
 
 log = logging.getLogger("vcc_pipeline")
 
 __all__ = ["DrakeSceneOptions", "DrakeScene", "build_scene", "mesh_cache_dir"]
 
-
-@dataclass(frozen=True)
-class DrakeSceneOptions:
-    """The ``[scene]`` keys (besides ``file``) of the ``drake`` visibility backend."""
-
-    robot_models: tuple[str, ...] = param(
-        (),
-        "names of the model instances that are the robot (their bodies are checked "
-        "against everything else and each other); default: every model instance with "
-        "a movable joint",
-    )
-    base_link: str | None = param(
-        None,
-        "a link that must exist and be a root link (welded to the world); root links "
-        "are welded to the world in any case, this only checks the name",
-    )
-    weld_joints: tuple[str, ...] = param(
-        (),
-        "names of revolute/prismatic joints to weld (removed from the DOFs) at "
-        "weld_positions (default 0, clipped to the joint's limits)",
-    )
-    weld_positions: tuple[float, ...] | None = param(
-        None, "positions of the welded joints, one per weld_joints entry"
-    )
-    lower: tuple[float, ...] | None = param(
-        None, "joint lower limits overriding the file's, one per DOF (radians / metres)"
-    )
-    upper: tuple[float, ...] | None = param(
-        None, "joint upper limits overriding the file's, one per DOF"
-    )
-    boxes: tuple[tuple[float, ...], ...] = param(
-        (),
-        "extra obstacle boxes welded to the world, each [x, y, z, size_x, size_y, "
-        "size_z] or [x, y, z, size_x, size_y, size_z, roll, pitch, yaw] (metres, radians)",
-    )
-    padding: float = param(
-        0.0, "collision padding (metres) between the robot and the environment", ge=0
-    )
-    self_padding: float | None = param(
-        None, "collision padding between robot links; default: padding", ge=0
-    )
-    mesh_cache: Path | None = param(
-        None, "folder for .obj conversions of .stl meshes (default: user cache folder)"
-    )
+#: The former name of :class:`vcc_urdf.options.RobotSceneOptions` (same keys).
+DrakeSceneOptions = RobotSceneOptions
 
 
-def mesh_cache_dir(options: DrakeSceneOptions) -> Path:
+def mesh_cache_dir(options: RobotSceneOptions) -> Path:
     if options.mesh_cache is not None:
         return Path(options.mesh_cache)
     root = os.environ.get("VCC_CACHE_DIR")
@@ -109,21 +72,7 @@ class DrakeScene:
 _MESH_RE = re.compile(
     r"""(?P<pre>(?:filename\s*=\s*["'])|(?:<uri>\s*))(?P<path>[^"'<>]+?)(?P<post>\s*(?:["']|</uri>))"""
 )
-
-
-def _resolve_uri(uri: str, base: Path, package_map) -> Path | None:
-    if uri.startswith("package://"):
-        rest = uri[len("package://"):]
-        pkg, _, sub = rest.partition("/")
-        if package_map is None or not package_map.Contains(pkg):
-            return None
-        return Path(package_map.GetPath(pkg)) / sub
-    if uri.startswith("file://"):
-        return Path(uri[len("file://"):])
-    if "://" in uri:
-        return None
-    p = Path(uri)
-    return p if p.is_absolute() else (base / p)
+_MIMIC_RE = re.compile(r"<mimic\b[^>]*/>|<mimic\b[^>]*>.*?</mimic\s*>", re.S)
 
 
 def _convert_stl(stl: Path, cache: Path) -> Path:
@@ -153,32 +102,37 @@ def _convert_stl(stl: Path, cache: Path) -> Path:
     return out
 
 
-def _rewrite_meshes(text: str, base: Path, options: DrakeSceneOptions, package_map) -> str | None:
-    """The model text with .stl meshes replaced by .obj files (absolute paths), and
-    every other relative mesh path made absolute; None when nothing needs rewriting."""
-    changed = False
-    cache = mesh_cache_dir(options)
+def _blank(m: re.Match) -> str:
+    """The matched text as blanks, its line breaks kept (line numbers stay the file's)."""
+    return re.sub(r"[^\n]", " ", m.group(0))
 
-    def repl(m: re.Match) -> str:
+
+def _rewrite_text(text: str, scene: RobotSceneData) -> str | None:
+    """The model text with ``<mimic>`` blanked, .stl meshes replaced by .obj files and the
+    other relative mesh paths made absolute (the text is parsed from memory); None when
+    nothing needs rewriting."""
+    changed = False
+    cache = mesh_cache_dir(scene.options)
+
+    def stl(m: re.Match) -> str:
         nonlocal changed
         uri = m.group("path").strip()
-        if not uri.lower().endswith(".stl"):
-            return m.group(0)
-        path = _resolve_uri(uri, base, package_map)
-        if path is None:
-            return m.group(0)
-        if not path.is_file():
-            raise SceneError(f"mesh file not found: {uri} (looked at {path})")
+        path = scene.resolve(uri) if uri.lower().endswith(".stl") else None
+        if path is None or not path.is_file():
+            return m.group(0)  # collision meshes were checked by the scene; not a .stl
         twin = path.with_suffix(".obj")
         obj = twin if twin.is_file() else _convert_stl(path, cache)
         changed = True
         return f"{m.group('pre')}file://{obj.resolve()}{m.group('post')}"
 
-    new = _MESH_RE.sub(repl, text)
+    new = _MESH_RE.sub(stl, text)
+    if scene.kind == "urdf" and _MIMIC_RE.search(new):
+        new = _MIMIC_RE.sub(_blank, new)
+        changed = True
     if not changed:
         return None
+    base = Path(scene.file).resolve().parent
 
-    # Make the remaining relative paths absolute: the text is parsed from memory.
     def absolute(m: re.Match) -> str:
         uri = m.group("path").strip()
         if "://" in uri:
@@ -205,227 +159,230 @@ def _warn_escaping_paths(file: Path, text: str) -> None:
             log.warning("%s: mesh path %r resolves outside the model's folder, to %s", file, uri, target)
 
 
-def _add_python_packages(text: str, package_map) -> None:
-    """``package://NAME/...`` with NAME unknown to Drake but an installed Python package
-    (e.g. ``pybullet_data``): map NAME to that package's folder."""
-    import importlib.util
+class _ParserWarnings(logging.Filter):
+    """Holds back Drake's warnings while a model is parsed, each mapped to the user's
+    file (``<literal-string>.urdf:47`` -> ``FILE:47``), and logs them as one line."""
 
-    for name in sorted(set(re.findall(r"package://([A-Za-z0-9_.\-]+)/", text))):
+    _LINE = re.compile(r"^(?:<literal-string>\.\w+|[^:\s]+\.(?:urdf|sdf|xml)):(\d+):\s*(?:warning:\s*)?")
+
+    def __init__(self, file: Path) -> None:
+        super().__init__()
+        self.file = file
+        self.found: dict[str, list[str]] = {}
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.levelno < logging.WARNING:
+            return True
+        text = record.getMessage().strip()
+        m = self._LINE.match(text)
+        line, what = (m.group(1), text[m.end():]) if m else ("?", text)
+        self.found.setdefault(what.splitlines()[0] if what else text, []).append(line)
+        return False
+
+    def __enter__(self) -> _ParserWarnings:
+        logging.getLogger("drake").addFilter(self)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        logging.getLogger("drake").removeFilter(self)
+        if not self.found or multiprocessing.parent_process() is not None:
+            return  # worker processes rebuild the same scene: the parent has said it
+        count = sum(len(v) for v in self.found.values())
+        parts = [f"{what} (line{'s' if len(lines) > 1 else ''} {', '.join(lines)})"
+                 for what, lines in self.found.items()]
+        log.warning("%s: Drake's parser: %d warning%s: %s", self.file, count,
+                    "s" if count > 1 else "", "; ".join(parts))
+
+
+def _add_packages(package_map, packages: dict[str, Path]) -> None:
+    for name, folder in packages.items():
         if package_map.Contains(name):
-            continue
-        spec = importlib.util.find_spec(name) if name.isidentifier() else None
-        if spec is not None and spec.submodule_search_locations:
-            package_map.Add(name, str(Path(list(spec.submodule_search_locations)[0]).resolve()))
+            if Path(package_map.GetPath(name)).resolve() == Path(folder).resolve():
+                continue
+            package_map.Remove(name)
+        package_map.Add(name, str(folder))
 
 
-def _rpy_transform(values):
-    from pydrake.math import RigidTransform, RollPitchYaw
-
-    xyz = np.asarray(values[:3], dtype=float)
-    rpy = np.asarray(values[6:9], dtype=float) if len(values) == 9 else np.zeros(3)
-    return RigidTransform(RollPitchYaw(rpy), xyz)
-
-
-def build_scene(
-    file: Path,
-    options: DrakeSceneOptions | None = None,
-    *,
-    edge_step: float = 0.05,
-    num_threads: int = 1,
-) -> DrakeScene:
-    """Parse ``file`` into a RobotDiagram and a SceneGraphCollisionChecker.
-
-    Raises :class:`SceneError` (file problems) or :class:`ConfigError` (a ``[scene]``
-    option that does not fit the model, naming the key).
-    """
-    from pydrake.common import Parallelism
-    from pydrake.geometry import Box
-    from pydrake.multibody.plant import CoulombFriction
-    from pydrake.planning import (
-        CollisionCheckerParams,
-        RobotDiagramBuilder,
-        SceneGraphCollisionChecker,
-    )
-
-    options = options if options is not None else DrakeSceneOptions()
-    file = Path(file)
-    if not file.is_file():
-        raise SceneError(f"{file}: model file not found")
-    ext = file.suffix.lower()
-    if ext not in (".urdf", ".sdf", ".xml"):
-        raise SceneError(
-            f"{file}: the drake backend reads URDF (.urdf) or SDF (.sdf) robot scenes; "
-            "for a polytope scene (.toml) use visibility backend 'polytope'"
-        )
-    kind = "sdf" if ext == ".sdf" else "urdf"
-
-    builder = RobotDiagramBuilder(time_step=0.0)
-    plant = builder.plant()
-    parser = builder.parser()
+def _parse(parser, scene: RobotSceneData) -> list:
+    """Add the scene's model(s) to ``parser``'s plant; the model instances."""
+    file = Path(scene.file)
     parser.SetAutoRenaming(True)
-    try:
-        parser.package_map().PopulateUpstreamToDrive(str(file.resolve()))
-    except Exception:
-        pass
+    _add_packages(parser.package_map(), scene.packages)
     try:
         text = file.read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise SceneError(f"{file}: cannot read the model file: {exc}") from None
-    _add_python_packages(text, parser.package_map())
     _warn_escaping_paths(file, text)
-    rewritten = _rewrite_meshes(text, file.resolve().parent, options, parser.package_map())
-    try:
-        if rewritten is None:
-            models = parser.AddModels(str(file.resolve()))
-        else:
-            models = parser.AddModelsFromString(rewritten, kind)
-    except SceneError:
-        raise
-    except Exception as exc:
-        raise SceneError(f"{file}: Drake could not parse the model: {_first_line(exc)}") from None
+    rewritten = _rewrite_text(text, scene)
+    with _ParserWarnings(file):
+        try:
+            if rewritten is None:
+                models = parser.AddModels(str(file.resolve()))
+            else:
+                models = parser.AddModelsFromString(rewritten, "sdf" if scene.kind == "sdf" else "urdf")
+        except SceneError:
+            raise
+        except Exception as exc:
+            raise SceneError(f"{file}: Drake could not parse the model: {_first_line(exc)}") from None
     if not models:
         raise SceneError(f"{file}: the file holds no model")
+    return models
 
+
+def _plant_joints(plant) -> list[JointInfo]:
+    """The plant's joints as the shared joint table (an SDF's welds are checked on it)."""
+    out = []
+    for ji in plant.GetJointIndices():
+        j = plant.get_joint(ji)
+        n = j.num_positions()
+        kind = {"revolute": "revolute", "prismatic": "prismatic", "weld": "fixed"}.get(j.type_name(), j.type_name())
+        lo = float(j.position_lower_limits()[0]) if n == 1 else -np.inf
+        hi = float(j.position_upper_limits()[0]) if n == 1 else np.inf
+        out.append(JointInfo(j.name(), kind, j.parent_body().name(), j.child_body().name(), lo, hi))
+    return out
+
+
+def _weld_joints(plant, welds: dict[str, float]) -> None:
+    """Weld each joint at its position. Joints are looked up by name each time: removing
+    a joint invalidates the objects of the removed one."""
+    from pydrake.common.eigen_geometry import AngleAxis
+    from pydrake.math import RigidTransform
+
+    for name, q in welds.items():
+        joint = plant.GetJointByName(name)
+        kind = joint.type_name()
+        if kind == "revolute":
+            X_FM = RigidTransform(AngleAxis(q, joint.revolute_axis()), np.zeros(3))
+        elif kind == "prismatic":
+            X_FM = RigidTransform(joint.translation_axis() * q)
+        else:
+            raise ConfigError(f"is a {kind} joint; only revolute and prismatic joints can be "
+                              "welded", key="scene.weld_joints", value=name)
+        parent, child = joint.frame_on_parent(), joint.frame_on_child()
+        try:
+            plant.RemoveJoint(joint)
+        except RuntimeError as exc:
+            raise SceneError(f"joint {name!r}: Drake cannot weld it: {_first_line(exc)} (a "
+                             "<mimic> element or another constraint on the model?)") from None
+        plant.WeldFrames(parent, child, X_FM)
+
+
+def _weld_roots(plant, models) -> None:
+    """Weld every root body of ``models`` to the world at its default pose."""
     world = plant.world_body()
-    # Weld joints asked for.
-    if options.weld_positions is not None and len(options.weld_positions) != len(options.weld_joints):
-        raise ConfigError(
-            f"has {len(options.weld_positions)} entries for {len(options.weld_joints)} "
-            "weld_joints", key="scene.weld_positions", value=list(options.weld_positions),
-        )
-    all_joints = [plant.get_joint(j) for j in plant.GetJointIndices()]
-    joint_names = [j.name() for j in all_joints]
-    for i, name in enumerate(options.weld_joints):
-        matches = [j for j in all_joints if j.name() == name]
-        if not matches:
-            raise ConfigError(
-                "no joint of that name in the model", key="scene.weld_joints", value=name,
-                allowed=[n for n, j in zip(joint_names, all_joints) if j.num_positions() > 0],
-            )
-        joint = matches[0]
-        _weld_joint(plant, joint, None if options.weld_positions is None else options.weld_positions[i])
-
-    # Weld every root link to the world at its default pose.
-    joints = [plant.get_joint(j) for j in plant.GetJointIndices()]
-    children = {j.child_body().index() for j in joints}
-    roots = []
+    children = {plant.get_joint(j).child_body().index() for j in plant.GetJointIndices()}
+    getter = getattr(plant, "GetDefaultFloatingBaseBodyPose", None) or plant.GetDefaultFreeBodyPose
     for m in models:
         for bi in plant.GetBodyIndices(m):
-            body = plant.get_body(bi)
             if bi != world.index() and bi not in children:
-                roots.append(body)
-    for body in roots:
-        getter = getattr(plant, "GetDefaultFloatingBaseBodyPose", None) or plant.GetDefaultFreeBodyPose
-        X = getter(body)
-        plant.WeldFrames(world.body_frame(), body.body_frame(), X)
-    if options.base_link is not None:
-        names = [plant.get_body(b).name() for m in models for b in plant.GetBodyIndices(m)]
-        if options.base_link not in names:
-            raise ConfigError("no link of that name in the model", key="scene.base_link",
-                              value=options.base_link, allowed=names)
-        if options.base_link not in [b.name() for b in roots] + ["world"]:
-            attached = [j.name() for j in joints if j.child_body().name() == options.base_link]
-            if any(plant.get_joint(plant.GetJointByName(a).index()).num_positions() > 0 for a in attached):
-                raise ConfigError("is the child of a movable joint, not the robot's base",
-                                  key="scene.base_link", value=options.base_link)
+                body = plant.get_body(bi)
+                plant.WeldFrames(world.body_frame(), body.body_frame(), getter(body))
 
-    # Extra obstacle boxes.
-    for i, box in enumerate(options.boxes):
-        if len(box) not in (6, 9) or min(box[3:6]) <= 0:
-            raise ConfigError(
-                "each box is [x, y, z, size_x, size_y, size_z] (+ roll, pitch, yaw) with "
-                "positive sizes", key=f"scene.boxes[{i}]", value=list(box),
-            )
-        plant.RegisterCollisionGeometry(
-            world, _rpy_transform(box), Box(*box[3:6]), f"vcc_box_{i}", CoulombFriction(0.9, 0.5)
+
+def _add_boxes(plant, boxes) -> None:
+    from pydrake.geometry import Box
+    from pydrake.math import RigidTransform, RollPitchYaw
+    from pydrake.multibody.plant import CoulombFriction
+
+    for i, box in enumerate(boxes):
+        rpy = np.asarray(box[6:9], dtype=float) if len(box) == 9 else np.zeros(3)
+        X = RigidTransform(RollPitchYaw(rpy), np.asarray(box[:3], dtype=float))
+        plant.RegisterCollisionGeometry(plant.world_body(), X, Box(*box[3:6]), f"vcc_box_{i}",
+                                        CoulombFriction(0.9, 0.5))
+
+
+def _robot_instances(plant, models, options: RobotSceneOptions) -> list:
+    """The robot's model instances: ``[scene] robot_models``, or every instance with a
+    movable joint (all of those must be in the robot)."""
+    movable = sorted({plant.get_joint(ji).model_instance() for ji in plant.GetJointIndices()
+                      if plant.get_joint(ji).num_positions() > 0}, key=int)
+    if not options.robot_models:
+        return movable
+    available = [plant.GetModelInstanceName(mi) for mi in models]
+    robot = []
+    for name in options.robot_models:
+        if not plant.HasModelInstanceNamed(name):
+            raise ConfigError("no model instance of that name", key="scene.robot_models",
+                              value=name, allowed=available)
+        robot.append(plant.GetModelInstanceByName(name))
+    missing = [m for m in movable if m not in robot]
+    if missing:
+        raise ConfigError(
+            "leaves out model instances with movable joints: "
+            + ", ".join(plant.GetModelInstanceName(m) for m in missing),
+            key="scene.robot_models", value=list(options.robot_models),
         )
+    return robot
 
-    plant.Finalize()
-    n = plant.num_positions()
-    if n == 0:
-        raise SceneError(f"{file}: the model has no movable joint (nothing to plan for)")
-    if plant.num_velocities() != n:
-        raise SceneError(f"{file}: quaternion (ball or floating) joints are not supported")
 
-    lower = np.array(plant.GetPositionLowerLimits(), dtype=float)
-    upper = np.array(plant.GetPositionUpperLimits(), dtype=float)
-    dof_names = _dof_names(plant)
-    lower, upper = joint_limits(file, dof_names, lower, upper, options)
+def _collision_checker(builder, robot, options: RobotSceneOptions, edge_step: float,
+                       num_threads: int, file: Path):
+    from pydrake.common import Parallelism
+    from pydrake.planning import CollisionCheckerParams, SceneGraphCollisionChecker
 
-    # Robot model instances.
-    movable = sorted({
-        j.model_instance() for j in (plant.get_joint(ji) for ji in plant.GetJointIndices())
-        if j.num_positions() > 0
-    }, key=int)
-    if options.robot_models:
-        robot = []
-        available = [plant.GetModelInstanceName(plant.GetModelInstanceByName(plant.GetModelInstanceName(mi)))
-                     for mi in models]
-        for name in options.robot_models:
-            if not plant.HasModelInstanceNamed(name):
-                raise ConfigError("no model instance of that name", key="scene.robot_models",
-                                  value=name, allowed=available)
-            robot.append(plant.GetModelInstanceByName(name))
-        missing = [m for m in movable if m not in robot]
-        if missing:
-            raise ConfigError(
-                "leaves out model instances with movable joints: "
-                + ", ".join(plant.GetModelInstanceName(m) for m in missing),
-                key="scene.robot_models", value=list(options.robot_models),
-            )
-    else:
-        robot = movable
-
-    diagram = builder.Build()
     params = CollisionCheckerParams()
-    params.model = diagram
+    params.model = builder.Build()
     params.robot_model_instances = list(robot)
     params.edge_step_size = float(edge_step)
     params.env_collision_padding = float(options.padding)
-    params.self_collision_padding = float(
-        options.padding if options.self_padding is None else options.self_padding
-    )
+    params.self_collision_padding = options.robot_padding
     params.implicit_context_parallelism = Parallelism(max(1, int(num_threads)))
     # No configuration_distance_function: Drake's default (LinearDistanceAndInterpolation
     # Provider, weight 1 per revolute / prismatic DOF) is the Euclidean distance, computed
     # in C++. A Python callback here would take the GIL on every edge check and serialise
     # Drake's parallel edge checks (VisibilityGraph, IrisFromCliqueCover).
     try:
-        checker = SceneGraphCollisionChecker(params)
+        return SceneGraphCollisionChecker(params)
     except Exception as exc:
         raise SceneError(f"{file}: Drake could not build a collision checker: {_first_line(exc)}") from None
+
+
+def _welds(plant, models, scene: RobotSceneData) -> dict[str, float]:
+    """The scene's welds (a URDF's were planned Drake-free); an SDF's are planned here
+    on the plant's joints, by the same rules."""
+    if scene.kind == "urdf":
+        return dict(scene.welds)
+    joints = _plant_joints(plant)
+    links = [plant.get_body(b).name() for m in models for b in plant.GetBodyIndices(m)]
+    welds = plan_welds(joints, scene.options)
+    check_base_link(joints, links, scene.options)
+    return welds
+
+
+def build_scene(scene: RobotSceneData, *, edge_step: float = 0.05, num_threads: int = 1) -> DrakeScene:
+    """Build the Drake plant and collision checker of a checked robot scene.
+
+    Raises :class:`SceneError` (file problems) or :class:`ConfigError` (a ``[scene]``
+    option that does not fit the model, naming the key).
+    """
+    from pydrake.planning import RobotDiagramBuilder
+
+    file, options = Path(scene.file), scene.options
+    builder = RobotDiagramBuilder(time_step=0.0)
+    plant = builder.plant()
+    models = _parse(builder.parser(), scene)
+    _weld_joints(plant, _welds(plant, models, scene))
+    _weld_roots(plant, models)
+    _add_boxes(plant, options.boxes)
+    plant.Finalize()
+    n = plant.num_positions()
+    if n == 0:
+        raise SceneError(f"{file}: the model has no movable joint (nothing to plan for)")
+    if plant.num_velocities() != n:
+        raise SceneError(f"{file}: quaternion (ball or floating) joints are not supported")
+    dof_names = _dof_names(plant)
+    if scene.kind == "urdf" and tuple(dof_names) != tuple(scene.dof_names):
+        log.warning("%s: Drake orders the DOFs %s, the other robot checkers %s; limit "
+                    "overrides follow Drake's order here", file, dof_names, list(scene.dof_names))
+    lower, upper = joint_limits(file, dof_names, plant.GetPositionLowerLimits(),
+                                plant.GetPositionUpperLimits(), options)
+    robot = _robot_instances(plant, models, options)
+    checker = _collision_checker(builder, robot, options, edge_step, num_threads, file)
     return DrakeScene(
-        diagram=checker.model(),
-        plant=checker.plant(),
-        checker=checker,
-        lower=lower,
-        upper=upper,
-        dof_names=dof_names,
+        diagram=checker.model(), plant=checker.plant(), checker=checker, lower=lower,
+        upper=upper, dof_names=dof_names,
         robot_models=[checker.plant().GetModelInstanceName(m) for m in robot],
     )
-
-
-def _weld_joint(plant, joint, position) -> None:
-    from pydrake.common.eigen_geometry import AngleAxis
-    from pydrake.math import RigidTransform
-    from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint
-
-    lo = float(joint.position_lower_limits()[0]) if joint.num_positions() == 1 else -np.inf
-    hi = float(joint.position_upper_limits()[0]) if joint.num_positions() == 1 else np.inf
-    q = float(np.clip(0.0 if position is None else position, lo, hi))
-    if isinstance(joint, RevoluteJoint):
-        X_FM = RigidTransform(AngleAxis(q, joint.revolute_axis()), np.zeros(3))
-    elif isinstance(joint, PrismaticJoint):
-        X_FM = RigidTransform(joint.translation_axis() * q)
-    else:
-        raise ConfigError(
-            f"is a {joint.type_name()} joint; only revolute and prismatic joints can be welded",
-            key="scene.weld_joints", value=joint.name(),
-        )
-    parent = joint.frame_on_parent()
-    child = joint.frame_on_child()
-    plant.RemoveJoint(joint)
-    plant.WeldFrames(parent, child, X_FM)
 
 
 def _dof_names(plant) -> list[str]:

@@ -12,12 +12,11 @@ pair's padding when it is positive.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
 from vcc_urdf.robot_checker import RobotChecker
-from vcc_urdf.urdf import Geometry, UrdfSceneOptions
+from vcc_urdf.options import RobotSceneOptions
+from vcc_urdf.urdf import Geometry
 
 __all__ = ["FclChecker"]
 
@@ -25,14 +24,14 @@ __all__ = ["FclChecker"]
 class FclChecker(RobotChecker):
     """Collision queries on a URDF scene with python-fcl."""
 
-    def __init__(self, file: Path, options: UrdfSceneOptions | None = None, *,
+    def __init__(self, scene, options: RobotSceneOptions | None = None, *,
                  edge_step: float = 0.05, num_threads: int = 0, mesh: str = "convex",
                  model=None) -> None:
         self.mesh = mesh
-        super().__init__(file, options, edge_step=edge_step, num_threads=num_threads, model=model)
+        super().__init__(scene, options, edge_step=edge_step, num_threads=num_threads, model=model)
 
     def rebuild_args(self) -> tuple:
-        return (_FclFactory(self.mesh), str(self.file), self.options, self.edge_step)
+        return (_FclFactory(self.mesh), self.scene, self.edge_step)
 
     def _setup(self) -> None:
         import fcl
@@ -100,5 +99,5 @@ class _FclFactory:
     def __init__(self, mesh: str) -> None:
         self.mesh = mesh
 
-    def __call__(self, file, options, *, edge_step, num_threads):
-        return FclChecker(file, options, edge_step=edge_step, num_threads=num_threads, mesh=self.mesh)
+    def __call__(self, scene, *, edge_step, num_threads):
+        return FclChecker(scene, edge_step=edge_step, num_threads=num_threads, mesh=self.mesh)

@@ -16,12 +16,12 @@ positive distance below the threshold, so a contact counts only at ``contactDist
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 import numpy as np
 
 from vcc_urdf.robot_checker import RobotChecker
-from vcc_urdf.urdf import Geometry, UrdfSceneOptions
+from vcc_urdf.options import RobotSceneOptions
+from vcc_urdf.urdf import Geometry
 
 __all__ = ["PyBulletChecker", "import_pybullet", "quaternions"]
 
@@ -71,10 +71,10 @@ _HULL_MARGIN = 0.001
 class PyBulletChecker(RobotChecker):
     """Collision queries on a URDF scene with PyBullet (one DIRECT client per checker)."""
 
-    def __init__(self, file: Path, options: UrdfSceneOptions | None = None, *,
+    def __init__(self, scene, options: RobotSceneOptions | None = None, *,
                  edge_step: float = 0.05, num_threads: int = 0, model=None) -> None:
         self._client = None
-        super().__init__(file, options, edge_step=edge_step, num_threads=num_threads, model=model)
+        super().__init__(scene, options, edge_step=edge_step, num_threads=num_threads, model=model)
 
     def _setup(self) -> None:
         p = import_pybullet()

@@ -25,14 +25,27 @@ import scipy.sparse as sp
 
 from vcc_pipeline.checker import CollisionChecker, adjacency_from_pairs
 
-from .urdf import UrdfModel, UrdfSceneOptions, load_urdf_model
 from vcc_pipeline.workers import WorkerPool
 
-__all__ = ["RobotChecker", "resolve_workers", "segment_schedule"]
+from .options import RobotSceneOptions
+from .scene import RobotSceneData, load_robot_scene
+from .urdf import UrdfModel, urdf_model
+
+__all__ = ["RobotChecker", "as_robot_scene", "resolve_workers", "segment_schedule"]
 
 _BATCH = 4096  # configurations per broad-phase block
 _PAIR_CHUNK = 4096  # segments per block
 _PARALLEL_MIN_PAIRS = 20000  # fewer pairs than this: no worker processes
+
+
+def as_robot_scene(scene, options: RobotSceneOptions | None = None) -> RobotSceneData:
+    """``scene`` itself when it is a loaded robot scene, else the scene checked from the
+    file ``scene`` with ``options`` (the ``robot`` scene backend's loading)."""
+    if isinstance(scene, (str, Path)):
+        return load_robot_scene(Path(scene), options)
+    if options is not None:
+        raise TypeError("options are given with the file, not with a loaded scene")
+    return scene
 
 
 def resolve_workers(num: int) -> int:
@@ -66,17 +79,16 @@ def segment_schedule(steps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
 class RobotChecker(CollisionChecker):
     """A checker on a URDF scene; subclasses implement :meth:`_setup` and :meth:`_narrow`."""
 
-    capabilities = frozenset({"urdf-scene"})
-
-    def __init__(self, file: Path, options: UrdfSceneOptions | None = None, *,
-                 edge_step: float = 0.05, num_threads: int = 0,
+    def __init__(self, scene: RobotSceneData | Path | str, options: RobotSceneOptions | None = None,
+                 *, edge_step: float = 0.05, num_threads: int = 0,
                  model: UrdfModel | None = None) -> None:
         super().__init__()
-        self.file = Path(file)
-        self.options = options if options is not None else UrdfSceneOptions()
+        self.scene = as_robot_scene(scene, options)
+        self.file = Path(self.scene.file)
+        self.options = self.scene.options
         self.edge_step = float(edge_step)
         self.num_threads = resolve_workers(num_threads)
-        self.model = model if model is not None else load_urdf_model(self.file, self.options)
+        self.model = model if model is not None else urdf_model(self.scene)
         self.lower = self.model.lower.copy()
         self.upper = self.model.upper.copy()
         m = self.model
@@ -102,7 +114,7 @@ class RobotChecker(CollisionChecker):
         return list(self.model.dof_names)
 
     def rebuild_args(self) -> tuple:
-        return (type(self), str(self.file), self.options, self.edge_step)
+        return (type(self), self.scene, self.edge_step)
 
     def __reduce__(self):
         return (_rebuild, self.rebuild_args())
@@ -197,16 +209,16 @@ class RobotChecker(CollisionChecker):
         self._pool.close()
 
 
-def _rebuild(cls, file, options, edge_step):
-    return cls(file, options, edge_step=edge_step, num_threads=1)
+def _rebuild(cls, scene, edge_step):
+    return cls(scene, edge_step=edge_step, num_threads=1)
 
 
 _WORKER: RobotChecker | None = None
 
 
-def _worker_init(cls, file, options, edge_step) -> None:
+def _worker_init(cls, scene, edge_step) -> None:
     global _WORKER
-    _WORKER = _rebuild(cls, file, options, edge_step)
+    _WORKER = _rebuild(cls, scene, edge_step)
 
 
 def _worker_segments(a: np.ndarray, b: np.ndarray) -> np.ndarray:

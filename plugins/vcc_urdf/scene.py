@@ -1,0 +1,120 @@
+"""The ``robot`` scene backend: a URDF/SDF file and its ``[scene]`` options, checked once
+(Drake-free) into a small picklable :class:`RobotSceneData` that every robot checker
+(``drake``, ``pybullet``, ``fcl``, the sphere model) builds from, in the main process and
+in worker processes alike.
+
+Loading checks, in this order: the file parses; every ``package://`` package resolves
+(:mod:`vcc_urdf.packages`); every collision mesh file exists (``FILE: link 'L': mesh
+file not found: URI (looked at PATH)``, the same message for every checker); the welds,
+mimic joints, base link and robot model names fit the model, and the limit overrides
+have one entry per DOF (:mod:`vcc_urdf.joints`). An SDF's joints are read by Drake, so
+for an SDF the joint checks run when the ``drake`` checker builds its plant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from vcc_pipeline import ConfigError, SceneError
+
+from .description import RobotDescription, describe
+from .joints import check_base_link, dof_order, joint_limits, plan_welds
+from .options import RobotSceneOptions
+from .packages import package_of, resolve_packages, resolve_uri
+
+__all__ = ["RobotSceneData", "RobotSceneLoader", "load_robot_scene", "missing_mesh"]
+
+
+@dataclass(frozen=True)
+class RobotSceneData:
+    """A checked robot scene: what every robot checker needs to build itself.
+
+    ``packages`` maps each ``package://`` name of the file to its folder; ``welds``
+    maps each welded joint (mimic followers included) to its position. ``dof_names``,
+    ``lower`` and ``upper`` are the DOFs and limits (overrides applied) of a URDF; for an
+    SDF they are empty and ``kind`` is ``"sdf"``.
+    """
+
+    file: Path
+    options: RobotSceneOptions = field(default_factory=RobotSceneOptions)
+    kind: str = "urdf"
+    packages: dict[str, Path] = field(default_factory=dict)
+    welds: dict[str, float] = field(default_factory=dict)
+    dof_names: tuple[str, ...] = ()
+    lower: tuple[float, ...] = ()
+    upper: tuple[float, ...] = ()
+    links: tuple[str, ...] = ()
+
+    @property
+    def dimension(self) -> int:
+        return len(self.dof_names)
+
+    def resolve(self, uri: str) -> Path | None:
+        """A mesh URI of the file as a path (None for unknown schemes)."""
+        return resolve_uri(uri, self.file, self.packages)
+
+
+def missing_mesh(file: Path, link: str, uri: str, path: Path | None) -> SceneError:
+    """The one message for a collision mesh that is not there, for every checker."""
+    where = f" (looked at {path})" if path is not None else ""
+    return SceneError(f"{file}: link {link!r}: mesh file not found: {uri}{where}")
+
+
+def _check_meshes(desc: RobotDescription, packages: dict[str, Path]) -> None:
+    for link, uri, collision in desc.meshes:
+        if not collision:
+            continue
+        path = resolve_uri(uri, desc.file, packages)
+        if path is None or not path.is_file():
+            raise missing_mesh(desc.file, link, uri, path)
+
+
+def _check_models(desc: RobotDescription, options: RobotSceneOptions) -> None:
+    if desc.kind != "urdf":
+        return  # an SDF's model instances are named by Drake (checked there)
+    for name in options.robot_models:
+        if name not in desc.names:
+            raise ConfigError("no model instance of that name", key="scene.robot_models",
+                              value=name, allowed=list(desc.names))
+
+
+def load_robot_scene(file: Path, options: RobotSceneOptions | None = None) -> RobotSceneData:
+    """Check ``file`` with ``options`` into a :class:`RobotSceneData`; raises
+    :class:`SceneError` (file problems) or :class:`ConfigError` (a ``[scene]`` key that
+    does not fit the model, naming it)."""
+    options = options if options is not None else RobotSceneOptions()
+    file = Path(file)
+    if file.suffix.lower() not in (".urdf", ".sdf", ".xml"):
+        raise SceneError(f"{file}: robot scenes are URDF (.urdf) or SDF (.sdf) files; for a "
+                         "polytope scene (.toml) use scene backend 'polytope'")
+    desc = describe(file)
+    uses = [(link, uri) for link, uri, _ in desc.meshes if package_of(uri) is not None]
+    packages = resolve_packages(file, uses, options.package_paths)
+    _check_meshes(desc, packages)
+    _check_models(desc, options)
+    if desc.kind != "urdf":
+        return RobotSceneData(file, options, "sdf", packages, links=desc.links)
+    joints = list(desc.joints)
+    links = list(desc.links)
+    welds = plan_welds(joints, options)
+    check_base_link(joints, links, options)
+    dofs = dof_order(joints, links, welds)
+    if not dofs:
+        raise SceneError(f"{file}: the model has no movable joint (nothing to plan for)")
+    names = [j.name for j in dofs]
+    lower, upper = joint_limits(file, names, [j.lower for j in dofs], [j.upper for j in dofs], options)
+    return RobotSceneData(file, options, "urdf", packages, welds, tuple(names),
+                          tuple(float(v) for v in lower), tuple(float(v) for v in upper),
+                          tuple(links))
+
+
+class RobotSceneLoader:
+    """Scene backend ``robot``: ``load(file)`` checks a URDF/SDF with the ``[scene]``
+    options into a :class:`RobotSceneData`."""
+
+    def __init__(self, params: RobotSceneOptions | None = None) -> None:
+        self.params = params if params is not None else RobotSceneOptions()
+
+    def load(self, file: Path) -> RobotSceneData:
+        return load_robot_scene(file, self.params)

@@ -36,7 +36,9 @@ def describe(file: Path) -> RobotDescription:
         raise SceneError(f"{file}: model file not found")
     try:
         root = ET.parse(file).getroot()
-    except (ET.ParseError, OSError, UnicodeDecodeError) as exc:
+    except ET.ParseError as exc:
+        raise SceneError(f"{file}: could not parse the model file: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
         raise SceneError(f"{file}: cannot read the model file: {exc}") from None
     if root.tag == "robot":
         return _describe_urdf(file, root)

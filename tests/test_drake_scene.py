@@ -13,8 +13,8 @@ from vcc_pipeline import ConfigError, SceneError  # noqa: E402
 from vcc_pipeline.cli import main  # noqa: E402
 from vcc_pipeline.config import load_pipeline  # noqa: E402
 from vcc_pipeline.scenes import load_checker  # noqa: E402
-from vcc_drake.checker import DrakeChecker  # noqa: E402
-from vcc_drake.scene import DrakeSceneOptions  # noqa: E402
+from vcc_drake.checker import DrakeChecker, DrakePlant  # noqa: E402
+from vcc_urdf.options import RobotSceneOptions  # noqa: E402
 
 from .conftest import write  # noqa: E402
 
@@ -49,32 +49,34 @@ def test_flipper3_loads_with_limits_from_file():
     assert c.dof_names == ["arm_shoulder", "arm_elbow", "flipper_hinge"]
     np.testing.assert_allclose(c.lower, [-1.6, -2.6, -1.6])
     np.testing.assert_allclose(c.upper, [1.6, 2.6, 1.6])
-    assert "drake-scene" in c.capabilities
+    assert isinstance(c, DrakePlant)
+    diagram, plant = c.drake_plant()
+    assert plant.num_positions() == 3 and c.drake_collision_checker() is c.drake_checker
 
 
 def test_limit_override_and_errors():
-    c = DrakeChecker(FLIPPER, DrakeSceneOptions(lower=(-1, -1, -1), upper=(1, 1, 1)), num_threads=1)
+    c = DrakeChecker(FLIPPER, RobotSceneOptions(lower=(-1, -1, -1), upper=(1, 1, 1)), num_threads=1)
     np.testing.assert_allclose(c.upper, [1, 1, 1])
     with pytest.raises(ConfigError, match="scene.lower"):
-        DrakeChecker(FLIPPER, DrakeSceneOptions(lower=(-1, -1)), num_threads=1)
+        DrakeChecker(FLIPPER, RobotSceneOptions(lower=(-1, -1)), num_threads=1)
     with pytest.raises(ConfigError, match="scene.upper"):
-        DrakeChecker(FLIPPER, DrakeSceneOptions(upper=(-2, -3, -2)), num_threads=1)
+        DrakeChecker(FLIPPER, RobotSceneOptions(upper=(-2, -3, -2)), num_threads=1)
 
 
 def test_unknown_names_are_config_errors():
     with pytest.raises(ConfigError, match="scene.base_link.*nope"):
-        DrakeChecker(FLIPPER, DrakeSceneOptions(base_link="nope"), num_threads=1)
+        DrakeChecker(FLIPPER, RobotSceneOptions(base_link="nope"), num_threads=1)
     with pytest.raises(ConfigError, match="scene.robot_models.*nope"):
-        DrakeChecker(FLIPPER, DrakeSceneOptions(robot_models=("nope",)), num_threads=1)
+        DrakeChecker(FLIPPER, RobotSceneOptions(robot_models=("nope",)), num_threads=1)
     with pytest.raises(ConfigError, match="scene.weld_joints.*nope"):
-        DrakeChecker(FLIPPER, DrakeSceneOptions(weld_joints=("nope",)), num_threads=1)
+        DrakeChecker(FLIPPER, RobotSceneOptions(weld_joints=("nope",)), num_threads=1)
     with pytest.raises(ConfigError, match=r"scene.boxes\[0\]"):
-        DrakeChecker(FLIPPER, DrakeSceneOptions(boxes=((0.0, 0.0, 0.0, 1.0),)), num_threads=1)
-    DrakeChecker(FLIPPER, DrakeSceneOptions(base_link="arm_base"), num_threads=1)
+        DrakeChecker(FLIPPER, RobotSceneOptions(boxes=((0.0, 0.0, 0.0, 1.0),)), num_threads=1)
+    DrakeChecker(FLIPPER, RobotSceneOptions(base_link="arm_base"), num_threads=1)
 
 
 def test_weld_joint_removes_a_dof():
-    c = DrakeChecker(FLIPPER, DrakeSceneOptions(weld_joints=("flipper_hinge",),
+    c = DrakeChecker(FLIPPER, RobotSceneOptions(weld_joints=("flipper_hinge",),
                                                 weld_positions=(1.5,)), num_threads=1)
     assert c.dof_names == ["arm_shoulder", "arm_elbow"]
 
@@ -84,7 +86,7 @@ def test_extra_box_is_an_obstacle():
     q[0, 2] = 1.5  # flipper out of the arm's way
     base = DrakeChecker(FLIPPER, num_threads=1)
     assert base.check_points(q).all()
-    boxed = DrakeChecker(FLIPPER, DrakeSceneOptions(boxes=((-0.3, 0.0, 0.0, 0.1, 0.1, 0.1),)),
+    boxed = DrakeChecker(FLIPPER, RobotSceneOptions(boxes=((-0.3, 0.0, 0.0, 0.1, 0.1, 0.1),)),
                          num_threads=1)
     assert not boxed.check_points(q).any()
 
@@ -93,7 +95,7 @@ def test_padding_shrinks_free_space():
     rng = np.random.default_rng(1)
     base = DrakeChecker(FLIPPER, num_threads=1)
     pts = rng.uniform(base.lower, base.upper, size=(3000, 3))
-    padded = DrakeChecker(FLIPPER, DrakeSceneOptions(padding=0.05), num_threads=1)
+    padded = DrakeChecker(FLIPPER, RobotSceneOptions(padding=0.05), num_threads=1)
     a, b = base.check_points(pts), padded.check_points(pts)
     assert not np.any(b & ~a) and b.sum() < a.sum()
 
@@ -113,7 +115,7 @@ def test_bad_models(tmp_path):
         DrakeChecker(mesh, num_threads=1)
     # A continuous joint is fine once its limits are overridden.
     c = DrakeChecker(_urdf(tmp_path, "continuous", limits=False),
-                     DrakeSceneOptions(lower=(-3.0,), upper=(3.0,)), num_threads=1)
+                     RobotSceneOptions(lower=(-3.0,), upper=(3.0,)), num_threads=1)
     assert c.dimension == 1
 
 
@@ -122,7 +124,7 @@ def test_root_link_is_welded_and_stl_is_converted(tmp_path):
     trimesh.creation.box(extents=(0.2, 0.05, 0.05)).export(tmp_path / "bar.stl")
     f = _urdf(tmp_path, geom='<mesh filename="bar.stl"/>', name="stl.urdf")
     cache = tmp_path / "cache"
-    c = DrakeChecker(f, DrakeSceneOptions(mesh_cache=cache), num_threads=1)
+    c = DrakeChecker(f, RobotSceneOptions(mesh_cache=cache), num_threads=1)
     assert c.dimension == 1  # base welded, no floating joint
     assert list(cache.glob("bar-*.obj"))
     assert (tmp_path / "stl.urdf").read_text().count("bar.stl") == 1  # file untouched

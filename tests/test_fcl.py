@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from vcc_fcl.checker import FclChecker
-from vcc_urdf.urdf import UrdfSceneOptions, load_urdf_model
+from vcc_urdf.options import RobotSceneOptions
+from vcc_urdf.urdf import load_urdf_model
 from vcc_pipeline import ConfigError, SceneError
 from vcc_pipeline.cli import main
 
@@ -32,7 +33,7 @@ def test_dof_order_is_drakes_depth_first(tmp_path):
     f.write_text(TREE)
     with pytest.raises(SceneError, match="unbounded"):
         load_urdf_model(f)
-    m = load_urdf_model(f, UrdfSceneOptions(lower=(-1, -3, -1, -1), upper=(1, 3, 1, 1)))
+    m = load_urdf_model(f, RobotSceneOptions(lower=(-1, -3, -1, -1), upper=(1, 3, 1, 1)))
     assert m.dof_names == ["ja1", "ja2", "jb1", "jb2"]
     T = m.link_poses(np.array([[0.5, 0, 0.2, 0]]))
     np.testing.assert_allclose(T[0, m.link_names.index("a1"), :3, 3], [0.3, 0, 0])
@@ -51,7 +52,7 @@ def test_adjacency_rule_matches_drake():
 
 def test_scene_options():
     base = FclChecker(FLIPPER, num_threads=1)
-    welded = FclChecker(FLIPPER, UrdfSceneOptions(weld_joints=("arm_elbow",), weld_positions=(0.3,)),
+    welded = FclChecker(FLIPPER, RobotSceneOptions(weld_joints=("arm_elbow",), weld_positions=(0.3,)),
                         num_threads=1)
     assert welded.dof_names == ["arm_shoulder", "flipper_hinge"]
     q = np.array([[0.1, 0.3, -0.2]])
@@ -63,17 +64,17 @@ def test_scene_options():
     g = next(i for i, x in enumerate(base.model.geometries)
              if base.model.link_names[x.link] == "arm_link2")
     centre = base.model.geometry_poses(z)[0, g, :3, 3]
-    boxed = FclChecker(FLIPPER, UrdfSceneOptions(boxes=((*centre, 0.02, 0.02, 0.02),)), num_threads=1)
+    boxed = FclChecker(FLIPPER, RobotSceneOptions(boxes=((*centre, 0.02, 0.02, 0.02),)), num_threads=1)
     assert base.check_points(z)[0] and not boxed.check_points(z)[0]
     # Padding only removes free configurations.
     q = np.random.default_rng(0).uniform(base.lower, base.upper, size=(2000, 3))
-    padded = FclChecker(FLIPPER, UrdfSceneOptions(padding=0.05), num_threads=1).check_points(q)
+    padded = FclChecker(FLIPPER, RobotSceneOptions(padding=0.05), num_threads=1).check_points(q)
     free = base.check_points(q)
     assert not (padded & ~free).any() and (free & ~padded).sum() > 20
     with pytest.raises(ConfigError, match="scene.lower"):
-        FclChecker(FLIPPER, UrdfSceneOptions(lower=(0, 0)), num_threads=1)
+        FclChecker(FLIPPER, RobotSceneOptions(lower=(0, 0)), num_threads=1)
     with pytest.raises(ConfigError, match="scene.weld_joints"):
-        FclChecker(FLIPPER, UrdfSceneOptions(weld_joints=("nope",)), num_threads=1)
+        FclChecker(FLIPPER, RobotSceneOptions(weld_joints=("nope",)), num_threads=1)
 
 
 def test_bvh_mode_and_pickle():

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vcc_urdf.urdf import UrdfSceneOptions
+from vcc_urdf.options import RobotSceneOptions
 from vcc_pipeline.cli import main
 from vcc_pybullet.checker import PyBulletChecker, quaternions
 
@@ -37,7 +37,7 @@ def test_quaternions_roundtrip():
 
 def test_contact_counts_only_within_padding():
     base = PyBulletChecker(FLIPPER, num_threads=1)
-    padded = PyBulletChecker(FLIPPER, UrdfSceneOptions(padding=0.03), num_threads=1)
+    padded = PyBulletChecker(FLIPPER, RobotSceneOptions(padding=0.03), num_threads=1)
     q = np.random.default_rng(0).uniform(base.lower, base.upper, size=(3000, 3))
     free, pfree = base.check_points(q), padded.check_points(q)
     # PyBullet reports points at positive distances; they must not count at padding 0...

@@ -24,6 +24,7 @@ from __future__ import annotations
 import logging
 import os
 from pathlib import Path
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 import scipy.sparse as sp
@@ -44,7 +45,24 @@ def quiet_drake_logging() -> None:
 
     logging.getLogger("drake").setLevel(os.environ.get("VCC_DRAKE_LOG_LEVEL", "WARNING").upper())
 
-__all__ = ["DrakeChecker", "resolve_threads"]
+__all__ = ["DrakeChecker", "DrakePlant", "resolve_threads"]
+
+
+@runtime_checkable
+class DrakePlant(Protocol):
+    """Capability of a checker with a Drake plant, required by the Drake inflators.
+
+    ``drake_plant()`` returns the ``(RobotDiagram, MultibodyPlant)`` pair,
+    ``drake_collision_checker()`` the ``pydrake.planning.SceneGraphCollisionChecker``,
+    and ``rebuild_args()`` a picklable ``(scene, options, edge_step)`` from which a
+    worker process builds the same checker.
+    """
+
+    def drake_plant(self) -> tuple: ...
+
+    def drake_collision_checker(self): ...
+
+    def rebuild_args(self) -> tuple: ...
 
 _CHUNK = 1 << 16
 # Largest number of interpolated configurations built at once by the coarse-to-fine
@@ -94,6 +112,10 @@ class DrakeChecker(CollisionChecker):
 
     @property
     def drake_checker(self):
+        """The underlying ``pydrake.planning.SceneGraphCollisionChecker``."""
+        return self.scene.checker
+
+    def drake_collision_checker(self):
         """The underlying ``pydrake.planning.SceneGraphCollisionChecker``."""
         return self.scene.checker
 

@@ -42,7 +42,7 @@ import numpy as np
 from vcc_pipeline import Ellipsoid, Region, StageError, param
 from vcc_pipeline.workers import WorkerPool
 
-from .checker import DrakeChecker, resolve_threads
+from .checker import DrakeChecker, DrakePlant, resolve_threads
 
 __all__ = [
     "IrisNpParams",
@@ -199,7 +199,7 @@ def inflate_one(checker: DrakeChecker, kind: str, p, center, matrix, seed: int, 
     if kind == "iris-np":
         from pydrake.geometry.optimization import IrisNp
 
-        scene = checker.scene
+        diagram, plant = checker.drake_plant()
         opts = drake_iris_options(kind, p, seed, threads)
         opts.starting_ellipse = ellipse
         opts.bounding_region = domain
@@ -207,20 +207,20 @@ def inflate_one(checker: DrakeChecker, kind: str, p, center, matrix, seed: int, 
             opts.configuration_obstacles = [
                 HPolyhedron(np.asfortranarray(oa), ob) for oa, ob in obstacles
             ]
-        context = scene.diagram.CreateDefaultContext()
-        plant_context = scene.plant.GetMyMutableContextFromRoot(context)
-        scene.plant.SetPositions(plant_context, center)
-        region = IrisNp(scene.plant, plant_context, opts)
+        context = diagram.CreateDefaultContext()
+        plant_context = plant.GetMyMutableContextFromRoot(context)
+        plant.SetPositions(plant_context, center)
+        region = IrisNp(plant, plant_context, opts)
     elif kind == "iris-zo":
         from pydrake.planning import IrisZo
 
         opts = drake_iris_options(kind, p, seed, threads)
-        region = IrisZo(checker.drake_checker, ellipse, domain, opts)
+        region = IrisZo(checker.drake_collision_checker(), ellipse, domain, opts)
     elif kind == "iris-np2":
         from pydrake.planning import IrisNp2
 
         opts = drake_iris_options(kind, p, seed, threads)
-        region = IrisNp2(checker.drake_checker, ellipse, domain, opts)
+        region = IrisNp2(checker.drake_collision_checker(), ellipse, domain, opts)
     else:  # pragma: no cover
         raise ValueError(kind)
     A = np.array(region.A(), dtype=float)
@@ -307,7 +307,7 @@ class DrakeInflator:
     # ---------------------------------------------------------------------------------
     def inflate(self, ctx, ellipsoids: list[Ellipsoid], points: np.ndarray, regions: list[Region]) -> list[Region]:
         checker = ctx.checker
-        if not isinstance(checker, DrakeChecker):
+        if not isinstance(checker, DrakePlant):
             raise StageError(
                 "inflator", self.kind,
                 f"needs a Drake scene (visibility backend 'drake'), got {type(checker).__name__}",

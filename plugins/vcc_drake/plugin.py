@@ -1,21 +1,23 @@
 """Registers the Drake backends (entry point ``drake = vcc_drake.plugin``).
 
-- visibility ``drake``: robot scenes (URDF/SDF) on Drake's SceneGraphCollisionChecker;
-  provides the ``drake-scene`` capability;
-- inflators ``iris-np``, ``iris-zo``, ``iris-np2`` (require ``drake-scene``).
+- visibility ``drake``: robot scenes (the ``robot`` scene backend's, URDF/SDF) on Drake's
+  SceneGraphCollisionChecker; its checkers provide :class:`~vcc_drake.checker.DrakePlant`;
+- inflators ``iris-np``, ``iris-zo``, ``iris-np2`` (require ``DrakePlant``).
 
-pydrake is imported only when a scene is loaded or a region inflated, so listing the
+pydrake is imported only when a checker is built or a region inflated, so listing the
 plugins stays cheap.
 """
 
 from __future__ import annotations
 
-import pathlib
 from dataclasses import dataclass
 from typing import Literal
 
 import vcc_pipeline
-from vcc_pipeline import Backend, param
+from vcc_pipeline import Backend, VisibilityBackend, param
+from vcc_pipeline.capabilities import RobotScene
+
+from .checker import DrakePlant
 
 from .inflators import (
     IrisNp2Inflator,
@@ -25,7 +27,6 @@ from .inflators import (
     IrisZoInflator,
     IrisZoParams,
 )
-from .scene import DrakeSceneOptions
 
 __all__ = ["DrakeVisibilityParams", "DrakeVisibility", "vcc_register_backends"]
 
@@ -48,19 +49,18 @@ class DrakeVisibilityParams:
     )
 
 
-class DrakeVisibility:
-    """Visibility backend ``drake``: loads a URDF/SDF robot scene into a
-    :class:`~vcc_drake.checker.DrakeChecker`."""
+class DrakeVisibility(VisibilityBackend):
+    """Visibility backend ``drake``: a :class:`~vcc_drake.checker.DrakeChecker` on a
+    robot scene (the ``robot`` scene backend's)."""
 
     def __init__(self, params: DrakeVisibilityParams | None = None) -> None:
         self.params = params if params is not None else DrakeVisibilityParams()
 
-    def load_scene(self, file: pathlib.Path, options: DrakeSceneOptions | None = None):
+    def checker(self, scene: RobotScene):
         from .checker import DrakeChecker
 
         return DrakeChecker(
-            file,
-            options if options is not None else DrakeSceneOptions(),
+            scene,
             edge_step=self.params.edge_step,
             num_threads=self.params.num_threads,
             graph_method=self.params.graph_method,
@@ -75,8 +75,8 @@ def vcc_register_backends() -> list[Backend]:
             name="drake",
             factory=DrakeVisibility,
             params=DrakeVisibilityParams,
-            scene_params=DrakeSceneOptions,
-            provides={"drake-scene"},
+            requires=(RobotScene,),
+            provides=(DrakePlant,),
             description="robot scenes (URDF/SDF: robot + fixed obstacles) on Drake's "
             "SceneGraphCollisionChecker: batched parallel point and edge checks, "
             "coarse-to-fine batched visibility graph (or pydrake.planning.VisibilityGraph)",
@@ -86,7 +86,7 @@ def vcc_register_backends() -> list[Backend]:
             name="iris-np",
             factory=IrisNpInflator,
             params=IrisNpParams,
-            requires={"drake-scene"},
+            requires=(DrakePlant,),
             description="Drake's IrisNp seeded with each clique's ellipsoid, one iteration "
             "(the paper's inflator); cliques in parallel worker processes",
         ),
@@ -95,7 +95,7 @@ def vcc_register_backends() -> list[Backend]:
             name="iris-zo",
             factory=IrisZoInflator,
             params=IrisZoParams,
-            requires={"drake-scene"},
+            requires=(DrakePlant,),
             description="Drake's IrisZo (zero-order, collision checks only) seeded with "
             "each clique's ellipsoid, one iteration by default",
         ),
@@ -104,7 +104,7 @@ def vcc_register_backends() -> list[Backend]:
             name="iris-np2",
             factory=IrisNp2Inflator,
             params=IrisNp2Params,
-            requires={"drake-scene"},
+            requires=(DrakePlant,),
             description="Drake's IrisNp2 seeded with each clique's ellipsoid, one "
             "iteration by default",
         ),

@@ -1,18 +1,16 @@
 """Registers the ``fcl`` visibility backend (entry point ``fcl = vcc_fcl.plugin``).
 
-python-fcl is imported only when a scene is loaded, so listing the plugins stays cheap.
+python-fcl is imported only when a checker is built, so listing the plugins stays cheap.
 """
 
 from __future__ import annotations
 
-import pathlib
 from dataclasses import dataclass
 from typing import Literal
 
 import vcc_pipeline
-from vcc_pipeline import Backend, param
-
-from vcc_urdf.urdf import UrdfSceneOptions
+from vcc_pipeline import Backend, VisibilityBackend, param
+from vcc_pipeline.capabilities import RobotScene
 
 __all__ = ["FclVisibilityParams", "FclVisibility", "vcc_register_backends"]
 
@@ -35,17 +33,18 @@ class FclVisibilityParams:
     )
 
 
-class FclVisibility:
-    """Visibility backend ``fcl``: loads a URDF scene into an :class:`~vcc_fcl.checker.FclChecker`."""
+class FclVisibility(VisibilityBackend):
+    """Visibility backend ``fcl``: an :class:`~vcc_fcl.checker.FclChecker` on a robot
+    scene (the ``robot`` scene backend's)."""
 
     def __init__(self, params: FclVisibilityParams | None = None) -> None:
         self.params = params if params is not None else FclVisibilityParams()
 
-    def load_scene(self, file: pathlib.Path, options: UrdfSceneOptions | None = None):
+    def checker(self, scene: RobotScene):
         from .checker import FclChecker
 
         p = self.params
-        return FclChecker(file, options, edge_step=p.edge_step, num_threads=p.num_threads, mesh=p.mesh)
+        return FclChecker(scene, edge_step=p.edge_step, num_threads=p.num_threads, mesh=p.mesh)
 
 
 @vcc_pipeline.hookimpl
@@ -56,8 +55,7 @@ def vcc_register_backends() -> list[Backend]:
             name="fcl",
             factory=FclVisibility,
             params=FclVisibilityParams,
-            scene_params=UrdfSceneOptions,
-            provides={"urdf-scene"},
+            requires=(RobotScene,),
             description="fixed-base URDF scenes on python-fcl: numpy kinematics and broad "
             "phase over the batch, fcl.collide / fcl.distance narrow phase, visibility "
             "graph in worker processes",

@@ -1,17 +1,16 @@
 """Registers the ``pybullet`` visibility backend (entry point ``pybullet = vcc_pybullet.plugin``).
 
-pybullet prints a banner on stdout when imported; it is imported only when a scene is
-loaded (and then with the banner sent to stderr), so ``vcc plugins --json`` stays JSON.
+pybullet prints a banner on stdout when imported; it is imported only when a checker is
+built (and then with the banner sent to stderr), so ``vcc plugins --json`` stays JSON.
 """
 
 from __future__ import annotations
 
-import pathlib
 from dataclasses import dataclass
 
 import vcc_pipeline
-from vcc_pipeline import Backend, param
-from vcc_urdf.urdf import UrdfSceneOptions
+from vcc_pipeline import Backend, VisibilityBackend, param
+from vcc_pipeline.capabilities import RobotScene
 
 __all__ = ["PyBulletVisibilityParams", "PyBulletVisibility", "vcc_register_backends"]
 
@@ -30,18 +29,18 @@ class PyBulletVisibilityParams:
     )
 
 
-class PyBulletVisibility:
-    """Visibility backend ``pybullet``: loads a URDF scene into a
-    :class:`~vcc_pybullet.checker.PyBulletChecker`."""
+class PyBulletVisibility(VisibilityBackend):
+    """Visibility backend ``pybullet``: a :class:`~vcc_pybullet.checker.PyBulletChecker`
+    on a robot scene (the ``robot`` scene backend's)."""
 
     def __init__(self, params: PyBulletVisibilityParams | None = None) -> None:
         self.params = params if params is not None else PyBulletVisibilityParams()
 
-    def load_scene(self, file: pathlib.Path, options: UrdfSceneOptions | None = None):
+    def checker(self, scene: RobotScene):
         from .checker import PyBulletChecker
 
         p = self.params
-        return PyBulletChecker(file, options, edge_step=p.edge_step, num_threads=p.num_threads)
+        return PyBulletChecker(scene, edge_step=p.edge_step, num_threads=p.num_threads)
 
 
 @vcc_pipeline.hookimpl
@@ -52,8 +51,7 @@ def vcc_register_backends() -> list[Backend]:
             name="pybullet",
             factory=PyBulletVisibility,
             params=PyBulletVisibilityParams,
-            scene_params=UrdfSceneOptions,
-            provides={"urdf-scene"},
+            requires=(RobotScene,),
             description="fixed-base URDF scenes on PyBullet (DIRECT mode): numpy kinematics "
             "and broad phase, getClosestPoints at the padding, visibility graph in worker "
             "processes with a physics client each",

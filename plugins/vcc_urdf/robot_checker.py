@@ -39,13 +39,16 @@ _PARALLEL_MIN_PAIRS = 20000  # fewer pairs than this: no worker processes
 
 
 def as_robot_scene(scene, options: RobotSceneOptions | None = None) -> RobotSceneData:
-    """``scene`` itself when it is a loaded robot scene, else the scene checked from the
-    file ``scene`` with ``options`` (the ``robot`` scene backend's loading)."""
+    """``scene`` itself when it is a checked robot scene; the scene checked from the file
+    ``scene`` with ``options``, or from any scene with ``.file`` and ``.options`` (the
+    ``RobotScene`` capability), by the ``robot`` scene backend's rules."""
     if isinstance(scene, (str, Path)):
         return load_robot_scene(Path(scene), options)
     if options is not None:
         raise TypeError("options are given with the file, not with a loaded scene")
-    return scene
+    if isinstance(scene, RobotSceneData):
+        return scene
+    return load_robot_scene(Path(scene.file), scene.options)
 
 
 def resolve_workers(num: int) -> int:

@@ -245,3 +245,29 @@ def test_checkers_build_from_a_third_party_robot_scene(tmp_path):
     urdf = write(tmp_path / "g.urdf", gripper())
     c = FclChecker(Mine(urdf, WELD), num_threads=1)
     assert isinstance(c.scene, RobotSceneData) and c.dof_names == ["shoulder"]
+
+
+SDF = """<?xml version="1.0"?>
+<sdf version="1.7"><model name="sdf_arm">
+  <link name="base"><collision name="c"><geometry><box><size>0.1 0.1 0.05</size></box></geometry></collision></link>
+  <link name="arm"><pose>0 0 0.25 0 0 0</pose><collision name="c"><geometry><box><size>0.04 0.04 0.3</size></box></geometry></collision></link>
+  <link name="tip"><pose>0 0 0.45 0 0 0</pose><collision name="c"><geometry><box><size>0.04 0.04 0.1</size></box></geometry></collision></link>
+  <joint name="shoulder" type="revolute"><parent>base</parent><child>arm</child>
+    <axis><xyz>0 1 0</xyz><limit><lower>-2</lower><upper>2</upper></limit></axis></joint>
+  <joint name="elbow" type="revolute"><parent>arm</parent><child>tip</child>
+    <axis><xyz>0 1 0</xyz><limit><lower>-1</lower><upper>1</upper></limit></axis></joint>
+</model></sdf>
+"""
+
+
+def test_sdf_welds_follow_the_same_rules_with_drake(tmp_path):
+    drake = pytest.importorskip("vcc_drake.checker")
+    sdf = write(tmp_path / "arm.sdf", SDF)
+    scene = load_robot_scene(sdf, RobotSceneOptions(weld_joints=("elbow",), weld_positions=(5.0,)))
+    assert scene.kind == "sdf" and scene.dof_names == ()
+    c = drake.DrakeChecker(scene, num_threads=1)
+    assert c.dof_names == ["shoulder"]
+    with pytest.raises(ConfigError, match="scene.weld_joints = 'nope'.*shoulder"):
+        drake.DrakeChecker(load_robot_scene(sdf, RobotSceneOptions(weld_joints=("nope",))), num_threads=1)
+    with pytest.raises(SceneError, match="pybullet and fcl backends read URDF"):
+        FclChecker(scene, num_threads=1)

@@ -259,12 +259,21 @@ def _weld_joints(plant, welds: dict[str, float]) -> None:
             raise ConfigError(f"is a {kind} joint; only revolute and prismatic joints can be "
                               "welded", key="scene.weld_joints", value=name)
         parent, child = joint.frame_on_parent(), joint.frame_on_child()
+        _remove_actuators(plant, joint.index())
         try:
             plant.RemoveJoint(joint)
         except RuntimeError as exc:
             raise SceneError(f"joint {name!r}: Drake cannot weld it: {_first_line(exc)} (a "
                              "<mimic> element or another constraint on the model?)") from None
         plant.WeldFrames(parent, child, X_FM)
+
+
+def _remove_actuators(plant, joint_index) -> None:
+    """Remove the actuators of a joint about to be welded (an SDF's joints have one)."""
+    for ai in list(plant.GetJointActuatorIndices()):
+        actuator = plant.get_joint_actuator(ai)
+        if actuator.joint().index() == joint_index:
+            plant.RemoveJointActuator(actuator)
 
 
 def _weld_roots(plant, models) -> None:

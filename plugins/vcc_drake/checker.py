@@ -32,10 +32,9 @@ import scipy.sparse as sp
 from vcc_pipeline import CollisionChecker
 
 from vcc_urdf.options import RobotSceneOptions
-from vcc_urdf.robot_checker import as_robot_scene
-from vcc_urdf.scene import RobotSceneData
+from vcc_urdf.scene import RobotSceneData, as_robot_scene
 
-from .scene import DrakeScene, build_scene
+from .scene import build_scene
 
 
 def quiet_drake_logging() -> None:

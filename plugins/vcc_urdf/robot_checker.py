@@ -28,27 +28,14 @@ from vcc_pipeline.checker import CollisionChecker, adjacency_from_pairs
 from vcc_pipeline.workers import WorkerPool
 
 from .options import RobotSceneOptions
-from .scene import RobotSceneData, load_robot_scene
+from .scene import RobotSceneData, as_robot_scene
 from .urdf import UrdfModel, urdf_model
 
-__all__ = ["RobotChecker", "as_robot_scene", "resolve_workers", "segment_schedule"]
+__all__ = ["RobotChecker", "resolve_workers", "segment_schedule"]
 
 _BATCH = 4096  # configurations per broad-phase block
 _PAIR_CHUNK = 4096  # segments per block
 _PARALLEL_MIN_PAIRS = 20000  # fewer pairs than this: no worker processes
-
-
-def as_robot_scene(scene, options: RobotSceneOptions | None = None) -> RobotSceneData:
-    """``scene`` itself when it is a checked robot scene; the scene checked from the file
-    ``scene`` with ``options``, or from any scene with ``.file`` and ``.options`` (the
-    ``RobotScene`` capability), by the ``robot`` scene backend's rules."""
-    if isinstance(scene, (str, Path)):
-        return load_robot_scene(Path(scene), options)
-    if options is not None:
-        raise TypeError("options are given with the file, not with a loaded scene")
-    if isinstance(scene, RobotSceneData):
-        return scene
-    return load_robot_scene(Path(scene.file), scene.options)
 
 
 def resolve_workers(num: int) -> int:

@@ -23,7 +23,7 @@ from .joints import check_base_link, dof_order, joint_limits, plan_welds
 from .options import RobotSceneOptions
 from .packages import package_of, resolve_packages, resolve_uri
 
-__all__ = ["RobotSceneData", "RobotSceneLoader", "load_robot_scene", "missing_mesh"]
+__all__ = ["RobotSceneData", "RobotSceneLoader", "as_robot_scene", "load_robot_scene", "missing_mesh"]
 
 
 @dataclass(frozen=True)
@@ -107,6 +107,19 @@ def load_robot_scene(file: Path, options: RobotSceneOptions | None = None) -> Ro
     return RobotSceneData(file, options, "urdf", packages, welds, tuple(names),
                           tuple(float(v) for v in lower), tuple(float(v) for v in upper),
                           tuple(links))
+
+
+def as_robot_scene(scene, options: RobotSceneOptions | None = None) -> RobotSceneData:
+    """``scene`` itself when it is a checked robot scene; the scene checked from the file
+    ``scene`` with ``options``, or from any scene with ``.file`` and ``.options`` (the
+    ``RobotScene`` capability), by the ``robot`` scene backend's rules."""
+    if isinstance(scene, (str, Path)):
+        return load_robot_scene(Path(scene), options)
+    if options is not None:
+        raise TypeError("options are given with the file, not with a loaded scene")
+    if isinstance(scene, RobotSceneData):
+        return scene
+    return load_robot_scene(Path(scene.file), scene.options)
 
 
 class RobotSceneLoader:

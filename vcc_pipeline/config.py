@@ -322,11 +322,22 @@ def _choose_backend(
             str(exc), file=file, key=f"{stage}.backend", value=name,
             allowed=registry.choices(stage) or ["(no backend installed)"],
         ) from None
+    _check_installed(registered.spec, f"{stage} backend {name!r}", f"{stage}.backend", file)
     params = parse_params(
         registered.spec.params, table, file=file, section=stage, base_dir=base_dir,
         cwd_keys=cwd_keys, ignore=frozenset({"backend"}),
     )
     return StageChoice(stage, name, params, registered)
+
+
+def _check_installed(spec: Any, what: str, key: str, file: Path | None) -> None:
+    """A backend (or tracer) whose library is not installed: one error with the fix."""
+    missing = spec.missing_modules()
+    if missing:
+        raise ConfigError(
+            f"{what} needs the Python module {', '.join(missing)}, which is not installed; "
+            f"{spec.install_hint()}", file=file, key=key, value=spec.name,
+        )
 
 
 def _parse_trace(
@@ -356,6 +367,7 @@ def _parse_trace(
         params = parse_params(rt.spec.params, own, file=file, section="trace",
                               base_dir=base_dir, cwd_keys=cwd_keys)
         if getattr(params, name) is not None:
+            _check_installed(rt.spec, f"tracer {name!r}", f"trace.{name}", file)
             active[name] = TraceChoice(name, params, rt)
     return active
 
@@ -380,6 +392,13 @@ def _choose_scene(
         table = {**table, "backend": _scene_backend_for(scene_file, registry, file)}
     rest = {k: v for k, v in table.items() if k != "file"}
     return scene_file, _choose_backend(SCENE_STAGE, rest, registry, file, base_dir, cwd_keys)
+
+
+def default_scene_backend(scene_file: str | Path, registry: Registry) -> str | None:
+    """The scene backend that reads files of ``scene_file``'s suffix by default, if one."""
+    suffix = Path(scene_file).suffix.lower()
+    names = [rb.spec.name for rb in registry.by_stage(SCENE_STAGE) if suffix in rb.spec.suffixes]
+    return names[0] if len(names) == 1 else None
 
 
 def _scene_backend_for(scene_file: Path, registry: Registry, file: Path | None) -> str:
@@ -471,3 +490,18 @@ def _check_cross_stage(stages: dict[str, StageChoice], file) -> None:
             f"= {s_min}): no clique could ever be kept",
             file=file, key="sampler.num_samples", value=k, allowed=f">= {s_min}",
         )
+
+
+def apply_overrides(
+    data: dict[str, Any], overrides: dict[str, Any], *, file: Path | None = None
+) -> dict[str, Any]:
+    """A deep copy of pipeline ``data`` with each ``"section.key"`` of ``overrides`` set
+    to its value, as given (Python values, not TOML text); ``file`` names the pipeline
+    in errors. Validate the result with :func:`validate_pipeline`."""
+    data = copy.deepcopy(data)
+    for key, value in overrides.items():
+        path = key.split(".")
+        if not all(path):
+            raise ConfigError(f"bad key path {key!r}", file=file, key=key, allowed="SECTION.KEY")
+        _apply_override(data, path, copy.deepcopy(value), file)
+    return data

@@ -9,11 +9,11 @@ import pytest
 
 pytest.importorskip("pydrake")
 
+from vcc_drake.checker import DrakeChecker, DrakePlant  # noqa: E402
 from vcc_pipeline import ConfigError, SceneError  # noqa: E402
 from vcc_pipeline.cli import main  # noqa: E402
 from vcc_pipeline.config import load_pipeline  # noqa: E402
 from vcc_pipeline.scenes import load_checker  # noqa: E402
-from vcc_drake.checker import DrakeChecker, DrakePlant  # noqa: E402
 from vcc_urdf.options import RobotSceneOptions  # noqa: E402
 
 from .conftest import write  # noqa: E402
@@ -157,13 +157,11 @@ def test_cli_wrong_number_of_limits_names_key_and_dofs(tmp_path, capsys):
     assert "(arm_shoulder, arm_elbow, flipper_hinge)" in err
 
 
-@pytest.mark.xfail(strict=True, reason="vcc_urdf/urdf.py raises ConfigError(key='scene.lower') "
-                   "without file=: the message names neither the pipeline nor the URDF")
 def test_cli_wrong_number_of_limits_names_the_file(tmp_path, capsys):
     pipe = _flipper_pipeline(tmp_path)
     assert main(["validate", str(pipe), "--set", "scene.lower=[0.0]"]) == 2
     err = capsys.readouterr().err
-    assert str(pipe) in err or str(FLIPPER) in err, err
+    assert f"{FLIPPER}: scene.lower = [0.0]: has 1 entries" in err, err
 
 
 def test_pipeline_loads_checker():

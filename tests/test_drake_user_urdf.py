@@ -115,7 +115,8 @@ NEEDLES = {
     "missing model file": [f"{FLIPPER}: scene.file = '{{tmp}}/nowhere.urdf': scene file not found"],
     "unreadable mesh": ["{tmp}/bad_mesh.urdf: ", "{tmp}/garbage.obj"],
     "unconvertible stl": ["{tmp}/broken.stl: "],
-    "missing mesh": ["{tmp}/missing_mesh.urdf: ", "'gone.obj'"],
+    "missing mesh": ["{tmp}/missing_mesh.urdf: link 'link2': mesh file not found: gone.obj "
+                     "(looked at {tmp}/gone.obj)"],
     "no movable joint": ["{tmp}/fixed.urdf: the model has no movable joint"],
     "unbounded joint limits": ["{tmp}/cont.urdf: joint limits are unbounded for shoulder",
                                "[scene] lower / upper"],
@@ -125,10 +126,6 @@ NEEDLES = {
     "robot model that does not exist": ["scene.robot_models = 'nope'", "(allowed: users_arm)"],
     "wrong number of limits": ["scene.lower = [0.0]: has 1 entries; the model has 2 DOFs (shoulder, elbow)"],
 }
-# Messages that name the key but no file (neither the pipeline nor the URDF): raised by
-# vcc_urdf / vcc_drake without file=; to be fixed there.
-NO_FILE = ["base_link that does not exist", "weld a joint that does not exist",
-           "robot model that does not exist", "wrong number of limits"]
 
 
 def _bad_robot_error(tmp_path, case, capsys) -> str:
@@ -149,9 +146,7 @@ def test_bad_robot_input_is_one_clear_error_exit_2(tmp_path, case, capsys):
         assert needle.format(tmp=tmp_path) in err, err
 
 
-@pytest.mark.parametrize("case", [
-    pytest.param(c, marks=pytest.mark.xfail(strict=True, reason="names no file (vcc_urdf/vcc_drake)"))
-    if c in NO_FILE else c for c in NEEDLES])
+@pytest.mark.parametrize("case", list(NEEDLES))
 def test_bad_robot_input_names_the_file(tmp_path, case, capsys):
     err = _bad_robot_error(tmp_path, case, capsys)
     assert str(FLIPPER) in err or str(tmp_path) in err, err

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from vcc_fcl.checker import FclChecker
-from vcc_urdf.options import RobotSceneOptions
-from vcc_urdf.urdf import load_urdf_model
 from vcc_pipeline import ConfigError, SceneError
 from vcc_pipeline.cli import main
+from vcc_urdf.options import RobotSceneOptions
+from vcc_urdf.urdf import load_urdf_model
 
 ROOT = Path(__file__).resolve().parents[1]
 FLIPPER = ROOT / "scenes" / "flipper3.urdf"

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from vcc_urdf.options import RobotSceneOptions
 from vcc_pipeline.cli import main
 from vcc_pybullet.checker import PyBulletChecker, quaternions
+from vcc_urdf.options import RobotSceneOptions
 
 ROOT = Path(__file__).resolve().parents[1]
 FLIPPER = ROOT / "scenes" / "flipper3.urdf"

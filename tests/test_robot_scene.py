@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from vcc_fcl.checker import FclChecker
 from vcc_pipeline import ConfigError, SceneError
 from vcc_pipeline.capabilities import RobotScene
 from vcc_pipeline.cli import main
 from vcc_pipeline.config import load_pipeline
-from vcc_fcl.checker import FclChecker
 from vcc_pybullet.checker import PyBulletChecker
 from vcc_urdf.options import RobotSceneOptions
 from vcc_urdf.packages import find_package
@@ -38,8 +38,10 @@ def gripper(mesh: str = '<box size="0.04 0.04 0.3"/>', extra: str = "") -> str:
   <link name="base">{INERTIA}<collision><geometry><box size="0.1 0.1 0.05"/></geometry></collision></link>
   <link name="arm">{INERTIA}<collision><origin xyz="0 0 0.2"/><geometry>{mesh}</geometry></collision></link>
   <link name="hand">{INERTIA}<collision><geometry><box size="0.05 0.2 0.04"/></geometry></collision></link>
-  <link name="left_finger">{INERTIA}<collision><origin xyz="0 0.01 0.03"/><geometry><box size="0.02 0.01 0.05"/></geometry></collision></link>
-  <link name="right_finger">{INERTIA}<collision><origin xyz="0 -0.01 0.03"/><geometry><box size="0.02 0.01 0.05"/></geometry></collision></link>
+  <link name="left_finger">{INERTIA}<collision><origin xyz="0 0.01 0.03"/>
+    <geometry><box size="0.02 0.01 0.05"/></geometry></collision></link>
+  <link name="right_finger">{INERTIA}<collision><origin xyz="0 -0.01 0.03"/>
+    <geometry><box size="0.02 0.01 0.05"/></geometry></collision></link>
   <joint name="shoulder" type="revolute"><parent link="base"/><child link="arm"/>
     <origin xyz="0 0 0.05"/><axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="1" velocity="1"/>
     <safety_controller k_velocity="1" soft_lower_limit="-2" soft_upper_limit="2"/></joint>
@@ -249,9 +251,12 @@ def test_checkers_build_from_a_third_party_robot_scene(tmp_path):
 
 SDF = """<?xml version="1.0"?>
 <sdf version="1.7"><model name="sdf_arm">
-  <link name="base"><collision name="c"><geometry><box><size>0.1 0.1 0.05</size></box></geometry></collision></link>
-  <link name="arm"><pose>0 0 0.25 0 0 0</pose><collision name="c"><geometry><box><size>0.04 0.04 0.3</size></box></geometry></collision></link>
-  <link name="tip"><pose>0 0 0.45 0 0 0</pose><collision name="c"><geometry><box><size>0.04 0.04 0.1</size></box></geometry></collision></link>
+  <link name="base"><collision name="c"><geometry><box><size>0.1 0.1 0.05</size></box></geometry>
+    </collision></link>
+  <link name="arm"><pose>0 0 0.25 0 0 0</pose>
+    <collision name="c"><geometry><box><size>0.04 0.04 0.3</size></box></geometry></collision></link>
+  <link name="tip"><pose>0 0 0.45 0 0 0</pose>
+    <collision name="c"><geometry><box><size>0.04 0.04 0.1</size></box></geometry></collision></link>
   <joint name="shoulder" type="revolute"><parent>base</parent><child>arm</child>
     <axis><xyz>0 1 0</xyz><limit><lower>-2</lower><upper>2</upper></limit></axis></joint>
   <joint name="elbow" type="revolute"><parent>arm</parent><child>tip</child>

@@ -30,7 +30,6 @@ import numpy as np
 import scipy.sparse as sp
 
 from vcc_pipeline import CollisionChecker
-
 from vcc_urdf.options import RobotSceneOptions
 from vcc_urdf.scene import RobotSceneData, as_robot_scene
 

@@ -18,7 +18,6 @@ from vcc_pipeline import Backend, VisibilityBackend, param
 from vcc_pipeline.capabilities import RobotScene
 
 from .checker import DrakePlant
-
 from .inflators import (
     IrisNp2Inflator,
     IrisNp2Params,
@@ -74,6 +73,8 @@ def vcc_register_backends() -> list[Backend]:
             stage="visibility",
             name="drake",
             factory=DrakeVisibility,
+            needs=("pydrake",),
+            extra="drake",
             params=DrakeVisibilityParams,
             requires=(RobotScene,),
             provides=(DrakePlant,),
@@ -85,6 +86,8 @@ def vcc_register_backends() -> list[Backend]:
             stage="inflator",
             name="iris-np",
             factory=IrisNpInflator,
+            needs=("pydrake",),
+            extra="drake",
             params=IrisNpParams,
             requires=(DrakePlant,),
             description="Drake's IrisNp seeded with each clique's ellipsoid, one iteration "
@@ -94,6 +97,8 @@ def vcc_register_backends() -> list[Backend]:
             stage="inflator",
             name="iris-zo",
             factory=IrisZoInflator,
+            needs=("pydrake",),
+            extra="drake",
             params=IrisZoParams,
             requires=(DrakePlant,),
             description="Drake's IrisZo (zero-order, collision checks only) seeded with "
@@ -103,6 +108,8 @@ def vcc_register_backends() -> list[Backend]:
             stage="inflator",
             name="iris-np2",
             factory=IrisNp2Inflator,
+            needs=("pydrake",),
+            extra="drake",
             params=IrisNp2Params,
             requires=(DrakePlant,),
             description="Drake's IrisNp2 seeded with each clique's ellipsoid, one "

@@ -37,7 +37,7 @@ import numpy as np
 from vcc_pipeline import ConfigError, SceneError
 from vcc_urdf.joints import JointInfo, check_base_link, joint_limits, plan_welds
 from vcc_urdf.options import RobotSceneOptions
-from vcc_urdf.scene import RobotSceneData
+from vcc_urdf.scene import RobotSceneData, naming_file
 
 log = logging.getLogger("vcc_pipeline")
 
@@ -229,13 +229,16 @@ def _parse(parser, scene: RobotSceneData) -> list:
     return models
 
 
+_DRAKE_KINDS = {"revolute": "revolute", "prismatic": "prismatic", "weld": "fixed"}
+
+
 def _plant_joints(plant) -> list[JointInfo]:
     """The plant's joints as the shared joint table (an SDF's welds are checked on it)."""
     out = []
     for ji in plant.GetJointIndices():
         j = plant.get_joint(ji)
         n = j.num_positions()
-        kind = {"revolute": "revolute", "prismatic": "prismatic", "weld": "fixed"}.get(j.type_name(), j.type_name())
+        kind = _DRAKE_KINDS.get(j.type_name(), j.type_name())
         lo = float(j.position_lower_limits()[0]) if n == 1 else -np.inf
         hi = float(j.position_upper_limits()[0]) if n == 1 else np.inf
         out.append(JointInfo(j.name(), kind, j.parent_body().name(), j.child_body().name(), lo, hi))
@@ -362,8 +365,13 @@ def build_scene(scene: RobotSceneData, *, edge_step: float = 0.05, num_threads: 
     """Build the Drake plant and collision checker of a checked robot scene.
 
     Raises :class:`SceneError` (file problems) or :class:`ConfigError` (a ``[scene]``
-    option that does not fit the model, naming the key).
+    option that does not fit the model, naming the file and the key).
     """
+    with naming_file(Path(scene.file)):
+        return _build(scene, edge_step, num_threads)
+
+
+def _build(scene: RobotSceneData, edge_step: float, num_threads: int) -> DrakeScene:
     from pydrake.planning import RobotDiagramBuilder
 
     file, options = Path(scene.file), scene.options

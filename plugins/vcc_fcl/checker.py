@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from vcc_urdf.robot_checker import RobotChecker
 from vcc_urdf.options import RobotSceneOptions
+from vcc_urdf.robot_checker import RobotChecker
 from vcc_urdf.urdf import Geometry
 
 __all__ = ["FclChecker"]

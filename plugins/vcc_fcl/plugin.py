@@ -54,6 +54,8 @@ def vcc_register_backends() -> list[Backend]:
             stage="visibility",
             name="fcl",
             factory=FclVisibility,
+            needs=("fcl", "yourdfpy", "trimesh"),
+            extra="fcl",
             params=FclVisibilityParams,
             requires=(RobotScene,),
             description="fixed-base URDF scenes on python-fcl: numpy kinematics and broad "

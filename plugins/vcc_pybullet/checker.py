@@ -15,12 +15,13 @@ positive distance below the threshold, so a contact counts only at ``contactDist
 
 from __future__ import annotations
 
+import contextlib
 import os
 
 import numpy as np
 
-from vcc_urdf.robot_checker import RobotChecker
 from vcc_urdf.options import RobotSceneOptions
+from vcc_urdf.robot_checker import RobotChecker
 from vcc_urdf.urdf import Geometry
 
 __all__ = ["PyBulletChecker", "import_pybullet", "quaternions"]
@@ -139,8 +140,6 @@ class PyBulletChecker(RobotChecker):
     def close(self) -> None:
         super().close()
         if self._client is not None:
-            try:
+            with contextlib.suppress(Exception):  # the client is gone already at exit
                 self._p.disconnect(physicsClientId=self._client)
-            except Exception:
-                pass
             self._client = None

@@ -50,6 +50,8 @@ def vcc_register_backends() -> list[Backend]:
             stage="visibility",
             name="pybullet",
             factory=PyBulletVisibility,
+            needs=("pybullet", "yourdfpy", "trimesh"),
+            extra="pybullet",
             params=PyBulletVisibilityParams,
             requires=(RobotScene,),
             description="fixed-base URDF scenes on PyBullet (DIRECT mode): numpy kinematics "

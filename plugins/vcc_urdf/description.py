@@ -67,7 +67,7 @@ def _urdf_joint(file: Path, el: ET.Element) -> JointInfo:
 
 
 def _describe_urdf(file: Path, root: ET.Element) -> RobotDescription:
-    links = tuple(l.get("name", "") for l in root.findall("link"))
+    links = tuple(el.get("name", "") for el in root.findall("link"))
     try:
         joints = tuple(_urdf_joint(file, j) for j in root.findall("joint"))
     except ValueError as exc:

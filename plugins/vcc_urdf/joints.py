@@ -135,7 +135,7 @@ def dof_order(joints: list[JointInfo], links: list[str], welded=()) -> list[Join
         children.setdefault(j.parent, []).append(j)
     child_links = {j.child for j in joints}
     roots = (["world"] if "world" in links else []) + [
-        l for l in links if l != "world" and l not in child_links]
+        name for name in links if name != "world" and name not in child_links]
     out: list[JointInfo] = []
     stack = [j for r in reversed(roots) for j in reversed(children.get(r, []))]
     while stack:

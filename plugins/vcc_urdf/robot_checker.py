@@ -24,7 +24,6 @@ import numpy as np
 import scipy.sparse as sp
 
 from vcc_pipeline.checker import CollisionChecker, adjacency_from_pairs
-
 from vcc_pipeline.workers import WorkerPool
 
 from .options import RobotSceneOptions

@@ -13,6 +13,8 @@ for an SDF the joint checks run when the ``drake`` checker builds its plant.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,7 +25,8 @@ from .joints import check_base_link, dof_order, joint_limits, plan_welds
 from .options import RobotSceneOptions
 from .packages import package_of, resolve_packages, resolve_uri
 
-__all__ = ["RobotSceneData", "RobotSceneLoader", "as_robot_scene", "load_robot_scene", "missing_mesh"]
+__all__ = ["RobotSceneData", "RobotSceneLoader", "as_robot_scene", "load_robot_scene",
+           "missing_mesh", "naming_file"]
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,20 @@ def missing_mesh(file: Path, link: str, uri: str, path: Path | None) -> SceneErr
     return SceneError(f"{file}: link {link!r}: mesh file not found: {uri}{where}")
 
 
+@contextmanager
+def naming_file(file: Path) -> Iterator[None]:
+    """A :class:`ConfigError` raised inside that names no file is raised again naming
+    ``file`` (the model the ``[scene]`` key does not fit)."""
+    try:
+        yield
+    except ConfigError as exc:
+        if exc.file is not None:
+            raise
+        named = ConfigError(str(exc), file=file)
+        named.key, named.value, named.allowed = exc.key, exc.value, exc.allowed
+        raise named from None
+
+
 def _check_meshes(desc: RobotDescription, packages: dict[str, Path]) -> None:
     for link, uri, collision in desc.meshes:
         if not collision:
@@ -71,8 +88,6 @@ def _check_meshes(desc: RobotDescription, packages: dict[str, Path]) -> None:
 
 
 def _check_models(desc: RobotDescription, options: RobotSceneOptions) -> None:
-    if desc.kind != "urdf":
-        return  # an SDF's model instances are named by Drake (checked there)
     for name in options.robot_models:
         if name not in desc.names:
             raise ConfigError("no model instance of that name", key="scene.robot_models",
@@ -92,9 +107,16 @@ def load_robot_scene(file: Path, options: RobotSceneOptions | None = None) -> Ro
     uses = [(link, uri) for link, uri, _ in desc.meshes if package_of(uri) is not None]
     packages = resolve_packages(file, uses, options.package_paths)
     _check_meshes(desc, packages)
-    _check_models(desc, options)
     if desc.kind != "urdf":
         return RobotSceneData(file, options, "sdf", packages, links=desc.links)
+    with naming_file(file):
+        return _urdf_scene(desc, options, packages)
+
+
+def _urdf_scene(desc: RobotDescription, options: RobotSceneOptions, packages) -> RobotSceneData:
+    """The joint rules of a URDF checked (:mod:`vcc_urdf.joints`)."""
+    file = desc.file
+    _check_models(desc, options)
     joints = list(desc.joints)
     links = list(desc.links)
     welds = plan_welds(joints, options)

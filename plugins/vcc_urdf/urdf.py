@@ -77,8 +77,8 @@ class Geometry:
         if self.kind == "box":
             return np.zeros(3), 0.5 * np.asarray(self.size, dtype=float)
         if self.kind == "cylinder":
-            r, l = self.size
-            return np.zeros(3), np.array([r, r, 0.5 * l])
+            r, length = self.size
+            return np.zeros(3), np.array([r, r, 0.5 * length])
         if self.kind == "sphere":
             return np.zeros(3), np.full(3, self.size[0])
         lo, hi = self.vertices.min(axis=0), self.vertices.max(axis=0)
@@ -269,7 +269,7 @@ class _Tree:
 
     @classmethod
     def build(cls, file: Path, robot) -> _Tree:
-        names = [l.name for l in robot.links]
+        names = [link.name for link in robot.links]
         if len(set(names)) != len(names):
             raise SceneError(f"{file}: duplicate link names")
         link_names = ["world"] + [n for n in names if n != "world"]

@@ -15,6 +15,9 @@ class _Dummy:
     def __init__(self, params):
         self.params = params
 
+    def sample(self, ctx, regions):
+        raise NotImplementedError
+
 
 def _plugin(*specs):
     mod = types.SimpleNamespace()
@@ -54,6 +57,25 @@ def test_duplicate_names_one_error_naming_both():
         load_registry([(_plugin(Backend("sampler", "uniform", _Dummy)), "other-dist 2.0")])
     msg = str(info.value)
     assert "other-dist 2.0" in msg and "vcc-pipeline" in msg and "uniform" in msg
+
+
+def test_backend_without_its_stage_method_is_reported_not_registered():
+    class NoSample:
+        def __init__(self, params):
+            pass
+
+    reg = load_registry([(_plugin(Backend("sampler", "lazy", NoSample)), "lazy-dist 0.3")])
+    assert ("sampler", "lazy") not in reg.backends
+    bad = reg.invalid[("sampler", "lazy")]
+    assert bad.origin == "lazy-dist 0.3" and "sample()" in bad.problem
+    with pytest.raises(PluginError) as info:
+        reg.get("sampler", "lazy")
+    assert "lazy-dist 0.3" in str(info.value) and "sample()" in str(info.value)
+
+
+def test_unknown_name_suggests_close_names(registry):
+    with pytest.raises(PluginError, match="did you mean 'iris-zo'"):
+        registry.get("inflator", "iris-zx")
 
 
 def test_unknown_name_lists_likely_cause(registry):

@@ -276,3 +276,27 @@ def test_sdf_welds_follow_the_same_rules_with_drake(tmp_path):
         drake.DrakeChecker(load_robot_scene(sdf, RobotSceneOptions(weld_joints=("nope",))), num_threads=1)
     with pytest.raises(SceneError, match="pybullet and fcl backends read URDF"):
         FclChecker(scene, num_threads=1)
+
+
+def test_scene_file_as_a_package_uri(tmp_path):
+    """``[scene] file = "package://NAME/..."`` is resolved by the robot scene backend's
+    package rules; an unknown package or file is one error naming the key."""
+    from vcc_pipeline.config import load_pipeline
+
+    pkg = tmp_path / "pkgs" / "my_robot"
+    (pkg / "urdf").mkdir(parents=True)
+    (pkg / "package.xml").write_text("<package><name>my_robot</name></package>")
+    (pkg / "urdf" / "arm.urdf").write_text((ROOT / "scenes" / "arm3_shelf.urdf").read_text())
+    pipe = tmp_path / "p.toml"
+    pipe.write_text((ROOT / "pipelines" / "arm3.toml").read_text().replace(
+        'file = "../scenes/arm3_shelf.urdf"',
+        f'file = "package://my_robot/urdf/arm.urdf"\npackage_paths = ["{tmp_path / "pkgs"}"]'))
+    config = load_pipeline(pipe)
+    assert config.scene_file == pkg / "urdf" / "arm.urdf" and config.scene.backend == "robot"
+    with pytest.raises(ConfigError) as err:
+        load_pipeline(pipe, ["scene.file=package://not_there/urdf/arm.urdf"])
+    text = str(err.value)
+    assert "scene.file" in text and "'not_there' not found" in text and "package_paths" in text
+    with pytest.raises(ConfigError) as err:
+        load_pipeline(pipe, ["scene.file=package://my_robot/urdf/missing.urdf"])
+    assert "scene.file" in str(err.value) and "not a file" in str(err.value)

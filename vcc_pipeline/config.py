@@ -379,6 +379,8 @@ def _choose_scene(
     if table is None:
         raise ConfigError("required section is missing", file=file, key="scene",
                           allowed="a [scene] table with file = PATH")
+    if isinstance(table.get("file"), str) and "://" in table["file"]:
+        return _scene_from_uri(table, registry, file, base_dir, cwd_keys)
     scene_file = parse_params(
         _SceneFile, {"file": table["file"]} if "file" in table else {}, file=file,
         section="scene", base_dir=base_dir, cwd_keys=cwd_keys,
@@ -392,6 +394,31 @@ def _choose_scene(
         table = {**table, "backend": _scene_backend_for(scene_file, registry, file)}
     rest = {k: v for k, v in table.items() if k != "file"}
     return scene_file, _choose_backend(SCENE_STAGE, rest, registry, file, base_dir, cwd_keys)
+
+
+def _scene_from_uri(table: dict, registry: Registry, file: Path | None, base_dir: Path,
+                    cwd_keys: frozenset[str]) -> tuple[Path, StageChoice]:
+    """``[scene] file`` given as a URI (``package://NAME/...``): the scene backend
+    resolves it (its ``resolve_file(uri, base_dir)``) to a file."""
+    uri = table["file"]
+    name = table.get("backend") or default_scene_backend(uri, registry)
+    if name is None:
+        _scene_backend_for(Path(uri), registry, file)  # raises, listing the choices
+    rest = {k: v for k, v in table.items() if k != "file"}
+    choice = _choose_backend(SCENE_STAGE, {**rest, "backend": name}, registry, file,
+                             base_dir if "scene.file" not in cwd_keys else Path.cwd(), cwd_keys)
+    resolve = getattr(choice.instantiate(), "resolve_file", None)
+    if resolve is None:
+        raise ConfigError(f"scene backend {name!r} does not resolve URIs; give a file path",
+                          file=file, key="scene.file", value=uri)
+    try:
+        scene_file = Path(resolve(uri, base_dir if "scene.file" not in cwd_keys else Path.cwd()))
+    except (ValueError, OSError) as exc:
+        raise ConfigError(str(exc), file=file, key="scene.file", value=uri) from None
+    if not scene_file.is_file():
+        raise ConfigError(f"resolves to {scene_file}, which is not a file", file=file,
+                          key="scene.file", value=uri)
+    return scene_file, choice
 
 
 def default_scene_backend(scene_file: str | Path, registry: Registry) -> str | None:

@@ -23,7 +23,7 @@ from vcc_pipeline import ConfigError, SceneError
 from .description import RobotDescription, describe
 from .joints import check_base_link, dof_order, joint_limits, plan_welds
 from .options import RobotSceneOptions
-from .packages import package_of, resolve_packages, resolve_uri
+from .packages import find_package, package_of, resolve_packages, resolve_uri
 
 __all__ = ["RobotSceneData", "RobotSceneLoader", "as_robot_scene", "load_robot_scene",
            "missing_mesh", "naming_file"]
@@ -153,3 +153,15 @@ class RobotSceneLoader:
 
     def load(self, file: Path) -> RobotSceneData:
         return load_robot_scene(file, self.params)
+
+    def resolve_file(self, uri: str, base_dir: Path) -> Path:
+        """The model file of a ``package://NAME/path`` URI (``[scene] file``), found by
+        the package rules (``package_paths``, a ``package.xml`` above ``base_dir``, the
+        pipeline's folder, ``ROS_PACKAGE_PATH``, installed Python packages)."""
+        name = package_of(uri)
+        if name is None:
+            raise ValueError(f"not a package:// URI: {uri!r}")
+        folder, looked = find_package(name, Path(base_dir) / "pipeline.toml", self.params.package_paths)
+        if folder is None:
+            raise ValueError(f"package {name!r} not found; looked in: {'; '.join(looked)}")
+        return folder / uri[len("package://") + len(name):].lstrip("/")

@@ -17,7 +17,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["ConvexObstacle", "ConvexObstacles", "ConvexScene", "RobotScene", "describe"]
+__all__ = ["ConvexObstacle", "ConvexObstacles", "ConvexScene", "DrakePlant", "RobotScene",
+           "describe"]
 
 
 @runtime_checkable
@@ -64,6 +65,23 @@ class RobotScene(Protocol):
 
     file: Path
     options: object
+
+
+@runtime_checkable
+class DrakePlant(Protocol):
+    """A checker with a Drake plant, required by the Drake inflators (IRIS-NP, IRIS-ZO).
+
+    ``drake_plant()`` returns the ``(RobotDiagram, MultibodyPlant)`` pair,
+    ``drake_collision_checker()`` the ``pydrake.planning.SceneGraphCollisionChecker``,
+    and ``rebuild_args()`` a picklable tuple from which a worker process builds the
+    same checker.
+    """
+
+    def drake_plant(self) -> tuple: ...
+
+    def drake_collision_checker(self) -> object: ...
+
+    def rebuild_args(self) -> tuple: ...
 
 
 def describe(capabilities: Sequence[type]) -> str:

@@ -24,11 +24,11 @@ from __future__ import annotations
 import logging
 import os
 from pathlib import Path
-from typing import Protocol, runtime_checkable
 
 import numpy as np
 import scipy.sparse as sp
 
+from vcc_pipeline.capabilities import DrakePlant
 from vcc_pipeline import CollisionChecker
 from vcc_urdf.options import RobotSceneOptions
 from vcc_urdf.scene import RobotSceneData, as_robot_scene
@@ -45,22 +45,6 @@ def quiet_drake_logging() -> None:
 
 __all__ = ["DrakeChecker", "DrakePlant", "resolve_threads"]
 
-
-@runtime_checkable
-class DrakePlant(Protocol):
-    """Capability of a checker with a Drake plant, required by the Drake inflators.
-
-    ``drake_plant()`` returns the ``(RobotDiagram, MultibodyPlant)`` pair,
-    ``drake_collision_checker()`` the ``pydrake.planning.SceneGraphCollisionChecker``,
-    and ``rebuild_args()`` a picklable ``(scene, options, edge_step)`` from which a
-    worker process builds the same checker.
-    """
-
-    def drake_plant(self) -> tuple: ...
-
-    def drake_collision_checker(self): ...
-
-    def rebuild_args(self) -> tuple: ...
 
 _CHUNK = 1 << 16
 # Largest number of interpolated configurations built at once by the coarse-to-fine

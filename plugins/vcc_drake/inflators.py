@@ -43,7 +43,9 @@ from vcc_pipeline import Ellipsoid, Region, StageError, param
 from vcc_pipeline.polytope import chebyshev_center, intersection, least_distance
 from vcc_pipeline.workers import WorkerPool
 
-from .checker import DrakeChecker, DrakePlant, resolve_threads
+from vcc_pipeline.capabilities import DrakePlant
+
+from .checker import DrakeChecker, resolve_threads
 
 __all__ = [
     "IrisNpParams",

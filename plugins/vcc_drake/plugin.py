@@ -1,7 +1,7 @@
 """Registers the Drake backends (entry point ``drake = vcc_drake.plugin``).
 
 - visibility ``drake``: robot scenes (the ``robot`` scene backend's, URDF/SDF) on Drake's
-  SceneGraphCollisionChecker; its checkers provide :class:`~vcc_drake.checker.DrakePlant`;
+  SceneGraphCollisionChecker; its checkers provide :class:`~vcc_pipeline.capabilities.DrakePlant`;
 - inflators ``iris-np``, ``iris-zo``, ``iris-np2`` (require ``DrakePlant``).
 
 pydrake is imported only when a checker is built or a region inflated, so listing the
@@ -17,7 +17,7 @@ import vcc_pipeline
 from vcc_pipeline import Backend, VisibilityBackend, param
 from vcc_pipeline.capabilities import RobotScene
 
-from .checker import DrakePlant
+from vcc_pipeline.capabilities import DrakePlant
 from .inflators import (
     IrisNp2Inflator,
     IrisNp2Params,

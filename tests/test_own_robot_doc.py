@@ -53,7 +53,8 @@ def test_the_page_has_the_walk_through_blocks():
                    "pipe.check_path(", "boxes = ["):
         assert needle in code, needle
     toml = dict(blocks)["toml"]
-    assert "panda_finger_joint1" in toml and "package://" not in toml  # the file as shipped
+    assert "panda_finger_joint1" in toml                    # the file as shipped, by its URI
+    assert 'file = "package://example-robot-data/robots/panda_description/urdf/panda.urdf"' in toml
 
 
 def test_code_blocks_parser():

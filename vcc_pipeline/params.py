@@ -31,7 +31,7 @@ __all__ = ["param", "parse_params", "describe_params", "ParamInfo", "NoParams", 
 
 def did_you_mean(name: str, choices: typing.Iterable[str]) -> str:
     """``"; did you mean 'x'?"`` for the choices closest to ``name`` (difflib), or ``""``."""
-    close = difflib.get_close_matches(str(name), list(choices), n=3, cutoff=0.6)
+    close = difflib.get_close_matches(str(name), list(choices), n=3, cutoff=0.7)
     return f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
 
 

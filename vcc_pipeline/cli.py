@@ -25,7 +25,14 @@ from .errors import ConfigError, InputError, VccError
 from .observers import ProgressDisplay
 from .params import describe_params
 from .registry import describe, load_registry
-from .results import ResultsWriter, load_checkpoint, write_interrupted_summary
+from .results import (
+    CHECKPOINT,
+    RUN_START,
+    ResultsWriter,
+    load_run_state,
+    start_run_dir,
+    write_interrupted_summary,
+)
 from .runner import Run
 from .scenes import load, load_checker
 
@@ -143,7 +150,7 @@ def _flatten(d: dict, prefix: str = "") -> dict[str, object]:
 
 def _resume_config(args):
     """The configuration and state of the run in ``args.resume``."""
-    data, state = load_checkpoint(args.resume)
+    data, state = load_run_state(args.resume)  # state None: killed before its first checkpoint
     source = Path(data["source"]) if data.get("source") else None
     if args.pipeline is not None:
         config = load_pipeline(args.pipeline, args.overrides, seed=args.seed)
@@ -158,7 +165,7 @@ def _resume_config(args):
         raise ConfigError(
             "a resumed run must keep its pipeline, or its regions would not be those of one "
             f"run; changed: {', '.join(changed)}",
-            file=args.pipeline or args.resume / "checkpoint.json", key=changed[0],
+            file=args.pipeline or args.resume / (RUN_START if state is None else CHECKPOINT), key=changed[0],
             allowed=", ".join(RESUMABLE_CHANGES) + " may change",
         )
     return config, state, data["run_id"]
@@ -237,6 +244,7 @@ def _run(args) -> int:
         config = load_pipeline(args.pipeline, args.overrides, seed=args.seed)
         out = args.out or Path("runs") / f"{config.name}-{time.strftime('%Y%m%d-%H%M%S')}"
         run_id = out.name
+        start_run_dir(out, config, run_id)  # before any work: a kill from here on resumes
     loaded = load(config)
     writer = ResultsWriter(out, state.records if state else None)
     try:

@@ -39,6 +39,9 @@ __all__ = [
     "checkpoint_dict",
     "load_checkpoint",
     "write_interrupted_summary",
+    "RUN_START",
+    "start_run_dir",
+    "load_run_state",
 ]
 
 
@@ -229,6 +232,76 @@ def load_checkpoint(run_dir: Path) -> tuple[dict[str, Any], Any]:
     state = RunState(regions=regions, records=records, warnings=warnings,
                      elapsed_s=float(data["elapsed_s"]), stage_time_s=stage_time)
     return data, state
+
+
+#: the resolved pipeline, written into the output folder before any work
+RUN_START = "pipeline.json"
+#: what a run writes into its folder (removed when a new run starts there)
+RUN_FILES = (RUN_START, CHECKPOINT, "summary.json", "regions.yaml")
+
+
+def _remove_partial(run_dir: Path) -> None:
+    """Temporary files an atomic write left behind when its process was killed."""
+    for name in RUN_FILES:
+        for tmp in run_dir.glob(f".{name}.*.tmp"):
+            tmp.unlink(missing_ok=True)
+
+
+def start_run_dir(run_dir: Path, config: PipelineConfig, run_id: str) -> None:
+    """Before any work: clear an earlier run's files from ``run_dir`` and write the
+    resolved pipeline, so that a run killed before its first checkpoint resumes from
+    the beginning. ``pipeline.json`` goes first and is written last: a folder without
+    it holds no part of this run."""
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    _remove_partial(run_dir)
+    for name in RUN_FILES:
+        (run_dir / name).unlink(missing_ok=True)
+    start = {
+        "version": CHECKPOINT_VERSION,
+        "vcc_pipeline_version": __version__,
+        "run_id": run_id,
+        "source": None if config.source is None else str(config.source),
+        "pipeline": config.resolved(),
+    }
+    atomic_write_text(run_dir / RUN_START, json.dumps(start, indent=2) + "\n")
+
+
+def _holds(run_dir: Path) -> str:
+    if not run_dir.is_dir():
+        return f"{run_dir} does not exist" if not run_dir.exists() else f"{run_dir} is not a folder"
+    names = sorted(p.name for p in run_dir.iterdir())
+    return f"{run_dir} is empty" if not names else f"{run_dir} holds only {', '.join(names)}"
+
+
+def load_run_state(run_dir: Path) -> tuple[dict[str, Any], Any]:
+    """What ``vcc run --resume`` continues: (checkpoint dict, RunState) after a finished
+    iteration, or (``pipeline.json`` dict, None) for a run killed before its first
+    checkpoint (it starts again from the beginning). Raises InputError naming the
+    folder and what it lacks."""
+    from .errors import InputError
+
+    run_dir = Path(run_dir)
+    if run_dir.is_dir():
+        _remove_partial(run_dir)
+    if (run_dir / CHECKPOINT).exists():
+        return load_checkpoint(run_dir)
+    path = run_dir / RUN_START
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        if data.get("version") != CHECKPOINT_VERSION:
+            raise InputError(f"{path}: version {data.get('version')!r} is not {CHECKPOINT_VERSION}")
+        if not isinstance(data.get("pipeline"), dict) or not isinstance(data.get("run_id"), str):
+            raise KeyError("pipeline" if not isinstance(data.get("pipeline"), dict) else "run_id")
+    except (FileNotFoundError, NotADirectoryError):
+        raise InputError(
+            f"{run_dir / CHECKPOINT}: no checkpoint here, nor the {RUN_START} a run writes before "
+            f"any work ({_holds(run_dir)}); is {run_dir} the --out folder of a vcc run? "
+            "Start the run again with: vcc run PIPELINE --out " + str(run_dir)
+        ) from None
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise InputError(f"{path}: not a readable run start ({type(exc).__name__}: {exc})") from None
+    return data, None
 
 
 def write_interrupted_summary(run_dir: Path) -> bool:

@@ -172,7 +172,8 @@ def test_a_new_run_clears_the_files_of_an_earlier_one(tmp_path, capsys):
     assert main(["run", str(pipe), "--out", str(out), *SETTINGS]) == 0
     # a new run into the same folder whose scene fails: no stale checkpoint may be resumed
     write(tmp_path / "bad.toml", BAD_SCENE)
-    assert main(["run", str(pipe), "--out", str(out), *SETTINGS, "--set", f"scene.file={tmp_path / 'bad.toml'}"]) == 2
+    bad = ["--set", f"scene.file={tmp_path / 'bad.toml'}"]
+    assert main(["run", str(pipe), "--out", str(out), *SETTINGS, *bad]) == 2
     assert sorted(p.name for p in out.iterdir()) == ["pipeline.json"]
 
 

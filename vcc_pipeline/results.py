@@ -292,7 +292,7 @@ def load_run_state(run_dir: Path) -> tuple[dict[str, Any], Any]:
         if data.get("version") != CHECKPOINT_VERSION:
             raise InputError(f"{path}: version {data.get('version')!r} is not {CHECKPOINT_VERSION}")
         if not isinstance(data.get("pipeline"), dict) or not isinstance(data.get("run_id"), str):
-            raise KeyError("pipeline" if not isinstance(data.get("pipeline"), dict) else "run_id")
+            raise KeyError("run_id" if isinstance(data.get("pipeline"), dict) else "pipeline")
     except (FileNotFoundError, NotADirectoryError):
         raise InputError(
             f"{run_dir / CHECKPOINT}: no checkpoint here, nor the {RUN_START} a run writes before "

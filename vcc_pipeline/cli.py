@@ -71,6 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="local processes (default) or a Ray cluster")
     abl.add_argument("--workers", type=int, default=None,
                      help="parallel runs (default: number of CPUs)")
+    _add_address(abl)
 
     ver = sub.add_parser("verify", help="independent coverage and collision estimates for a region set")
     ver.add_argument("regions", type=Path, help="regions.yaml (ours or Drake's)")
@@ -86,6 +87,12 @@ def build_parser() -> argparse.ArgumentParser:
     plg = sub.add_parser("plugins", help="list every backend per stage with its parameters and origin")
     plg.add_argument("--json", action="store_true", help="print JSON instead of text")
     return p
+
+
+def _add_address(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--address", metavar="HOST:PORT", default=None,
+                   help="the Ray cluster of --executor ray (default: RAY_ADDRESS, else a Ray "
+                        "started on this machine); docs/cluster.md")
 
 
 def _add_set(p: argparse.ArgumentParser) -> None:

@@ -122,9 +122,11 @@ def run_study(
     executor: str = "local",
     workers: int | None = None,
     stream: TextIO | None = None,
+    address: str | None = None,
 ) -> StudyResult:
     """Run (or resume) a study into ``out``, write its table, then call the
-    ``vcc_study_end`` hook (the combined recording, for one)."""
+    ``vcc_study_end`` hook (the combined recording, for one). ``address``: the Ray
+    cluster of the ray executor (default ``RAY_ADDRESS``, else a Ray started here)."""
     from ..results import atomic_write_text
 
     stream = stream if stream is not None else sys.stderr
@@ -149,7 +151,8 @@ def run_study(
     failed: dict[str, str] = {}
     ran: list[str] = []
     if todo:
-        run_tasks(executor, todo, runs_dir, workers, _reporter(say, len(todo), summaries, ran, failed))
+        run_tasks(executor, todo, runs_dir, workers, _reporter(say, len(todo), summaries, ran, failed),
+                  address=address)
 
     rows = summarize(study, summaries)
     atomic_write_text(out / "results.csv", csv_text(rows))
@@ -164,14 +167,19 @@ def run_study(
 
 
 def main(args) -> int:
-    """``vcc ablate STUDY --out DIR [--executor local|ray] [--workers N]``."""
+    """``vcc ablate STUDY --out DIR [--executor local|ray [--address HOST:PORT]] [--workers N]``."""
     from .plan import load_study
 
     if args.workers is not None and args.workers < 1:
         raise ConfigError("must be at least 1", key="--workers", value=args.workers, allowed=">= 1")
+    address = getattr(args, "address", None)
+    if address is not None and args.executor != "ray":
+        raise ConfigError("is the Ray cluster's address: it needs --executor ray", key="--address",
+                          value=address, allowed="--executor ray --address HOST:PORT")
     study = load_study(args.study)
     try:
-        result = run_study(study, args.out, executor=args.executor, workers=args.workers)
+        result = run_study(study, args.out, executor=args.executor, workers=args.workers,
+                           address=address)
     except KeyboardInterrupt:
         print("vcc ablate: interrupted; run the study again to resume it", file=sys.stderr)
         return 1

@@ -7,17 +7,20 @@ import importlib
 import json
 import multiprocessing
 import os
+import re
 import shutil
+import socket
 import tempfile
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, VccError
 from ..workers import exit_with_parent
 from .plan import RunTask
 
-__all__ = ["EXECUTORS", "Done", "execute_run", "warm_up", "run_local", "run_ray", "run_tasks"]
+__all__ = ["EXECUTORS", "Done", "ClusterError", "execute_run", "warm_up", "run_local", "run_ray",
+           "run_tasks"]
 
 #: Called in the driver with each task and its outcome (``{"summary": ...}`` or
 #: ``{"error": ...}``) as runs finish.
@@ -117,24 +120,70 @@ def _import_ray():
         ) from None
 
 
-def _unpack(runs_dir: Path, task: RunTask, files: dict[str, bytes]) -> None:
-    run_dir = runs_dir / task.run_id
-    if run_dir.exists():
-        shutil.rmtree(run_dir)
-    run_dir.mkdir(parents=True)
-    for fname, blob in files.items():
-        (run_dir / fname).write_bytes(blob)
+class ClusterError(VccError):
+    """The Ray cluster cannot be reached (``vcc ablate`` exit status 1)."""
 
 
-def run_ray(tasks: list[RunTask], runs_dir: Path, workers: int | None, done: Done) -> None:
-    """Run the tasks as Ray tasks (the cluster at ``RAY_ADDRESS``, or a local one); each
-    worker runs into a temporary folder and sends the run's files back."""
-    ray = _import_ray()
-    if not ray.is_initialized():
-        address = os.environ.get("RAY_ADDRESS") or None
-        kwargs = {} if address or workers is None else {"num_cpus": workers}
+def _probe(address: str, timeout_s: float = 5.0) -> None:
+    """Fail fast on a ``HOST:PORT`` (or ``ray://HOST:PORT``) nobody listens on: Ray
+    itself retries for minutes before it gives up."""
+    match = re.fullmatch(r"(?:ray://)?\[?([^\]]+?)\]?:(\d+)", address)
+    if match is None:
+        return  # "auto", "local", ...: Ray resolves those
+    try:
+        socket.create_connection((match[1], int(match[2])), timeout=timeout_s).close()
+    except OSError as exc:
+        raise ClusterError(
+            f"cannot reach the Ray cluster at {address} ({exc.strerror or exc}); start it with "
+            "`ray start --head` (docs/cluster.md) or check --address / RAY_ADDRESS"
+        ) from None
+
+
+def _connect(ray, address: str | None, workers: int | None) -> None:
+    """``ray.init``: the cluster at ``address`` (``--address``, else ``RAY_ADDRESS``), or
+    a Ray started in this process with ``workers`` CPUs when neither is given."""
+    if ray.is_initialized():
+        return
+    address = address or os.environ.get("RAY_ADDRESS") or None
+    if address is not None:
+        _probe(address)
+    kwargs = {} if address or workers is None else {"num_cpus": workers}
+    try:
         ray.init(address=address, ignore_reinit_error=True, log_to_driver=False, **kwargs)
-    remote = ray.remote(num_cpus=1)(_execute_collect_warm)
+    except Exception as exc:  # Ray's own errors: connection, authentication, version
+        raise ClusterError(f"cannot connect to the Ray cluster at {address or '(local)'}: "
+                           f"{type(exc).__name__}: {exc}") from None
+
+
+def _unpack(runs_dir: Path, task: RunTask, files: dict[str, bytes]) -> None:
+    """Write a run's files (sent back by its worker) into its folder, all or nothing: a
+    driver killed here leaves the old folder or the new one, never a mix."""
+    run_dir = runs_dir / task.run_id
+    tmp = Path(tempfile.mkdtemp(dir=runs_dir, prefix=f".{task.run_id}."))
+    try:
+        for fname, blob in files.items():
+            (tmp / fname).write_bytes(blob)
+        if run_dir.exists():
+            shutil.rmtree(run_dir)
+        tmp.rename(run_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+#: retries of a task whose worker process died (Ray's system-failure retries)
+RAY_TASK_RETRIES = 3
+
+
+def run_ray(tasks: list[RunTask], runs_dir: Path, workers: int | None, done: Done,
+            address: str | None = None) -> None:
+    """Run the tasks as Ray tasks on the cluster at ``address`` (else ``RAY_ADDRESS``,
+    else a Ray started here). Each worker runs into a temporary folder of its own node
+    and sends the run's files back as the task's result: no shared disk is assumed. A
+    task whose worker dies is retried (``RAY_TASK_RETRIES``)."""
+    ray = _import_ray()
+    _connect(ray, address, workers)
+    remote = ray.remote(num_cpus=1, max_retries=RAY_TASK_RETRIES)(_execute_collect_warm)
     refs = {remote.remote(t): t for t in tasks}
     pending = list(refs)
     try:
@@ -159,8 +208,13 @@ def run_ray(tasks: list[RunTask], runs_dir: Path, workers: int | None, done: Don
 EXECUTORS = {"local": run_local, "ray": run_ray}
 
 
-def run_tasks(executor: str, tasks: list[RunTask], runs_dir: Path, workers: int, done: Done) -> None:
-    """Run ``tasks`` with the named executor; raises InputError for an unknown one."""
+def run_tasks(executor: str, tasks: list[RunTask], runs_dir: Path, workers: int, done: Done,
+              address: str | None = None) -> None:
+    """Run ``tasks`` with the named executor (``address``: the Ray cluster's); raises
+    InputError for an unknown executor, ClusterError for an unreachable cluster."""
     if executor not in EXECUTORS:
         raise InputError(f"unknown executor {executor!r} (allowed: {', '.join(EXECUTORS)})")
-    EXECUTORS[executor](tasks, runs_dir, workers, done)
+    if executor == "ray":
+        run_ray(tasks, runs_dir, workers, done, address)
+    else:
+        EXECUTORS[executor](tasks, runs_dir, workers, done)

@@ -163,10 +163,12 @@ def test_study_on_the_cluster_equals_the_local_executor(cluster, study_dir, loca
     assert proc.returncode == 0, err
     assert "4 runs; 0 finished earlier, 4 to run (ray executor" in err and "FAILED" not in err, err
     assert _regions(out) == local_regions
+    traced = load_study(study_dir / "study.toml").traced
     for name in RUNS:  # every output came back to the driver's folder
         summary = json.loads((out / "runs" / name / "summary.json").read_text())
         assert summary["terminated_by"] == "coverage" and summary["run_id"] == name
         assert (out / "runs" / name / "checkpoint.json").is_file()
+        assert (out / "runs" / name / "trace.rrd").is_file() == traced
     assert not [p for p in (out / "runs").iterdir() if p.name.startswith(".")]
 
 
@@ -226,6 +228,23 @@ def test_an_unreachable_cluster_is_one_error_and_loses_nothing(study_dir, local_
     assert failed == [f"vcc ablate: failed: cannot reach the Ray cluster at {address} (Connection refused); "
                       "start it with `ray start --head` (docs/cluster.md) or check --address / RAY_ADDRESS"], err
     assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+
+
+def test_a_task_returns_its_files_and_keeps_none(study_dir, tmp_path, monkeypatch):
+    """What a worker does on its own node: run into a temporary folder, send every file
+    back in the task's result, keep nothing; it is told no path of the driver's."""
+    from vcc_pipeline.study.executors import _execute_collect
+    from vcc_pipeline.study.plan import plan_runs
+
+    study = load_study(study_dir / "study.toml")
+    task = plan_runs(study)[0]
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    monkeypatch.setattr(tempfile, "tempdir", None)
+    out = _execute_collect(task)
+    expected = {"checkpoint.json", "regions.yaml", "summary.json"} | ({"trace.rrd"} if study.traced else set())
+    assert set(out["files"]) == expected
+    assert json.loads(out["files"]["summary.json"]) == out["summary"]
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_address_needs_the_ray_executor(study_dir, capsys):

@@ -152,7 +152,9 @@ def stage_protocol_problem(stage: str, obj: object) -> str | None:
 
 
 class VisibilityBackend:
-    """Base class of visibility backends: the graph comes from the run's checker.
+    """Base class of visibility backends: the graph comes from the run's checker, or,
+    with ``[pipeline] executor = "ray"``, from its pairs sharded over the Ray cluster
+    (:func:`vcc_pipeline.workers.sharded_visibility_graph`).
 
     Subclasses implement :meth:`checker` and may override :meth:`visibility_graph`.
     """
@@ -161,6 +163,10 @@ class VisibilityBackend:
         raise NotImplementedError
 
     def visibility_graph(self, ctx: RunContext, points: np.ndarray) -> sp.csr_array:
+        if ctx.config.pipeline.executor == "ray":
+            from .workers import sharded_visibility_graph
+
+            return sharded_visibility_graph(ctx, points)
         return ctx.checker.visibility_graph(points)
 
 

@@ -141,7 +141,8 @@ def _validate(args) -> int:
 
 
 #: keys a resumed run may change: they decide when it stops, not what it computes
-RESUMABLE_CHANGES = ("pipeline.max_iterations", "pipeline.time_limit_s", "trace")
+RESUMABLE_CHANGES = ("pipeline.max_iterations", "pipeline.time_limit_s", "pipeline.executor", "pipeline.address",
+                     "trace")
 
 
 def _flatten(d: dict, prefix: str = "") -> dict[str, object]:

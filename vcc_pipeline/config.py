@@ -15,7 +15,7 @@ import tomllib
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from .backends import SCENE_STAGE, STAGES
 from .capabilities import describe as describe_capabilities
@@ -65,6 +65,12 @@ class PipelineParams:
     )
     required_plugins: tuple[str, ...] = param(
         (), "plugin distributions the pipeline needs, as requirements (e.g. \"vcc-qmc-sampler>=0.1\")"
+    )
+    executor: Literal["local", "ray"] = param(
+        "local", "where the backends' worker pools run: local processes, or Ray tasks (docs/cluster.md)"
+    )
+    address: str | None = param(
+        None, "the Ray cluster of executor = \"ray\" (HOST:PORT; default RAY_ADDRESS, else a Ray started here)"
     )
 
 

@@ -27,6 +27,7 @@ from .scenes import instantiate, load, load_checker
 from .geometry import CoverageEstimate, Ellipsoid, Region
 from .observers import StageTimer
 from .polytope import is_bounded
+from .workers import executor_scope
 
 __all__ = ["Run", "RunState", "RunResult", "IterationRecord", "load_checker"]
 
@@ -159,6 +160,11 @@ class Run:
         return pm
 
     def execute(self) -> RunResult:
+        # the backends' worker pools run where [pipeline] executor says (local or Ray)
+        with executor_scope(self.config.pipeline.executor, self.config.pipeline.address):
+            return self._execute()
+
+    def _execute(self) -> RunResult:
         config = self.config
         if self.checker is None:
             loaded = load(config)

@@ -3,20 +3,16 @@ imported only when that executor is chosen)."""
 
 from __future__ import annotations
 
-import importlib
 import json
 import multiprocessing
-import os
-import re
 import shutil
-import socket
 import tempfile
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-from ..errors import InputError, VccError
-from ..workers import exit_with_parent
+from ..errors import InputError
+from ..workers import ClusterError, connect_ray, exit_with_parent
 from .plan import RunTask
 
 __all__ = ["EXECUTORS", "Done", "ClusterError", "execute_run", "warm_up", "run_local", "run_ray",
@@ -110,51 +106,6 @@ def run_local(tasks: list[RunTask], runs_dir: Path, workers: int, done: Done) ->
             raise
 
 
-def _import_ray():
-    try:
-        return importlib.import_module("ray")
-    except ImportError:
-        raise InputError(
-            "--executor ray needs Ray, which is not installed: pip install 'vcc-pipeline[ray]' "
-            "(or pip install 'ray>=2.9'); or use --executor local"
-        ) from None
-
-
-class ClusterError(VccError):
-    """The Ray cluster cannot be reached (``vcc ablate`` exit status 1)."""
-
-
-def _probe(address: str, timeout_s: float = 5.0) -> None:
-    """Fail fast on a ``HOST:PORT`` (or ``ray://HOST:PORT``) nobody listens on: Ray
-    itself retries for minutes before it gives up."""
-    match = re.fullmatch(r"(?:ray://)?\[?([^\]]+?)\]?:(\d+)", address)
-    if match is None:
-        return  # "auto", "local", ...: Ray resolves those
-    try:
-        socket.create_connection((match[1], int(match[2])), timeout=timeout_s).close()
-    except OSError as exc:
-        raise ClusterError(
-            f"cannot reach the Ray cluster at {address} ({exc.strerror or exc}); start it with "
-            "`ray start --head` (docs/cluster.md) or check --address / RAY_ADDRESS"
-        ) from None
-
-
-def _connect(ray, address: str | None, workers: int | None) -> None:
-    """``ray.init``: the cluster at ``address`` (``--address``, else ``RAY_ADDRESS``), or
-    a Ray started in this process with ``workers`` CPUs when neither is given."""
-    if ray.is_initialized():
-        return
-    address = address or os.environ.get("RAY_ADDRESS") or None
-    if address is not None:
-        _probe(address)
-    kwargs = {} if address or workers is None else {"num_cpus": workers}
-    try:
-        ray.init(address=address, ignore_reinit_error=True, log_to_driver=False, **kwargs)
-    except Exception as exc:  # Ray's own errors: connection, authentication, version
-        raise ClusterError(f"cannot connect to the Ray cluster at {address or '(local)'}: "
-                           f"{type(exc).__name__}: {exc}") from None
-
-
 def _unpack(runs_dir: Path, task: RunTask, files: dict[str, bytes]) -> None:
     """Write a run's files (sent back by its worker) into its folder, all or nothing: a
     driver killed here leaves the old folder or the new one, never a mix."""
@@ -181,8 +132,7 @@ def run_ray(tasks: list[RunTask], runs_dir: Path, workers: int | None, done: Don
     else a Ray started here). Each worker runs into a temporary folder of its own node
     and sends the run's files back as the task's result: no shared disk is assumed. A
     task whose worker dies is retried (``RAY_TASK_RETRIES``)."""
-    ray = _import_ray()
-    _connect(ray, address, workers)
+    ray = connect_ray(address, workers)
     remote = ray.remote(num_cpus=1, max_retries=RAY_TASK_RETRIES)(_execute_collect_warm)
     refs = {remote.remote(t): t for t in tasks}
     pending = list(refs)

@@ -230,6 +230,36 @@ def test_an_unreachable_cluster_is_one_error_and_loses_nothing(study_dir, local_
     assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
 
 
+#: a run whose inflator grows its cliques in 2 workers of the run's executor
+BIG_RUN = ["--set", "inflator.backend=oracle-zo", "--set", "inflator.num_workers=2",
+           "--set", "inflator.epsilon=0.05", "--set", "inflator.mixing_steps=10",
+           "--set", "pipeline.coverage_threshold=0.9"]
+
+
+def test_a_big_run_across_the_cluster_equals_the_local_run(cluster, study_dir, capsys):
+    """``[pipeline] executor = "ray"``: the visibility graph's pairs and the per-clique
+    inflation run as Ray tasks on the cluster; the regions are those of the local run."""
+    pipe = study_dir / "pipeline.toml"
+    local = study_dir / "big-local"
+    assert vcc(["run", str(pipe), "--out", str(local), *BIG_RUN]) == 0
+    out = study_dir / "big-ray"
+    proc = subprocess.Popen(
+        [str(BIN / "vcc"), "run", str(pipe), "--out", str(out), *BIG_RUN, "--set", "pipeline.executor=ray",
+         "--set", f"pipeline.address={cluster.address}"],
+        env=cluster.env, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    titles = set()
+    while proc.poll() is None:  # what the cluster's workers run
+        titles |= {cmd.split()[0] for cmd in cluster.processes().values() if cmd.startswith("ray::_")}
+        time.sleep(0.01)
+    _, err = proc.communicate()
+    assert proc.returncode == 0, err
+    assert "ray::_ray_call" in titles, titles
+    assert (out / "regions.yaml").read_text() == (local / "regions.yaml").read_text()
+    ours, theirs = (json.loads((d / "summary.json").read_text()) for d in (out, local))
+    assert [r["num_edges"] for r in ours["iteration_records"]] == [r["num_edges"] for r in theirs["iteration_records"]]
+    assert ours["pipeline"]["pipeline"]["executor"] == "ray" and ours["warnings"] == theirs["warnings"] == []
+
+
 def test_a_task_returns_its_files_and_keeps_none(study_dir, tmp_path, monkeypatch):
     """What a worker does on its own node: run into a temporary folder, send every file
     back in the task's result, keep nothing; it is told no path of the driver's."""

@@ -134,6 +134,18 @@ class RayPool(Executor):
         self._init = (self._init[0], None, None)
 
 
+def exit_with_parent(poll_s: float = 0.5) -> None:
+    """Call in a worker process: a daemon thread ends the worker once its parent is gone."""
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(poll_s)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
 def _bootstrap(initializer: Callable | None, initargs: tuple) -> None:
     exit_with_parent()
     if initializer is not None:

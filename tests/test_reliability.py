@@ -176,7 +176,8 @@ def test_resume_refuses_a_changed_pipeline(tiny2d, tmp_path, capsys):
     assert main(["run", "--resume", str(out), "--set", "clique_cover.min_clique_size=9"]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"vcc: error: {out / 'checkpoint.json'}: clique_cover.min_clique_size: "), err
-    assert "(allowed: pipeline.max_iterations, pipeline.time_limit_s, trace may change)" in err
+    assert ("(allowed: pipeline.max_iterations, pipeline.time_limit_s, pipeline.executor, "
+            "pipeline.address, trace may change)") in err
     assert main(["run", "--resume", str(tmp_path / "nothing")]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"vcc: error: {tmp_path / 'nothing' / 'checkpoint.json'}: no checkpoint here"), err

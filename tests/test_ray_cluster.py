@@ -225,8 +225,9 @@ def test_an_unreachable_cluster_is_one_error_and_loses_nothing(study_dir, local_
     assert time.monotonic() - t0 < 30
     err = capsys.readouterr().err
     failed = [line for line in err.splitlines() if "failed" in line]
-    assert failed == [f"vcc ablate: failed: cannot reach the Ray cluster at {address} (Connection refused); "
-                      "start it with `ray start --head` (docs/cluster.md) or check --address / RAY_ADDRESS"], err
+    assert failed == [f"vcc ablate: failed: cannot reach the Ray cluster at {address} (Connection "
+                      "refused); start it with `ray start --head` (docs/cluster.md) or check "
+                      "--address / RAY_ADDRESS"], err
     assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
 
 
@@ -256,7 +257,8 @@ def test_a_big_run_across_the_cluster_equals_the_local_run(cluster, study_dir, c
     assert "ray::_ray_call" in titles, titles
     assert (out / "regions.yaml").read_text() == (local / "regions.yaml").read_text()
     ours, theirs = (json.loads((d / "summary.json").read_text()) for d in (out, local))
-    assert [r["num_edges"] for r in ours["iteration_records"]] == [r["num_edges"] for r in theirs["iteration_records"]]
+    edges = [[r["num_edges"] for r in s["iteration_records"]] for s in (ours, theirs)]
+    assert edges[0] == edges[1]
     assert ours["pipeline"]["pipeline"]["executor"] == "ray" and ours["warnings"] == theirs["warnings"] == []
 
 
@@ -271,7 +273,8 @@ def test_a_task_returns_its_files_and_keeps_none(study_dir, tmp_path, monkeypatc
     monkeypatch.setenv("TMPDIR", str(tmp_path))
     monkeypatch.setattr(tempfile, "tempdir", None)
     out = _execute_collect(task)
-    expected = {"checkpoint.json", "regions.yaml", "summary.json"} | ({"trace.rrd"} if study.traced else set())
+    expected = {"checkpoint.json", "regions.yaml", "summary.json"}
+    expected |= {"trace.rrd"} if study.traced else set()
     assert set(out["files"]) == expected
     assert json.loads(out["files"]["summary.json"]) == out["summary"]
     assert list(tmp_path.iterdir()) == []

@@ -140,9 +140,9 @@ def _validate(args) -> int:
     return EXIT_OK
 
 
-#: keys a resumed run may change: they decide when it stops, not what it computes
-RESUMABLE_CHANGES = ("pipeline.max_iterations", "pipeline.time_limit_s", "pipeline.executor", "pipeline.address",
-                     "trace")
+#: keys a resumed run may change: they decide when it stops or where it computes, not what
+RESUMABLE_CHANGES = ("pipeline.max_iterations", "pipeline.time_limit_s", "pipeline.executor",
+                     "pipeline.address", "trace")
 
 
 def _flatten(d: dict, prefix: str = "") -> dict[str, object]:

@@ -70,7 +70,8 @@ class PipelineParams:
         "local", "where the backends' worker pools run: local processes, or Ray tasks (docs/cluster.md)"
     )
     address: str | None = param(
-        None, "the Ray cluster of executor = \"ray\" (HOST:PORT; default RAY_ADDRESS, else a Ray started here)"
+        None, "the Ray cluster of executor = \"ray\" (HOST:PORT; default RAY_ADDRESS, else a Ray "
+        "started here)"
     )
 
 

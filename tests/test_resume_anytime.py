@@ -145,6 +145,17 @@ def test_resume_before_the_first_checkpoint_starts_from_the_beginning(tmp_path, 
     assert not list(out.glob(".*.tmp"))
 
 
+def test_resume_may_change_where_the_run_computes(tmp_path, capsys):
+    pipe = _pipeline(tmp_path)
+    ref, out = tmp_path / "ref", tmp_path / "out"
+    assert main(["run", str(pipe), "--out", str(ref), *SETTINGS]) == 0
+    assert main(["run", str(pipe), "--out", str(out), *SETTINGS, "--set", "pipeline.max_iterations=1"]) == 0
+    # executor and address say where, not what: a resumed run may change them
+    assert main(["run", "--resume", str(out), "--set", "pipeline.max_iterations=8",
+                 "--set", "pipeline.address=127.0.0.1:6379"]) == 0
+    assert _outcome(out) == _outcome(ref)
+
+
 def test_resume_of_a_folder_without_run_files_names_what_it_holds(tmp_path, capsys):
     empty, other, nothing = tmp_path / "empty", tmp_path / "other", tmp_path / "nothing"
     empty.mkdir()

@@ -25,7 +25,14 @@ from .errors import ConfigError, InputError, VccError
 from .observers import ProgressDisplay
 from .params import describe_params
 from .registry import describe, load_registry
-from .results import ResultsWriter, load_checkpoint, write_interrupted_summary
+from .results import (
+    CHECKPOINT,
+    RUN_START,
+    ResultsWriter,
+    load_run_state,
+    start_run_dir,
+    write_interrupted_summary,
+)
 from .runner import Run
 from .scenes import load, load_checker
 
@@ -64,6 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="local processes (default) or a Ray cluster")
     abl.add_argument("--workers", type=int, default=None,
                      help="parallel runs (default: number of CPUs)")
+    _add_address(abl)
 
     ver = sub.add_parser("verify", help="independent coverage and collision estimates for a region set")
     ver.add_argument("regions", type=Path, help="regions.yaml (ours or Drake's)")
@@ -79,6 +87,12 @@ def build_parser() -> argparse.ArgumentParser:
     plg = sub.add_parser("plugins", help="list every backend per stage with its parameters and origin")
     plg.add_argument("--json", action="store_true", help="print JSON instead of text")
     return p
+
+
+def _add_address(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--address", metavar="HOST:PORT", default=None,
+                   help="the Ray cluster of --executor ray (default: RAY_ADDRESS, else a Ray "
+                        "started on this machine); docs/cluster.md")
 
 
 def _add_set(p: argparse.ArgumentParser) -> None:
@@ -166,8 +180,9 @@ def describe_lines(facts: dict) -> list[str]:
     return lines
 
 
-#: keys a resumed run may change: they decide when it stops, not what it computes
-RESUMABLE_CHANGES = ("pipeline.max_iterations", "pipeline.time_limit_s", "trace")
+#: keys a resumed run may change: they decide when it stops or where it computes, not what
+RESUMABLE_CHANGES = ("pipeline.max_iterations", "pipeline.time_limit_s", "pipeline.executor",
+                     "pipeline.address", "trace")
 
 
 def _flatten(d: dict, prefix: str = "") -> dict[str, object]:
@@ -183,7 +198,7 @@ def _flatten(d: dict, prefix: str = "") -> dict[str, object]:
 
 def _resume_config(args):
     """The configuration and state of the run in ``args.resume``."""
-    data, state = load_checkpoint(args.resume)
+    data, state = load_run_state(args.resume)  # state None: killed before its first checkpoint
     source = Path(data["source"]) if data.get("source") else None
     if args.pipeline is not None:
         config = load_pipeline(args.pipeline, args.overrides, seed=args.seed)
@@ -198,7 +213,7 @@ def _resume_config(args):
         raise ConfigError(
             "a resumed run must keep its pipeline, or its regions would not be those of one "
             f"run; changed: {', '.join(changed)}",
-            file=args.pipeline or args.resume / "checkpoint.json", key=changed[0],
+            file=args.pipeline or args.resume / (RUN_START if state is None else CHECKPOINT), key=changed[0],
             allowed=", ".join(RESUMABLE_CHANGES) + " may change",
         )
     return config, state, data["run_id"]
@@ -277,6 +292,7 @@ def _run(args) -> int:
         config = load_pipeline(args.pipeline, args.overrides, seed=args.seed)
         out = args.out or Path("runs") / f"{config.name}-{time.strftime('%Y%m%d-%H%M%S')}"
         run_id = out.name
+        start_run_dir(out, config, run_id)  # before any work: a kill from here on resumes
     loaded = load(config)
     writer = ResultsWriter(out, state.records if state else None)
     try:

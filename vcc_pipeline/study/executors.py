@@ -3,10 +3,8 @@ imported only when that executor is chosen)."""
 
 from __future__ import annotations
 
-import importlib
 import json
 import multiprocessing
-import os
 import shutil
 import tempfile
 from collections.abc import Callable
@@ -14,10 +12,11 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from ..errors import InputError
-from ..workers import exit_with_parent
+from ..workers import ClusterError, connect_ray, exit_with_parent
 from .plan import RunTask
 
-__all__ = ["EXECUTORS", "Done", "execute_run", "warm_up", "run_local", "run_ray", "run_tasks"]
+__all__ = ["EXECUTORS", "Done", "ClusterError", "execute_run", "warm_up", "run_local", "run_ray",
+           "run_tasks"]
 
 #: Called in the driver with each task and its outcome (``{"summary": ...}`` or
 #: ``{"error": ...}``) as runs finish.
@@ -107,34 +106,34 @@ def run_local(tasks: list[RunTask], runs_dir: Path, workers: int, done: Done) ->
             raise
 
 
-def _import_ray():
-    try:
-        return importlib.import_module("ray")
-    except ImportError:
-        raise InputError(
-            "--executor ray needs Ray, which is not installed: pip install 'vcc-pipeline[ray]' "
-            "(or pip install 'ray>=2.9'); or use --executor local"
-        ) from None
-
-
 def _unpack(runs_dir: Path, task: RunTask, files: dict[str, bytes]) -> None:
+    """Write a run's files (sent back by its worker) into its folder, all or nothing: a
+    driver killed here leaves the old folder or the new one, never a mix."""
     run_dir = runs_dir / task.run_id
-    if run_dir.exists():
-        shutil.rmtree(run_dir)
-    run_dir.mkdir(parents=True)
-    for fname, blob in files.items():
-        (run_dir / fname).write_bytes(blob)
+    tmp = Path(tempfile.mkdtemp(dir=runs_dir, prefix=f".{task.run_id}."))
+    try:
+        for fname, blob in files.items():
+            (tmp / fname).write_bytes(blob)
+        if run_dir.exists():
+            shutil.rmtree(run_dir)
+        tmp.rename(run_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
 
 
-def run_ray(tasks: list[RunTask], runs_dir: Path, workers: int | None, done: Done) -> None:
-    """Run the tasks as Ray tasks (the cluster at ``RAY_ADDRESS``, or a local one); each
-    worker runs into a temporary folder and sends the run's files back."""
-    ray = _import_ray()
-    if not ray.is_initialized():
-        address = os.environ.get("RAY_ADDRESS") or None
-        kwargs = {} if address or workers is None else {"num_cpus": workers}
-        ray.init(address=address, ignore_reinit_error=True, log_to_driver=False, **kwargs)
-    remote = ray.remote(num_cpus=1)(_execute_collect_warm)
+#: retries of a task whose worker process died (Ray's system-failure retries)
+RAY_TASK_RETRIES = 3
+
+
+def run_ray(tasks: list[RunTask], runs_dir: Path, workers: int | None, done: Done,
+            address: str | None = None) -> None:
+    """Run the tasks as Ray tasks on the cluster at ``address`` (else ``RAY_ADDRESS``,
+    else a Ray started here). Each worker runs into a temporary folder of its own node
+    and sends the run's files back as the task's result: no shared disk is assumed. A
+    task whose worker dies is retried (``RAY_TASK_RETRIES``)."""
+    ray = connect_ray(address, workers)
+    remote = ray.remote(num_cpus=1, max_retries=RAY_TASK_RETRIES)(_execute_collect_warm)
     refs = {remote.remote(t): t for t in tasks}
     pending = list(refs)
     try:
@@ -159,8 +158,13 @@ def run_ray(tasks: list[RunTask], runs_dir: Path, workers: int | None, done: Don
 EXECUTORS = {"local": run_local, "ray": run_ray}
 
 
-def run_tasks(executor: str, tasks: list[RunTask], runs_dir: Path, workers: int, done: Done) -> None:
-    """Run ``tasks`` with the named executor; raises InputError for an unknown one."""
+def run_tasks(executor: str, tasks: list[RunTask], runs_dir: Path, workers: int, done: Done,
+              address: str | None = None) -> None:
+    """Run ``tasks`` with the named executor (``address``: the Ray cluster's); raises
+    InputError for an unknown executor, ClusterError for an unreachable cluster."""
     if executor not in EXECUTORS:
         raise InputError(f"unknown executor {executor!r} (allowed: {', '.join(EXECUTORS)})")
-    EXECUTORS[executor](tasks, runs_dir, workers, done)
+    if executor == "ray":
+        run_ray(tasks, runs_dir, workers, done, address)
+    else:
+        EXECUTORS[executor](tasks, runs_dir, workers, done)

@@ -20,6 +20,7 @@ from pathlib import Path
 from . import __version__
 from .backends import ALL_STAGES, SCENE_STAGE, STAGES
 from .capabilities import describe as describe_capabilities
+from .analysis import stopped_short_text
 from .config import load_pipeline, load_pipeline_data
 from .errors import ConfigError, InputError, VccError
 from .observers import ProgressDisplay
@@ -259,6 +260,7 @@ def _run(args) -> int:
         f"alpha {config.coverage_threshold}, {result.iterations} iterations, "
         f"{result.wall_time_s:.1f} s, stopped by {result.terminated_by}; "
         f"{len(result.warnings)} warnings; results in {out}"
+        + stopped_short_text(result.analysis, config.coverage_threshold)
     )
     if result.terminated_by == "interrupted":
         print(f"vcc: interrupted; continue with: vcc run --resume {out}", file=sys.stderr)

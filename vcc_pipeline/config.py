@@ -15,7 +15,7 @@ import tomllib
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from .backends import SCENE_STAGE, STAGES
 from .capabilities import describe as describe_capabilities
@@ -65,6 +65,15 @@ class PipelineParams:
     )
     required_plugins: tuple[str, ...] = param(
         (), "plugin distributions the pipeline needs, as requirements (e.g. \"vcc-qmc-sampler>=0.1\")"
+    )
+    prune: Literal["none", "greedy"] = param(
+        "none", "after the run, drop the regions alpha does not need: \"greedy\" keeps a "
+        "greedy set cover that still satisfies the coverage backend and keeps each overlap "
+        "component connected; \"none\" keeps every region"
+    )
+    fresh_coverage_samples: int = param(
+        10000, "free samples drawn after the run, independent of the run's, to measure "
+        "coverage with a two-sided interval and the regions' connectivity (0: skip)", ge=0
     )
 
 

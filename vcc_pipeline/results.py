@@ -121,6 +121,7 @@ def summary_dict(
     }
     if result.error is not None:
         out["error"] = result.error
+    out.update(result.analysis)  # stopping_rule, fresh_coverage, connectivity, prune, ...
     return out
 
 

@@ -88,6 +88,7 @@ class RunResult:
     records: list[IterationRecord] = field(default_factory=list)
     warnings: list[RunWarning] = field(default_factory=list)
     error: str | None = None
+    analysis: dict = field(default_factory=dict)  # after the run (vcc_pipeline.analysis)
 
 
 @dataclass
@@ -140,6 +141,7 @@ class Run:
         self.scene = scene
         self.run_id = run_id or uuid.uuid4().hex
         self.resume = resume
+        self._backends: dict[str, object] = {}
 
     def _plugin_manager(self, timer: StageTimer) -> pluggy.PluginManager:
         config = self.config
@@ -148,6 +150,7 @@ class Run:
         for stage in STAGES:
             choice = config.stages[stage]
             backend = instantiate(choice)
+            self._backends[stage] = backend
             pm.register(adapter_for(stage, backend, choice.backend), name=f"stage:{stage}")
         pm.register(timer, name="stage-timer")
         for name, choice in config.trace.items():
@@ -176,6 +179,7 @@ class Run:
         terminated_by = "error"
         error: str | None = None
         limit = config.pipeline.time_limit_s
+        analysis: dict = {}
         try:
             hook.vcc_run_start(ctx=ctx)
             coverage = self._coverage(hook, ctx, regions)
@@ -205,6 +209,7 @@ class Run:
                 records.append(record)
                 ctx.iteration += 1
                 hook.vcc_iteration_end(ctx=ctx, record=record, regions=regions)
+            regions, coverage, analysis = self._after_run(hook, ctx, regions, coverage)
         except KeyboardInterrupt:
             terminated_by = "interrupted"
         except Exception as exc:
@@ -222,6 +227,7 @@ class Run:
                 records=records,
                 warnings=ctx.warnings,
                 error=error,
+                analysis=analysis,
             )
             hook.vcc_run_end(ctx=ctx, result=result)
         return result
@@ -257,6 +263,13 @@ class Run:
             batched_result=True,
         )
         return record, _check_regions(ctx, [r for group in grown for r in group])
+
+    def _after_run(self, hook, ctx: RunContext, regions: list[Region], coverage):
+        """Pruning (``pipeline.prune``) and the fresh-sample measures of the final regions."""
+        from .analysis import after_run
+
+        return after_run(ctx, regions, coverage, lambda rs: self._coverage(hook, ctx, rs),
+                         sampler=self._backends.get("sampler"))
 
     def _retrying(self, ctx: RunContext, stage: str, call):
         """``call()``, retried once when it raises; a second failure stops the run."""

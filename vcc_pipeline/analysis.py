@@ -1,0 +1,112 @@
+"""After the last iteration: the final regions measured on fresh samples.
+
+The run stops on its coverage backend's estimate (for ``monte-carlo``: the share of its
+M samples, drawn once per run, inside the regions). Those samples also decided when to
+stop, so the estimate is biased upward at the stopping point. :func:`fresh_coverage`
+measures the final regions on free samples from a stream of their own
+(``ctx.run_rng("coverage", FRESH_STREAM)``), independent of every sample the run used,
+with a two-sided Clopper-Pearson interval.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .geometry import CoverageEstimate, Region, in_any_region
+from .sampling import clopper_pearson, draw_free_points
+
+if TYPE_CHECKING:
+    from .context import RunContext
+
+__all__ = ["FRESH_STREAM", "PRUNE_STREAM", "FRESH_CONFIDENCE", "FreshCoverage",
+           "fresh_samples", "fresh_coverage", "after_run"]
+
+#: ``run_rng("coverage", stream)`` keys: the coverage backend uses no stream key, so
+#: these streams are independent of its samples and of each other.
+FRESH_STREAM = 1
+PRUNE_STREAM = 2
+FRESH_CONFIDENCE = 0.95
+
+
+@dataclass(frozen=True)
+class FreshCoverage:
+    """Coverage of the final regions on ``num_samples`` fresh free samples."""
+
+    fraction: float
+    interval: tuple[float, float]
+    num_samples: int
+    confidence: float
+    requested: int
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "fraction": self.fraction,
+            "interval": list(self.interval),
+            "confidence": self.confidence,
+            "num_samples": self.num_samples,
+            "requested_samples": self.requested,
+            "stream": f"run_rng('coverage', {FRESH_STREAM})",
+        }
+
+
+def fresh_samples(ctx: RunContext, count: int, stream: int = FRESH_STREAM) -> np.ndarray:
+    """Up to ``count`` free uniform samples from ``ctx.run_rng("coverage", stream)``."""
+    pts, _ = draw_free_points(ctx.checker, ctx.run_rng("coverage", stream), count, 1000 * count)
+    return pts
+
+
+def fresh_coverage(samples: np.ndarray, regions: Sequence[Region], requested: int,
+                   confidence: float = FRESH_CONFIDENCE) -> FreshCoverage:
+    """The share of ``samples`` inside the union of ``regions``, with its interval."""
+    m = int(samples.shape[0])
+    hits = int(in_any_region(list(regions), samples).sum()) if m and regions else 0
+    lo, hi = clopper_pearson(hits, m, confidence) if m else (0.0, 1.0)
+    return FreshCoverage(hits / m if m else 0.0, (lo, hi), m, confidence, requested)
+
+
+def stopping_rule(ctx: RunContext) -> str:
+    """What the run stops on, in words (for summary.json)."""
+    choice = ctx.config.stages["coverage"]
+    stop_on = getattr(choice.params, "stop_on", None)
+    what = f" ({stop_on})" if stop_on else ""
+    return (f"the {choice.backend!r} coverage backend's estimate{what} >= alpha; "
+            "fresh_coverage is measured afterwards on independent samples")
+
+
+def after_run(ctx: RunContext, regions: list[Region], coverage: CoverageEstimate | None,
+              coverage_of: Callable[[list[Region]], CoverageEstimate],
+              sampler: object = None) -> tuple[list[Region], CoverageEstimate | None, dict]:
+    """The final regions, their coverage estimate and the summary's analysis keys.
+
+    ``coverage_of(regions)`` runs the coverage backend on a region list (used to prune);
+    ``sampler`` is the run's sampler backend (its required points are reported).
+    """
+    out: dict[str, Any] = {"stopping_rule": stopping_rule(ctx)}
+    count = ctx.config.pipeline.fresh_coverage_samples
+    if count == 0:
+        return regions, coverage, out
+    samples = fresh_samples(ctx, count)
+    fresh = fresh_coverage(samples, regions, count)
+    alpha = ctx.coverage_threshold
+    out["fresh_coverage"] = fresh.as_dict()
+    out["stopped_short"] = bool(fresh.fraction < alpha)
+    if fresh.num_samples < count:
+        out["fresh_coverage"]["note"] = (f"only {fresh.num_samples} of {count} free samples "
+                                         f"found in {1000 * count} draws")
+    return regions, coverage, out
+
+
+def stopped_short_text(analysis: dict, alpha: float) -> str:
+    """The closing-line addition when the fresh estimate is below alpha ('' if not)."""
+    fresh = analysis.get("fresh_coverage")
+    if not fresh or not analysis.get("stopped_short"):
+        return ""
+    lo, hi = fresh["interval"]
+    pct = round(100 * fresh["confidence"])
+    return (f"; stopped short by the independent measure: fresh coverage "
+            f"{fresh['fraction']:.3f} ({pct}% interval {lo:.3f} - {hi:.3f}, "
+            f"{fresh['num_samples']} samples) < alpha {alpha}")

@@ -1,0 +1,154 @@
+"""The overlap graph of a region set: which regions a planner can cross between.
+
+Two regions overlap when their intersection has an interior (a ball of positive radius
+fits in it): one Chebyshev-centre LP per candidate pair. Pairs whose bounding boxes
+are disjoint are skipped; pairs that share a sample point are known to overlap without
+an LP (a uniform sample lands on a lower-dimensional intersection with probability 0).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.optimize import linprog
+from scipy.sparse.csgraph import connected_components
+
+from .geometry import Region
+
+__all__ = ["bounding_boxes", "membership", "overlap_graph", "components", "Connectivity",
+           "connectivity"]
+
+#: a pair overlaps when a ball of this radius (relative to the boxes' size) fits inside
+RADIUS_TOL = 1e-7
+
+
+def bounding_boxes(regions: Sequence[Region]) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) arrays (R, n) of each region's axis-aligned bounding box (2n LPs
+    per region; an empty region gets lower > upper)."""
+    r, n = len(regions), (regions[0].dimension if regions else 0)
+    lo, hi = np.full((r, n), np.inf), np.full((r, n), -np.inf)
+    for k, reg in enumerate(regions):
+        for axis in range(n):
+            c = np.zeros(n)
+            for sign in (1.0, -1.0):
+                c[axis] = sign
+                res = linprog(c, A_ub=reg.A, b_ub=reg.b, bounds=[(None, None)] * n, method="highs")
+                if res.status == 3:  # unbounded along this axis
+                    value = -np.inf if sign > 0 else np.inf
+                elif res.status != 0:
+                    break  # infeasible: leave the empty box
+                else:
+                    value = float(res.x[axis])
+                if sign > 0:
+                    lo[k, axis] = value
+                else:
+                    hi[k, axis] = value
+    return lo, hi
+
+
+def membership(regions: Sequence[Region], points: np.ndarray) -> np.ndarray:
+    """Boolean (N, R): which of the points (N, n) lie in which region."""
+    out = np.zeros((points.shape[0], len(regions)), dtype=bool)
+    for k, reg in enumerate(regions):
+        out[:, k] = reg.contains(points)
+    return out
+
+
+def _interior_radius(a: Region, b: Region) -> float:
+    A = np.vstack([a.A, b.A])
+    rhs = np.concatenate([a.b, b.b])
+    n = A.shape[1]
+    norms = np.linalg.norm(A, axis=1)
+    c = np.zeros(n + 1)
+    c[-1] = -1.0
+    res = linprog(c, A_ub=np.hstack([A, norms[:, None]]), b_ub=rhs,
+                  bounds=[(None, None)] * n + [(0, None)], method="highs")
+    return float(res.x[-1]) if res.status == 0 else -1.0
+
+
+def overlap_graph(regions: Sequence[Region], member: np.ndarray | None = None
+                  ) -> tuple[sp.csr_array, dict[str, int]]:
+    """Symmetric boolean R x R adjacency of overlapping regions and the work it took
+    (``candidate_pairs`` after the box filter, ``lp_checks``). ``member`` (N, R), from
+    :func:`membership`, certifies pairs that share a point."""
+    r = len(regions)
+    stats = {"candidate_pairs": 0, "lp_checks": 0}
+    if r < 2:
+        return sp.csr_array((r, r), dtype=bool), stats
+    lo, hi = bounding_boxes(regions)
+    scale = float(np.nanmax(np.where(np.isfinite(hi - lo), hi - lo, 0.0), initial=1.0))
+    tol = RADIUS_TOL * max(scale, 1.0)
+    iu, ju = np.triu_indices(r, 1)
+    boxes_meet = np.all((lo[iu] <= hi[ju]) & (lo[ju] <= hi[iu]), axis=1)
+    iu, ju = iu[boxes_meet], ju[boxes_meet]
+    stats["candidate_pairs"] = int(iu.size)
+    shared = np.zeros(iu.size, dtype=bool)
+    if member is not None and member.shape[0]:
+        m = sp.csr_array(member.astype(np.int32))
+        common = (m.T @ m).toarray()
+        shared = common[iu, ju] > 0
+    keep = shared.copy()
+    for t in np.flatnonzero(~shared):
+        stats["lp_checks"] += 1
+        keep[t] = _interior_radius(regions[iu[t]], regions[ju[t]]) > tol
+    rows = np.concatenate([iu[keep], ju[keep]])
+    cols = np.concatenate([ju[keep], iu[keep]])
+    graph = sp.csr_array((np.ones(rows.size, dtype=bool), (rows, cols)), shape=(r, r))
+    return graph, stats
+
+
+def components(graph: sp.csr_array) -> np.ndarray:
+    """Component label per region, 0 for the largest, then by size (ties: first region)."""
+    r = graph.shape[0]
+    if r == 0:
+        return np.zeros(0, dtype=int)
+    _, labels = connected_components(graph, directed=False)
+    sizes = np.bincount(labels)
+    first = np.array([np.flatnonzero(labels == c)[0] for c in range(sizes.size)])
+    order = sorted(range(sizes.size), key=lambda c: (-sizes[c], first[c]))
+    rank = np.empty(sizes.size, dtype=int)
+    rank[order] = np.arange(sizes.size)
+    return rank[labels]
+
+
+@dataclass(frozen=True)
+class Connectivity:
+    """The overlap graph of a region set and its components."""
+
+    graph: sp.csr_array
+    labels: np.ndarray
+    stats: dict[str, int]
+
+    @property
+    def num_components(self) -> int:
+        return int(self.labels.max()) + 1 if self.labels.size else 0
+
+    def as_dict(self, member: np.ndarray | None = None) -> dict[str, Any]:
+        """Summary keys; with ``member`` (N, R) of free samples, the share of them in the
+        largest component's regions (of all samples and of the covered ones)."""
+        sizes = np.bincount(self.labels).tolist() if self.labels.size else []
+        out: dict[str, Any] = {
+            "num_components": self.num_components,
+            "component_sizes": sizes,
+            "num_overlaps": int(self.graph.nnz // 2),
+            "region_component": self.labels.tolist(),
+            **self.stats,
+        }
+        if member is not None and member.shape[0]:
+            covered = member.any(axis=1)
+            in_largest = member[:, self.labels == 0].any(axis=1) if self.labels.size else covered
+            out["largest_component_coverage"] = float(in_largest.mean())
+            out["largest_component_share_of_covered"] = (
+                float(in_largest.sum() / covered.sum()) if covered.any() else 0.0)
+            out["samples"] = int(member.shape[0])
+        return out
+
+
+def connectivity(regions: Sequence[Region], member: np.ndarray | None = None) -> Connectivity:
+    """The overlap graph of ``regions`` and its components (see :func:`overlap_graph`)."""
+    graph, stats = overlap_graph(regions, member)
+    return Connectivity(graph, components(graph), stats)

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .connectivity import Connectivity, connectivity, membership
 from .geometry import CoverageEstimate, Region, in_any_region
 from .sampling import clopper_pearson, draw_free_points
 
@@ -90,14 +91,51 @@ def after_run(ctx: RunContext, regions: list[Region], coverage: CoverageEstimate
     if count == 0:
         return regions, coverage, out
     samples = fresh_samples(ctx, count)
+    member = membership(regions, samples)
     fresh = fresh_coverage(samples, regions, count)
-    alpha = ctx.coverage_threshold
     out["fresh_coverage"] = fresh.as_dict()
-    out["stopped_short"] = bool(fresh.fraction < alpha)
+    out["stopped_short"] = bool(fresh.fraction < ctx.coverage_threshold)
     if fresh.num_samples < count:
         out["fresh_coverage"]["note"] = (f"only {fresh.num_samples} of {count} free samples "
                                          f"found in {1000 * count} draws")
+    conn = connectivity(regions, ctx.checker.lower, ctx.checker.upper, member)
+    out["connectivity"] = conn.as_dict(member)
+    if conn.num_components > 1:
+        out["connectivity"]["why_not_connected"] = why_not_connected(ctx, regions, conn)
     return regions, coverage, out
+
+
+def why_not_connected(ctx: RunContext, regions: Sequence[Region], conn: Connectivity) -> list[str]:
+    """One line per smaller component: whether a straight free segment joins one of its
+    regions' seeds to a seed of the largest component (a bridge region could connect
+    them) or none does (it may lie in another part of C-free)."""
+    points = np.array([_anchor(r) for r in regions])
+    main = np.flatnonzero(conn.labels == 0)
+    lines = []
+    for c in range(1, conn.num_components):
+        members = np.flatnonzero(conn.labels == c)
+        a = np.repeat(points[members], main.size, axis=0)
+        b = np.tile(points[main], (members.size, 1))
+        visible = ctx.checker.check_segments(a, b)
+        what = (f"component {c} (regions {members.tolist()[:10]}{'...' if members.size > 10 else ''}) "
+                "overlaps no region of the largest component; ")
+        if visible.any():
+            k = int(np.flatnonzero(visible)[0])
+            lines.append(what + f"a straight free segment joins region {members[k // main.size]}'s "
+                         f"seed to region {main[k % main.size]}'s (a region grown around it would "
+                         "bridge them)")
+        else:
+            lines.append(what + "no straight free segment joins their seeds (it may lie in a "
+                         "part of C-free the largest component cannot reach directly)")
+    return lines
+
+
+def _anchor(region: Region) -> np.ndarray:
+    if region.seed is not None:
+        return np.asarray(region.seed, dtype=float)
+    from .verify import chebyshev_center
+
+    return chebyshev_center(region)[0]
 
 
 def stopped_short_text(analysis: dict, alpha: float) -> str:

@@ -1,8 +1,9 @@
 """The overlap graph of a region set: which regions a planner can cross between.
 
 Two regions overlap when their intersection has an interior (a ball of positive radius
-fits in it): one Chebyshev-centre LP per candidate pair. Pairs whose bounding boxes
-are disjoint are skipped; pairs that share a sample point are known to overlap without
+fits in it, inside the configuration limits): one Chebyshev-centre LP per candidate
+pair. Pairs whose bounding boxes (by interval propagation, no LP) are disjoint are
+skipped; pairs that share a sample point are known to overlap without
 an LP (a uniform sample lands on a lower-dimensional intersection with probability 0).
 """
 
@@ -26,28 +27,29 @@ __all__ = ["bounding_boxes", "membership", "overlap_graph", "components", "Conne
 RADIUS_TOL = 1e-7
 
 
-def bounding_boxes(regions: Sequence[Region]) -> tuple[np.ndarray, np.ndarray]:
-    """(lower, upper) arrays (R, n) of each region's axis-aligned bounding box (2n LPs
-    per region; an empty region gets lower > upper)."""
-    r, n = len(regions), (regions[0].dimension if regions else 0)
-    lo, hi = np.full((r, n), np.inf), np.full((r, n), -np.inf)
-    for k, reg in enumerate(regions):
-        for axis in range(n):
-            c = np.zeros(n)
-            for sign in (1.0, -1.0):
-                c[axis] = sign
-                res = linprog(c, A_ub=reg.A, b_ub=reg.b, bounds=[(None, None)] * n, method="highs")
-                if res.status == 3:  # unbounded along this axis
-                    value = -np.inf if sign > 0 else np.inf
-                elif res.status != 0:
-                    break  # infeasible: leave the empty box
-                else:
-                    value = float(res.x[axis])
-                if sign > 0:
-                    lo[k, axis] = value
-                else:
-                    hi[k, axis] = value
-    return lo, hi
+def bounding_boxes(regions: Sequence[Region], lower: np.ndarray, upper: np.ndarray,
+                   sweeps: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) arrays (R, n): boxes that contain each region within ``[lower, upper]``,
+    by interval propagation of its constraints (no LP; outer boxes, not the tightest;
+    an empty region may get lo > hi)."""
+    los, his = [], []
+    for reg in regions:
+        lo, hi = np.array(lower, dtype=float), np.array(upper, dtype=float)
+        A, b = reg.A, reg.b
+        pos, neg = np.maximum(A, 0.0), np.minimum(A, 0.0)
+        for _ in range(sweeps):
+            # the least each term a_k x_k can be over the box, and the row's least sum
+            least = pos * lo + neg * hi
+            rest = b[:, None] - (least.sum(axis=1)[:, None] - least)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                bound = rest / A
+            up = np.where(A > 1e-12, bound, np.inf).min(axis=0, initial=np.inf)
+            down = np.where(A < -1e-12, bound, -np.inf).max(axis=0, initial=-np.inf)
+            lo, hi = np.maximum(lo, down), np.minimum(hi, up)
+        los.append(lo)
+        his.append(hi)
+    n = len(lower)
+    return (np.array(los).reshape(-1, n), np.array(his).reshape(-1, n))
 
 
 def membership(regions: Sequence[Region], points: np.ndarray) -> np.ndarray:
@@ -58,9 +60,16 @@ def membership(regions: Sequence[Region], points: np.ndarray) -> np.ndarray:
     return out
 
 
-def _interior_radius(a: Region, b: Region) -> float:
-    A = np.vstack([a.A, b.A])
-    rhs = np.concatenate([a.b, b.b])
+def _box_rows(lower: np.ndarray, upper: np.ndarray) -> Region:
+    n = lower.shape[0]
+    eye = np.eye(n)
+    return Region(np.vstack([eye, -eye]), np.concatenate([upper, -lower]))
+
+
+def _interior_radius(a: Region, b: Region, box: Region) -> float:
+    """Radius of the largest ball in ``a`` and ``b`` and ``box`` (< 0: empty)."""
+    A = np.vstack([a.A, b.A, box.A])
+    rhs = np.concatenate([a.b, b.b, box.b])
     n = A.shape[1]
     norms = np.linalg.norm(A, axis=1)
     c = np.zeros(n + 1)
@@ -70,18 +79,19 @@ def _interior_radius(a: Region, b: Region) -> float:
     return float(res.x[-1]) if res.status == 0 else -1.0
 
 
-def overlap_graph(regions: Sequence[Region], member: np.ndarray | None = None
-                  ) -> tuple[sp.csr_array, dict[str, int]]:
-    """Symmetric boolean R x R adjacency of overlapping regions and the work it took
-    (``candidate_pairs`` after the box filter, ``lp_checks``). ``member`` (N, R), from
-    :func:`membership`, certifies pairs that share a point."""
+def overlap_graph(regions: Sequence[Region], lower: np.ndarray, upper: np.ndarray,
+                  member: np.ndarray | None = None) -> tuple[sp.csr_array, dict[str, int]]:
+    """Symmetric boolean R x R adjacency of the regions whose intersection has an
+    interior inside the box ``[lower, upper]`` (the configuration limits), and the work
+    it took (``candidate_pairs`` after the box filter, ``lp_checks``). ``member``
+    (N, R), from :func:`membership`, certifies pairs that share a point."""
     r = len(regions)
     stats = {"candidate_pairs": 0, "lp_checks": 0}
     if r < 2:
         return sp.csr_array((r, r), dtype=bool), stats
-    lo, hi = bounding_boxes(regions)
-    scale = float(np.nanmax(np.where(np.isfinite(hi - lo), hi - lo, 0.0), initial=1.0))
-    tol = RADIUS_TOL * max(scale, 1.0)
+    lo, hi = bounding_boxes(regions, lower, upper)
+    tol = RADIUS_TOL * max(float(np.max(np.asarray(upper) - np.asarray(lower))), 1.0)
+    box = _box_rows(np.asarray(lower, dtype=float), np.asarray(upper, dtype=float))
     iu, ju = np.triu_indices(r, 1)
     boxes_meet = np.all((lo[iu] <= hi[ju]) & (lo[ju] <= hi[iu]), axis=1)
     iu, ju = iu[boxes_meet], ju[boxes_meet]
@@ -93,8 +103,14 @@ def overlap_graph(regions: Sequence[Region], member: np.ndarray | None = None
         shared = common[iu, ju] > 0
     keep = shared.copy()
     for t in np.flatnonzero(~shared):
+        a, b = regions[iu[t]], regions[ju[t]]
+        both = Region(np.vstack([a.A, b.A]), np.concatenate([a.b, b.b]))
+        plo, phi = bounding_boxes([both], np.maximum(lo[iu[t]], lo[ju[t]]),
+                                  np.minimum(hi[iu[t]], hi[ju[t]]))
+        if np.any(plo > phi):
+            continue  # propagation proves the intersection empty: no LP needed
         stats["lp_checks"] += 1
-        keep[t] = _interior_radius(regions[iu[t]], regions[ju[t]]) > tol
+        keep[t] = _interior_radius(a, b, box) > tol
     rows = np.concatenate([iu[keep], ju[keep]])
     cols = np.concatenate([ju[keep], iu[keep]])
     graph = sp.csr_array((np.ones(rows.size, dtype=bool), (rows, cols)), shape=(r, r))
@@ -148,7 +164,9 @@ class Connectivity:
         return out
 
 
-def connectivity(regions: Sequence[Region], member: np.ndarray | None = None) -> Connectivity:
-    """The overlap graph of ``regions`` and its components (see :func:`overlap_graph`)."""
-    graph, stats = overlap_graph(regions, member)
+def connectivity(regions: Sequence[Region], lower: np.ndarray, upper: np.ndarray,
+                 member: np.ndarray | None = None) -> Connectivity:
+    """The overlap graph of ``regions`` in ``[lower, upper]`` and its components (see
+    :func:`overlap_graph`)."""
+    graph, stats = overlap_graph(regions, lower, upper, member)
     return Connectivity(graph, components(graph), stats)

@@ -13,7 +13,9 @@ lifecycle hooks; no stage knows about it. What it logs (entity paths):
 ``cspace/regions/rNNNN``      each region as a mesh, logged at the end of its iteration
 ``metrics/...``               scalars: coverage, coverage_lower_bound, coverage_threshold,
                               regions, samples, edges, cliques/*, stage_time_s/<stage>,
-                              collision_checks/{points,segments}
+                              collision_checks/{points,segments}; at the end
+                              fresh_coverage, components, largest_component_coverage
+                              (and ``component`` on each region's entity)
 ``log``                       text log: run start and end, every ``ctx.warn`` warning
 ``pipeline``                  the resolved pipeline as a text document (static)
 ============================  ==========================================================
@@ -264,6 +266,25 @@ class RerunTracer:
         if result.error:
             text += f"; error: {result.error}"
         self.rec.log("log", rr.TextLog(text, level=level))
+        self._log_connectivity(getattr(result, "analysis", {}))
+
+    def _log_connectivity(self, analysis: dict) -> None:
+        """The fresh-sample coverage, the number of overlap components and, on each
+        region's entity, its component (0: the largest); see vcc_pipeline.connectivity."""
+        fresh, conn = analysis.get("fresh_coverage"), analysis.get("connectivity")
+        if fresh:
+            self._scalar("metrics/fresh_coverage", fresh["fraction"])
+        if not conn:
+            return
+        self._scalar("metrics/components", conn["num_components"])
+        if "largest_component_coverage" in conn:
+            self._scalar("metrics/largest_component_coverage", conn["largest_component_coverage"])
+        if not self.params.rerun_regions:
+            return
+        kept = analysis.get("prune", {}).get("kept")  # drawn indices of the kept regions
+        for i, component in enumerate(conn["region_component"]):
+            k = kept[i] if kept else i
+            self.rec.log(f"cspace/regions/r{k:04d}", rr.AnyValues(component=int(component)))
 
     # -- stages ----------------------------------------------------------------------
     @hookimpl(wrapper=True)

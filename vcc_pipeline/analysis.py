@@ -16,8 +16,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .connectivity import Connectivity, connectivity, membership
+import scipy.sparse as sp
+
+from .connectivity import Connectivity, components, connectivity, membership
 from .geometry import CoverageEstimate, Region, in_any_region
+from .prune import CoverageSamples, prune_indices
 from .sampling import clopper_pearson, draw_free_points
 
 if TYPE_CHECKING:
@@ -80,13 +83,17 @@ def stopping_rule(ctx: RunContext) -> str:
 
 def after_run(ctx: RunContext, regions: list[Region], coverage: CoverageEstimate | None,
               coverage_of: Callable[[list[Region]], CoverageEstimate],
-              sampler: object = None) -> tuple[list[Region], CoverageEstimate | None, dict]:
+              sampler: object = None, coverage_backend: object = None) -> tuple[list[Region], CoverageEstimate | None, dict]:
     """The final regions, their coverage estimate and the summary's analysis keys.
 
     ``coverage_of(regions)`` runs the coverage backend on a region list (used to prune);
-    ``sampler`` is the run's sampler backend (its required points are reported).
+    ``sampler`` and ``coverage_backend`` are the run's backends of those stages.
     """
     out: dict[str, Any] = {"stopping_rule": stopping_rule(ctx)}
+    conn = None
+    if ctx.config.pipeline.prune != "none":
+        regions, coverage, out["prune"], conn = prune_regions(ctx, regions, coverage, coverage_of,
+                                                              coverage_backend)
     count = ctx.config.pipeline.fresh_coverage_samples
     if count == 0:
         return regions, coverage, out
@@ -98,11 +105,57 @@ def after_run(ctx: RunContext, regions: list[Region], coverage: CoverageEstimate
     if fresh.num_samples < count:
         out["fresh_coverage"]["note"] = (f"only {fresh.num_samples} of {count} free samples "
                                          f"found in {1000 * count} draws")
-    conn = connectivity(regions, ctx.checker.lower, ctx.checker.upper, member)
+    if conn is None:
+        conn = connectivity(regions, ctx.checker.lower, ctx.checker.upper, member)
     out["connectivity"] = conn.as_dict(member)
     if conn.num_components > 1:
         out["connectivity"]["why_not_connected"] = why_not_connected(ctx, regions, conn)
     return regions, coverage, out
+
+
+#: free samples that order the regions for pruning (``run_rng("coverage", PRUNE_STREAM)``)
+PRUNE_SAMPLES = 10000
+
+
+def prune_regions(ctx: RunContext, regions: list[Region], coverage: CoverageEstimate | None,
+                  coverage_of: Callable[[list[Region]], CoverageEstimate],
+                  coverage_backend: object = None):
+    """``pipeline.prune``: the kept regions, their coverage, the summary's ``prune``
+    entry and the connectivity of the kept regions (None when nothing was pruned).
+
+    The greedy order is taken over the coverage backend's own samples when it offers
+    them (:class:`~vcc_pipeline.prune.CoverageSamples`), else over samples of a stream
+    of their own; either way the kept set must satisfy the coverage backend."""
+    method = ctx.config.pipeline.prune
+    before = len(regions)
+    if coverage is None or not coverage.satisfied or before < 2:
+        return regions, coverage, {"method": method, "regions_before": before,
+                                   "regions_removed": 0, "skipped": "the run did not reach "
+                                   "alpha (or has fewer than 2 regions): every region is kept"}, None
+    samples = coverage_samples(ctx, coverage_backend)
+    source = "the coverage backend's samples"
+    if samples is None:
+        samples, source = fresh_samples(ctx, PRUNE_SAMPLES, PRUNE_STREAM), (
+            f"{PRUNE_SAMPLES} samples of run_rng('coverage', {PRUNE_STREAM})")
+    member = membership(regions, samples)
+    full = connectivity(regions, ctx.checker.lower, ctx.checker.upper, member)
+    kept, added = prune_indices(member, full.graph, full.labels,
+                                lambda idx: coverage_of([regions[i] for i in idx]).satisfied)
+    graph = full.graph[kept][:, kept]
+    conn = Connectivity(sp.csr_array(graph), components(graph), full.stats)
+    new_regions = [regions[i] for i in kept]
+    entry = {"method": method, "regions_before": before, "regions_removed": before - len(kept),
+             "added_for_connectivity": added, "components_before": full.num_components,
+             "coverage_before": coverage.fraction, "ordered_on": source, "kept": kept}
+    return new_regions, coverage_of(new_regions), entry, conn
+
+
+def coverage_samples(ctx: RunContext, backend: object) -> np.ndarray | None:
+    """The coverage backend's own free samples, when it offers them."""
+    if not isinstance(backend, CoverageSamples):
+        return None
+    pts = np.asarray(backend.samples(ctx), dtype=float)
+    return pts if pts.ndim == 2 and pts.shape[1] == ctx.dimension and pts.shape[0] else None
 
 
 def why_not_connected(ctx: RunContext, regions: Sequence[Region], conn: Connectivity) -> list[str]:

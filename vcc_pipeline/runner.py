@@ -269,7 +269,8 @@ class Run:
         from .analysis import after_run
 
         return after_run(ctx, regions, coverage, lambda rs: self._coverage(hook, ctx, rs),
-                         sampler=self._backends.get("sampler"))
+                         sampler=self._backends.get("sampler"),
+                         coverage_backend=self._backends.get("coverage"))
 
     def _retrying(self, ctx: RunContext, stage: str, call):
         """``call()``, retried once when it raises; a second failure stops the run."""

@@ -110,3 +110,15 @@ def test_unknown_prune_method_is_an_input_error(tiny2d, capsys):
     assert main(["validate", str(tiny2d), "--set", "pipeline.prune=exact"]) == 2
     err = capsys.readouterr().err
     assert "pipeline.prune" in err and "'none'" in err and "'greedy'" in err and "exact" in err
+
+
+def test_prune_keeps_a_region_for_each_required_configuration():
+    # regions 0 and 1 cover the samples; region 2 holds only a user's configuration
+    member = np.zeros((10, 3), dtype=bool)
+    member[:6, 0] = True
+    member[6:, 1] = True
+    graph = _graph(3, [(0, 1), (1, 2)])
+    ok = lambda idx: member[:, idx].any(axis=1).mean() >= 0.9  # noqa: E731
+    assert prune_indices(member, graph, np.zeros(3, dtype=int), ok)[0] == [0, 1]
+    required = np.array([[False, False, True], [True, False, False]])
+    assert prune_indices(member, graph, np.zeros(3, dtype=int), ok, required)[0] == [0, 1, 2]

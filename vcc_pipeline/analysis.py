@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -83,7 +83,8 @@ def stopping_rule(ctx: RunContext) -> str:
 
 def after_run(ctx: RunContext, regions: list[Region], coverage: CoverageEstimate | None,
               coverage_of: Callable[[list[Region]], CoverageEstimate],
-              sampler: object = None, coverage_backend: object = None) -> tuple[list[Region], CoverageEstimate | None, dict]:
+              sampler: object = None, coverage_backend: object = None
+              ) -> tuple[list[Region], CoverageEstimate | None, dict]:
     """The final regions, their coverage estimate and the summary's analysis keys.
 
     ``coverage_of(regions)`` runs the coverage backend on a region list (used to prune);
@@ -91,9 +92,13 @@ def after_run(ctx: RunContext, regions: list[Region], coverage: CoverageEstimate
     """
     out: dict[str, Any] = {"stopping_rule": stopping_rule(ctx)}
     conn = None
+    names, required = (sampler.required_points(ctx) if isinstance(sampler, RequiredPoints)
+                       else ([], np.zeros((0, ctx.dimension))))
     if ctx.config.pipeline.prune != "none":
         regions, coverage, out["prune"], conn = prune_regions(ctx, regions, coverage, coverage_of,
-                                                              coverage_backend)
+                                                              coverage_backend, required)
+    if len(names):
+        out["required_points"] = required_points_report(ctx, regions, names, required)
     count = ctx.config.pipeline.fresh_coverage_samples
     if count == 0:
         return regions, coverage, out
@@ -113,13 +118,51 @@ def after_run(ctx: RunContext, regions: list[Region], coverage: CoverageEstimate
     return regions, coverage, out
 
 
+@runtime_checkable
+class RequiredPoints(Protocol):
+    """A sampler with configurations the user needs covered (``uniform``'s seeds_file)."""
+
+    def required_points(self, ctx) -> tuple[list[str], np.ndarray]: ...
+
+
+def required_points_report(ctx: RunContext, regions: Sequence[Region], names: list[str],
+                           points: np.ndarray) -> dict[str, Any]:
+    """For each required configuration, the first region that holds it, or why none does:
+    in collision, or no straight free segment joins it to any region's seed (not visible
+    from any clique), or visible from a region's seed but outside every region."""
+    free = ctx.checker.check_points(points) if len(points) else np.zeros(0, dtype=bool)
+    anchors = np.array([_anchor(r) for r in regions]).reshape(-1, points.shape[1])
+    rows = []
+    for name, q, ok in zip(names, points, free):
+        holders = [k for k, r in enumerate(regions) if r.contains(q[None])[0]]
+        row: dict[str, Any] = {"name": name, "configuration": q.tolist(),
+                               "region": holders[0] if holders else None}
+        if not holders:
+            row["why_not"] = _why_not_covered(ctx, q, bool(ok), anchors)
+        rows.append(row)
+    covered = sum(r["region"] is not None for r in rows)
+    return {"count": len(rows), "covered": covered, "points": rows}
+
+
+def _why_not_covered(ctx: RunContext, q: np.ndarray, free: bool, anchors: np.ndarray) -> str:
+    if not free:
+        return "in collision"
+    if not anchors.shape[0]:
+        return "free, but the run made no region"
+    visible = ctx.checker.check_segments(np.repeat(q[None], anchors.shape[0], axis=0), anchors)
+    if not visible.any():
+        return "not visible from any clique: no straight free segment joins it to a region's seed"
+    return (f"free and visible from the seed of region {int(np.flatnonzero(visible)[0])}, "
+            "but outside every region")
+
+
 #: free samples that order the regions for pruning (``run_rng("coverage", PRUNE_STREAM)``)
 PRUNE_SAMPLES = 10000
 
 
 def prune_regions(ctx: RunContext, regions: list[Region], coverage: CoverageEstimate | None,
                   coverage_of: Callable[[list[Region]], CoverageEstimate],
-                  coverage_backend: object = None):
+                  coverage_backend: object = None, required: np.ndarray | None = None):
     """``pipeline.prune``: the kept regions, their coverage, the summary's ``prune``
     entry and the connectivity of the kept regions (None when nothing was pruned).
 
@@ -139,8 +182,9 @@ def prune_regions(ctx: RunContext, regions: list[Region], coverage: CoverageEsti
             f"{PRUNE_SAMPLES} samples of run_rng('coverage', {PRUNE_STREAM})")
     member = membership(regions, samples)
     full = connectivity(regions, ctx.checker.lower, ctx.checker.upper, member)
+    needed = membership(regions, required) if required is not None and len(required) else None
     kept, added = prune_indices(member, full.graph, full.labels,
-                                lambda idx: coverage_of([regions[i] for i in idx]).satisfied)
+                                lambda idx: coverage_of([regions[i] for i in idx]).satisfied, needed)
     graph = full.graph[kept][:, kept]
     conn = Connectivity(sp.csr_array(graph), components(graph), full.stats)
     new_regions = [regions[i] for i in kept]

@@ -117,7 +117,9 @@ def main(argv: list[str] | None = None) -> int:
 
 def _validate(args) -> int:
     config = load_pipeline(args.pipeline, args.overrides)
-    checker = load_checker(config)
+    loaded = load(config)
+    checker = loaded.checker
+    _check_backend_inputs(config, loaded)
     print(
         f"{args.pipeline}: valid ({config.name}: {checker.dimension}-D scene "
         f"{config.scene_file}; "
@@ -125,6 +127,16 @@ def _validate(args) -> int:
         + ")"
     )
     return EXIT_OK
+
+
+def _check_backend_inputs(config, loaded) -> None:
+    """The stage backends' own inputs (e.g. a seeds file), as a run checks them."""
+    from .context import RunContext
+    from .runner import check_backend_inputs
+    from .scenes import instantiate
+
+    ctx = RunContext(config=config, checker=loaded.checker, scene=loaded.scene)
+    check_backend_inputs([instantiate(config.stages[s]) for s in STAGES], ctx)
 
 
 #: keys a resumed run may change: they decide when it stops, not what it computes
@@ -244,6 +256,8 @@ def _run(args) -> int:
         with _Interrupts(out):
             result = Run(config, [ProgressDisplay(), writer], checker=loaded.checker,
                          scene=loaded.scene, run_id=run_id, resume=state).execute()
+    except InputError:
+        raise  # a backend's own input (e.g. a seeds file), checked before the run: exit 2
     except VccError as exc:
         print(f"vcc: run failed: {exc}\nvcc: what was computed is in {out}", file=sys.stderr)
         return EXIT_FAILURE

@@ -104,11 +104,18 @@ def _path_to_other(graph: sp.csr_array, sources: set[int], targets: set[int]) ->
 
 
 def prune_indices(member: np.ndarray, graph: sp.csr_array, labels: np.ndarray,
-                  satisfied: Callable[[list[int]], bool]) -> tuple[list[int], int]:
+                  satisfied: Callable[[list[int]], bool],
+                  required: np.ndarray | None = None) -> tuple[list[int], int]:
     """The indices of the regions to keep (sorted) and how many of them were added back
-    for connectivity. ``satisfied(indices)`` asks the coverage backend about a subset."""
+    for connectivity. ``satisfied(indices)`` asks the coverage backend about a subset;
+    ``required`` (P, R) marks the regions holding configurations the user needs: each
+    such configuration keeps one region that holds it (the first)."""
     order = greedy_order(member)
     k = shortest_satisfying_prefix(order, satisfied)
     cover = set(order[:k])
+    for row in required if required is not None else []:
+        holders = np.flatnonzero(row)
+        if holders.size and not cover.intersection(holders.tolist()):
+            cover.add(int(holders[0]))
     kept = reconnect(cover, graph, labels)
     return sorted(kept), len(kept) - len(cover)

@@ -173,6 +173,7 @@ class Run:
         ctx = RunContext(config=config, checker=checker, run_id=self.run_id,
                          iteration=state.iteration, warnings=list(state.warnings), scene=scene)
         ctx.started_at -= state.elapsed_s
+        self._check_inputs(ctx)
         regions = list(state.regions)
         records = list(state.records)
         coverage: CoverageEstimate | None = None
@@ -264,6 +265,9 @@ class Run:
         )
         return record, _check_regions(ctx, [r for group in grown for r in group])
 
+    def _check_inputs(self, ctx: RunContext) -> None:
+        check_backend_inputs(self._backends.values(), ctx)
+
     def _after_run(self, hook, ctx: RunContext, regions: list[Region], coverage):
         """Pruning (``pipeline.prune``) and the fresh-sample measures of the final regions."""
         from .analysis import after_run
@@ -335,6 +339,16 @@ class Run:
         if not isinstance(cov, CoverageEstimate):
             raise _fail(ctx.config, "coverage", f"returned {type(cov).__name__}, expected CoverageEstimate")
         return cov
+
+
+def check_backend_inputs(backends: Iterable[object], ctx: RunContext) -> None:
+    """Backends that read inputs of their own (a seeds file) check them with
+    ``check_inputs(ctx)`` before the run (and ``vcc validate``): an InputError there
+    means nothing runs."""
+    for backend in backends:
+        check = getattr(backend, "check_inputs", None)
+        if callable(check):
+            check(ctx)
 
 
 # -- contract checks at the hook boundary ----------------------------------------------

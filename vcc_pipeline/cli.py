@@ -77,9 +77,27 @@ def build_parser() -> argparse.ArgumentParser:
     ver.add_argument("--confidence", type=float, default=0.95, help="confidence level (default 0.95)")
     ver.add_argument("--seed", type=int, default=0, help="seed of the verification samples (default 0)")
 
+    _add_plan(sub)
+
     plg = sub.add_parser("plugins", help="list every backend per stage with its parameters and origin")
     plg.add_argument("--json", action="store_true", help="print JSON instead of text")
     return p
+
+
+def _add_plan(sub) -> None:
+    pl = sub.add_parser("plan", help="a trajectory through a region set (Drake's GcsTrajectoryOptimization)")
+    pl.add_argument("regions", type=Path, help="regions.yaml (ours or Drake's)")
+    pl.add_argument("--pipeline", type=Path, required=True, help="the pipeline whose scene the regions cover")
+    _add_set(pl)
+    for end in ("start", "goal"):
+        pl.add_argument(f"--{end}", required=True, metavar="Q",
+                        help="a configuration: comma list, or a name from the pipeline's sampler.seeds_file")
+    pl.add_argument("--out", type=Path, help="trajectory CSV (default: plan.csv beside REGIONS)")
+    pl.add_argument("--order", type=int, default=1, help="Bezier order of each segment (default 1)")
+    pl.add_argument("--check-step", type=float, default=0.005,
+                    help="dense check spacing, as a share of the box diagonal (default 0.005)")
+    pl.add_argument("--margin", type=float, default=1e-4,
+                    help="plan in regions shrunk by this share of the box diagonal (default 1e-4)")
 
 
 def _add_set(p: argparse.ArgumentParser) -> None:
@@ -102,6 +120,10 @@ def main(argv: list[str] | None = None) -> int:
             return _validate(args)
         if args.command == "verify":
             return _verify(args)
+        if args.command == "plan":
+            from .plan import cli_main as plan_main
+
+            return plan_main(args)
         if args.command == "ablate":
             from .ablate import main as ablate_main
 

@@ -117,3 +117,18 @@ def test_rerun_trace_has_components(tiny2d, tmp_path):
     logged = [r["component"][0] for k in range(len(result.regions))
               for r in rec.rows[f"cspace/regions/r{k:04d}"] if r.get("component") is not None]
     assert logged == conn["region_component"]
+
+
+def test_rerun_trace_of_a_pruned_run_marks_the_kept_regions(tiny2d, tmp_path):
+    pytest.importorskip("rerun")
+    from vcc_rerun.reading import read_recording
+
+    config = load_pipeline(tiny2d, [f"trace.rerun={json.dumps(str(tmp_path / 't.rrd'))}",
+                                    "pipeline.prune=greedy", "pipeline.trim_last_iteration=false"])
+    result = Run(config).execute()
+    kept = result.analysis["prune"]["kept"]
+    assert result.analysis["prune"]["regions_removed"] > 0
+    rec = read_recording(tmp_path / "t.rrd")
+    marked = sorted(int(e[-4:]) for e in rec.entities if e.startswith("cspace/regions/")
+                    and any(r.get("component") is not None for r in rec.rows[e]))
+    assert marked == kept

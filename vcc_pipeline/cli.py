@@ -96,6 +96,8 @@ def _add_plan(sub) -> None:
     pl.add_argument("--order", type=int, default=1, help="Bezier order of each segment (default 1)")
     pl.add_argument("--check-step", type=float, default=0.005,
                     help="dense check spacing, as a share of the box diagonal (default 0.005)")
+    pl.add_argument("--max-rounded-paths", type=int, default=10,
+                    help="GCS: paths rounded from the convex relaxation (default 10)")
     pl.add_argument("--margin", type=float, default=1e-4,
                     help="plan in regions shrunk by this share of the box diagonal (default 1e-4)")
 

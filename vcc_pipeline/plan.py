@@ -37,6 +37,7 @@ class PlanOptions:
     # path keeps off the obstacle faces the regions touch (a closed obstacle collides there)
     check_step: float = 0.005     # dense check spacing, as a share of the box diagonal
     max_rounded_paths: int = 10
+    preprocessing: bool = True    # GCS: drop edges on no start-goal path first
 
 
 @dataclass
@@ -102,6 +103,11 @@ def _solve_gcs(regions: list[Region], edges, q0, q1, checker, options: PlanOptio
     except ImportError:
         raise InputError("vcc plan needs Drake: install it with: pip install "
                          "'vcc-pipeline[drake]'") from None
+    import logging
+
+    drake_log = logging.getLogger("drake")
+    if drake_log.getEffectiveLevel() < logging.WARNING and not logging.getLogger().isEnabledFor(logging.WARNING):
+        drake_log.setLevel(logging.WARNING)  # Drake's INFO lines only with vcc -v
     n = q0.shape[0]
     gcs = GcsTrajectoryOptimization(n)
     sets = [HPolyhedron(r.A, r.b) for r in regions]
@@ -117,6 +123,7 @@ def _solve_gcs(regions: list[Region], edges, q0, q1, checker, options: PlanOptio
     opts = GraphOfConvexSetsOptions()
     opts.convex_relaxation = True
     opts.max_rounded_paths = options.max_rounded_paths
+    opts.preprocessing = options.preprocessing
     t0 = time.perf_counter()
     traj, result = gcs.SolvePath(source, target, opts)
     elapsed = time.perf_counter() - t0
@@ -199,8 +206,10 @@ def cli_main(args) -> int:
     from .results import load_regions_yaml
     from .scenes import load
 
-    if args.order < 1 or not 0 < args.check_step < 1 or not 0 <= args.margin < 0.1:
-        raise InputError("--order must be >= 1, 0 < --check-step < 1 and 0 <= --margin < 0.1")
+    if args.order < 1 or args.max_rounded_paths < 1 or not 0 < args.check_step < 1 \
+            or not 0 <= args.margin < 0.1:
+        raise InputError("--order and --max-rounded-paths must be >= 1, 0 < --check-step < 1 "
+                         "and 0 <= --margin < 0.1")
     config = load_pipeline(args.pipeline, args.overrides)
     loaded = load(config)
     checker = loaded.checker
@@ -218,7 +227,8 @@ def cli_main(args) -> int:
     named = named_configurations(config, loaded)
     q0 = parse_configuration(args.start, checker.dimension, "start", named)
     q1 = parse_configuration(args.goal, checker.dimension, "goal", named)
-    options = PlanOptions(order=args.order, check_step=args.check_step, margin=args.margin)
+    options = PlanOptions(order=args.order, check_step=args.check_step, margin=args.margin,
+                          max_rounded_paths=args.max_rounded_paths)
     try:
         result = plan(regions, q0, q1, checker, options)
     except PlanError as exc:

@@ -40,7 +40,10 @@ from typing import Literal
 import numpy as np
 
 from vcc_pipeline import Ellipsoid, Region, StageError, param
+from vcc_pipeline.polytope import chebyshev_center, intersection, least_distance
 from vcc_pipeline.workers import WorkerPool
+
+from vcc_pipeline.capabilities import DrakePlant
 
 from .checker import DrakeChecker, resolve_threads
 
@@ -199,7 +202,7 @@ def inflate_one(checker: DrakeChecker, kind: str, p, center, matrix, seed: int, 
     if kind == "iris-np":
         from pydrake.geometry.optimization import IrisNp
 
-        scene = checker.scene
+        diagram, plant = checker.drake_plant()
         opts = drake_iris_options(kind, p, seed, threads)
         opts.starting_ellipse = ellipse
         opts.bounding_region = domain
@@ -207,20 +210,20 @@ def inflate_one(checker: DrakeChecker, kind: str, p, center, matrix, seed: int, 
             opts.configuration_obstacles = [
                 HPolyhedron(np.asfortranarray(oa), ob) for oa, ob in obstacles
             ]
-        context = scene.diagram.CreateDefaultContext()
-        plant_context = scene.plant.GetMyMutableContextFromRoot(context)
-        scene.plant.SetPositions(plant_context, center)
-        region = IrisNp(scene.plant, plant_context, opts)
+        context = diagram.CreateDefaultContext()
+        plant_context = plant.GetMyMutableContextFromRoot(context)
+        plant.SetPositions(plant_context, center)
+        region = IrisNp(plant, plant_context, opts)
     elif kind == "iris-zo":
         from pydrake.planning import IrisZo
 
         opts = drake_iris_options(kind, p, seed, threads)
-        region = IrisZo(checker.drake_checker, ellipse, domain, opts)
+        region = IrisZo(checker.drake_collision_checker(), ellipse, domain, opts)
     elif kind == "iris-np2":
         from pydrake.planning import IrisNp2
 
         opts = drake_iris_options(kind, p, seed, threads)
-        region = IrisNp2(checker.drake_checker, ellipse, domain, opts)
+        region = IrisNp2(checker.drake_collision_checker(), ellipse, domain, opts)
     else:  # pragma: no cover
         raise ValueError(kind)
     A = np.array(region.A(), dtype=float)
@@ -235,8 +238,6 @@ def separate_from(A, b, center, matrix, obstacles):
     it overlaps: the hyperplane through the polytope's point ``x*`` nearest to
     ``center`` in the metric ``matrix``, normal ``matrix (x* - center)`` (it supports
     the polytope at ``x*`` and leaves ``center`` on the near side)."""
-    from vcc_polytope.iris import _least_distance  # LDP by NNLS
-
     c = np.asarray(center, dtype=float)
     E = 0.5 * (matrix + matrix.T)
     L = np.linalg.cholesky(E + 1e-12 * np.trace(E) * np.eye(E.shape[0]))
@@ -245,7 +246,7 @@ def separate_from(A, b, center, matrix, obstacles):
     for oa, ob in obstacles:
         if not _interiors_overlap(np.vstack(rows), np.concatenate(offs), oa, ob):
             continue
-        y = _least_distance(oa @ Linv_T, ob - oa @ c)  # y = L^T (x - c)
+        y = least_distance(oa @ Linv_T, ob - oa @ c)  # y = L^T (x - c)
         if y is None or not np.linalg.norm(y) > 0:
             continue  # the seed is inside (the caller rules this out) or it is empty
         x = c + Linv_T @ y
@@ -258,18 +259,9 @@ def separate_from(A, b, center, matrix, obstacles):
 
 def _interiors_overlap(A1, b1, A2, b2, tol: float = 1e-9) -> bool:
     """Whether ``{A1 x <= b1}`` and ``{A2 x <= b2}`` share a ball of radius > ``tol``
-    (an LP)."""
-    from scipy.optimize import linprog
-
-    A = np.vstack([A1, A2])
-    b = np.concatenate([b1, b2])
-    norms = np.linalg.norm(A, axis=1)
-    n = A.shape[1]
-    cost = np.zeros(n + 1)
-    cost[-1] = -1.0
-    res = linprog(cost, A_ub=np.hstack([A, norms[:, None]]), b_ub=b,
-                  bounds=[(None, None)] * n + [(None, 1.0)], method="highs")
-    return res.status == 0 and res.x[-1] > tol
+    (the radius capped at 1 so that the LP stays bounded)."""
+    ball = chebyshev_center(*intersection((A1, b1), (A2, b2)), radius_bounds=(None, 1.0))
+    return ball is not None and ball[1] > tol
 
 
 # -- worker processes -------------------------------------------------------------------
@@ -307,7 +299,7 @@ class DrakeInflator:
     # ---------------------------------------------------------------------------------
     def inflate(self, ctx, ellipsoids: list[Ellipsoid], points: np.ndarray, regions: list[Region]) -> list[Region]:
         checker = ctx.checker
-        if not isinstance(checker, DrakeChecker):
+        if not isinstance(checker, DrakePlant):
             raise StageError(
                 "inflator", self.kind,
                 f"needs a Drake scene (visibility backend 'drake'), got {type(checker).__name__}",

@@ -27,11 +27,11 @@ def box(lo, hi) -> Region:
 
 def test_overlap_needs_an_interior_and_components_are_ranked_by_size():
     regions = [
-        box([0, 0], [2, 2]),        # 0 overlaps 1
-        box([1, 1], [3, 3]),        # 1
-        box([3, 0], [4, 3]),        # 2 touches 1 along x = 3 only: no interior
-        box([8, 8], [9, 9]),        # 3 far away
-        box([3.5, 2.5], [5, 5]),    # 4 overlaps 2
+        box([0, 0], [2, 2]),  # 0 overlaps 1
+        box([1, 1], [3, 3]),  # 1
+        box([3, 0], [4, 3]),  # 2 touches 1 along x = 3 only: no interior
+        box([8, 8], [9, 9]),  # 3 far away
+        box([3.5, 2.5], [5, 5]),  # 4 overlaps 2
         box([0.5, 0.5], [1.5, 1.5]),  # 5 inside 0 and 1
     ]
     graph, stats = overlap_graph(regions, LOWER, UPPER)
@@ -114,8 +114,12 @@ def test_rerun_trace_has_components(tiny2d, tmp_path):
     conn = result.analysis["connectivity"]
     assert rec.scalars("metrics/components")[1] == [conn["num_components"]]
     assert rec.scalars("metrics/fresh_coverage")[1] == [result.analysis["fresh_coverage"]["fraction"]]
-    logged = [r["component"][0] for k in range(len(result.regions))
-              for r in rec.rows[f"cspace/regions/r{k:04d}"] if r.get("component") is not None]
+    logged = [
+        r["component"][0]
+        for k in range(len(result.regions))
+        for r in rec.rows[f"cspace/regions/r{k:04d}"]
+        if r.get("component") is not None
+    ]
     assert logged == conn["region_component"]
 
 
@@ -123,12 +127,21 @@ def test_rerun_trace_of_a_pruned_run_marks_the_kept_regions(tiny2d, tmp_path):
     pytest.importorskip("rerun")
     from vcc_rerun.reading import read_recording
 
-    config = load_pipeline(tiny2d, [f"trace.rerun={json.dumps(str(tmp_path / 't.rrd'))}",
-                                    "pipeline.prune=greedy", "pipeline.trim_last_iteration=false"])
+    config = load_pipeline(
+        tiny2d,
+        [
+            f"trace.rerun={json.dumps(str(tmp_path / 't.rrd'))}",
+            "pipeline.prune=greedy",
+            "pipeline.trim_last_iteration=false",
+        ],
+    )
     result = Run(config).execute()
     kept = result.analysis["prune"]["kept"]
     assert result.analysis["prune"]["regions_removed"] > 0
     rec = read_recording(tmp_path / "t.rrd")
-    marked = sorted(int(e[-4:]) for e in rec.entities if e.startswith("cspace/regions/")
-                    and any(r.get("component") is not None for r in rec.rows[e]))
+    marked = sorted(
+        int(e[-4:])
+        for e in rec.entities
+        if e.startswith("cspace/regions/") and any(r.get("component") is not None for r in rec.rows[e])
+    )
     assert marked == kept

@@ -63,8 +63,18 @@ def test_fresh_estimate_agrees_with_vcc_verify(tiny2d):
 
 def test_run_that_stops_short_says_so_in_summary_and_closing_line(tiny2d, tmp_path, capsys):
     out = tmp_path / "short"
-    code = main(["run", str(tiny2d), "--out", str(out), "--set", "pipeline.max_iterations=1",
-                 "--set", "pipeline.coverage_threshold=0.999"])
+    code = main(
+        [
+            "run",
+            str(tiny2d),
+            "--out",
+            str(out),
+            "--set",
+            "pipeline.max_iterations=1",
+            "--set",
+            "pipeline.coverage_threshold=0.999",
+        ]
+    )
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["terminated_by"] == "iteration_limit"
@@ -75,15 +85,21 @@ def test_run_that_stops_short_says_so_in_summary_and_closing_line(tiny2d, tmp_pa
 
 
 def test_closing_line_is_unchanged_when_fresh_coverage_reaches_alpha():
-    analysis = {"fresh_coverage": {"fraction": 0.93, "interval": [0.92, 0.94], "confidence": 0.95,
-                                   "num_samples": 10000}, "stopped_short": False}
+    analysis = {
+        "fresh_coverage": {
+            "fraction": 0.93,
+            "interval": [0.92, 0.94],
+            "confidence": 0.95,
+            "num_samples": 10000,
+        },
+        "stopped_short": False,
+    }
     assert stopped_short_text(analysis, 0.9) == ""
     assert stopped_short_text({}, 0.9) == ""
 
 
 def test_fresh_coverage_counts_and_interval():
-    box = Region(np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]),
-                 np.array([0.5, 0.0, 1.0, 0.0]))
+    box = Region(np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]), np.array([0.5, 0.0, 1.0, 0.0]))
     pts = np.column_stack([np.linspace(0.0, 0.99, 100), np.full(100, 0.5)])
     fc = fresh_coverage(pts, [box], 100)
     assert fc.fraction == 0.51  # x in [0, 0.5]: 51 of the 100 points

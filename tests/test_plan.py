@@ -67,12 +67,15 @@ def test_dense_check_finds_a_collision(tiny2d):
     assert dense_check(np.array([[0.5, 0.5], [2.0, 1.25]]), checker) == [0, 1]
 
 
-@pytest.mark.parametrize("start, goal, what", [
-    ("0.3,0.3,1", GOAL, "--start '0.3,0.3,1': 3 values, but the regions have 2 dimensions"),
-    (START, "3.5", "--goal '3.5': 1 values, but the regions have 2 dimensions"),
-    (START, "a,b", "--goal 'a,b': not a comma list of 2 numbers"),
-    (START, "nan,1", "--goal 'nan,1': not finite"),
-])
+@pytest.mark.parametrize(
+    "start, goal, what",
+    [
+        ("0.3,0.3,1", GOAL, "--start '0.3,0.3,1': 3 values, but the regions have 2 dimensions"),
+        (START, "3.5", "--goal '3.5': 1 values, but the regions have 2 dimensions"),
+        (START, "a,b", "--goal 'a,b': not a comma list of 2 numbers"),
+        (START, "nan,1", "--goal 'nan,1': not finite"),
+    ],
+)
 def test_bad_configurations_are_input_errors(run_dir, tiny2d, capsys, start, goal, what):
     assert _plan(run_dir, tiny2d, "--start", start, "--goal", goal) == 2
     assert what in capsys.readouterr().err
@@ -80,8 +83,21 @@ def test_bad_configurations_are_input_errors(run_dir, tiny2d, capsys, start, goa
 
 
 def test_regions_of_another_dimension_are_an_input_error(run_dir, tmp_path, capsys):
-    assert main(["plan", str(run_dir / "regions.yaml"), "--pipeline",
-                 str(ROOT / "pipelines" / "village.toml"), "--start", "1,1,1", "--goal", "2,2,2"]) == 2
+    assert (
+        main(
+            [
+                "plan",
+                str(run_dir / "regions.yaml"),
+                "--pipeline",
+                str(ROOT / "pipelines" / "village.toml"),
+                "--start",
+                "1,1,1",
+                "--goal",
+                "2,2,2",
+            ]
+        )
+        == 2
+    )
     assert "regions of dimension [2] for the 3-D scene" in capsys.readouterr().err
 
 
@@ -108,8 +124,18 @@ def test_start_and_goal_in_different_components(tmp_path, capsys):
                 return ",".join(repr(float(v)) for v in seed)
         raise AssertionError(f"no seed only in component {component}")
 
-    code = main(["plan", str(tmp_path / "regions.yaml"), "--pipeline",
-                 str(ROOT / "pipelines" / "rooms2d.toml"), "--start", only_in(0), "--goal", only_in(1)])
+    code = main(
+        [
+            "plan",
+            str(tmp_path / "regions.yaml"),
+            "--pipeline",
+            str(ROOT / "pipelines" / "rooms2d.toml"),
+            "--start",
+            only_in(0),
+            "--goal",
+            only_in(1),
+        ]
+    )
     assert code == 1
     err = capsys.readouterr().err
     assert "lie in different components of the overlap graph" in err
@@ -120,8 +146,21 @@ def test_named_start_from_the_seeds_file(run_dir, tiny2d, capsys):
     pytest.importorskip("pydrake")
     write(tiny2d.parent / "poses.yaml", "home: [0.3, 0.3]\nshelf: [3.5, 2.0]\n")
     seeds = f"sampler.seeds_file={json.dumps(str(tiny2d.parent / 'poses.yaml'))}"
-    assert _plan(run_dir, tiny2d, "--set", seeds, "--start", "home", "--goal", "shelf",
-                 "--out", str(run_dir / "named.csv")) == 0
+    assert (
+        _plan(
+            run_dir,
+            tiny2d,
+            "--set",
+            seeds,
+            "--start",
+            "home",
+            "--goal",
+            "shelf",
+            "--out",
+            str(run_dir / "named.csv"),
+        )
+        == 0
+    )
     rows = list(csv.reader((run_dir / "named.csv").open()))
     assert [float(v) for v in rows[1][1:]] == [0.3, 0.3]
     assert _plan(run_dir, tiny2d, "--set", seeds, "--start", "hom", "--goal", "shelf") == 2
@@ -129,7 +168,9 @@ def test_named_start_from_the_seeds_file(run_dir, tiny2d, capsys):
 
 
 def test_the_core_does_not_import_drake():
-    code = ("import sys, vcc_pipeline.cli, vcc_pipeline.plan, vcc_pipeline.runner; "
-            "print('pydrake' in sys.modules)")
+    code = (
+        "import sys, vcc_pipeline.cli, vcc_pipeline.plan, vcc_pipeline.runner; "
+        "print('pydrake' in sys.modules)"
+    )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "False"

@@ -14,8 +14,9 @@ from vcc_pipeline.runner import Run
 
 def _graph(r: int, edges) -> sp.csr_array:
     i, j = np.array(edges).T
-    return sp.csr_array((np.ones(2 * len(edges), dtype=bool),
-                         (np.concatenate([i, j]), np.concatenate([j, i]))), shape=(r, r))
+    return sp.csr_array(
+        (np.ones(2 * len(edges), dtype=bool), (np.concatenate([i, j]), np.concatenate([j, i]))), shape=(r, r)
+    )
 
 
 def test_greedy_order_takes_the_largest_new_cover_first():
@@ -60,8 +61,9 @@ def test_prune_indices_keeps_a_connected_cover():
     member[:5, 0] = True
     member[5:, 3] = True
     graph = _graph(4, [(0, 1), (1, 2), (2, 3)])
-    kept, added = prune_indices(member, graph, np.zeros(4, dtype=int),
-                                lambda idx: member[:, idx].any(axis=1).mean() >= 0.9)
+    kept, added = prune_indices(
+        member, graph, np.zeros(4, dtype=int), lambda idx: member[:, idx].any(axis=1).mean() >= 0.9
+    )
     assert kept == [0, 1, 2, 3] and added == 2
 
 
@@ -100,8 +102,9 @@ def test_pruned_run_keeps_a_satisfying_connected_subset(tiny2d):
 def test_prune_none_keeps_every_region_and_an_unfinished_run_is_not_pruned(tiny2d):
     _, full = _tiny(tiny2d)
     assert "prune" not in full.analysis
-    _, short = _tiny(tiny2d, "pipeline.prune=greedy", "pipeline.max_iterations=1",
-                     "pipeline.coverage_threshold=0.999")
+    _, short = _tiny(
+        tiny2d, "pipeline.prune=greedy", "pipeline.max_iterations=1", "pipeline.coverage_threshold=0.999"
+    )
     entry = short.analysis["prune"]
     assert entry["regions_removed"] == 0 and "did not reach alpha" in entry["skipped"]
 

@@ -92,13 +92,19 @@ def test_yaml_names_and_npy_rows(pocket, tmp_path):
         assert names == expected and np.array_equal(pts, [[0.5, 0.5], [2.0, 3.0]])
 
 
-@pytest.mark.parametrize("text, row, what", [
-    ("0.5,0.5\n1.0\n", "row 2 (line 2)", "1 values, but the scene has 2 dimensions"),
-    ("0.5,0.5\n1.0,nan\n", "row 2 (line 2)", "is not finite"),
-    ("0.5,0.5\n0.7,0.7\n4.5,1.0\n", "row 3 (line 3)",
-     "coordinate 0 = 4.5 is outside the configuration limits [0.0, 4.0]"),
-    ("0.5,0.5\n0.5,abc\n", "row 2 (line 2)", "is not a list of 2 numbers"),
-])
+@pytest.mark.parametrize(
+    "text, row, what",
+    [
+        ("0.5,0.5\n1.0\n", "row 2 (line 2)", "1 values, but the scene has 2 dimensions"),
+        ("0.5,0.5\n1.0,nan\n", "row 2 (line 2)", "is not finite"),
+        (
+            "0.5,0.5\n0.7,0.7\n4.5,1.0\n",
+            "row 3 (line 3)",
+            "coordinate 0 = 4.5 is outside the configuration limits [0.0, 4.0]",
+        ),
+        ("0.5,0.5\n0.5,abc\n", "row 2 (line 2)", "is not a list of 2 numbers"),
+    ],
+)
 def test_bad_seeds_are_one_input_error_naming_file_and_row(pocket, tmp_path, capsys, text, row, what):
     write(tmp_path / "bad.csv", text)
     out = tmp_path / "out"

@@ -15,19 +15,26 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
-
 import scipy.sparse as sp
 
 from .connectivity import Connectivity, components, connectivity, membership
 from .geometry import CoverageEstimate, Region, in_any_region
+from .polytope import chebyshev_center
 from .prune import CoverageSamples, prune_indices
 from .sampling import clopper_pearson, draw_free_points
 
 if TYPE_CHECKING:
     from .context import RunContext
 
-__all__ = ["FRESH_STREAM", "PRUNE_STREAM", "FRESH_CONFIDENCE", "FreshCoverage",
-           "fresh_samples", "fresh_coverage", "after_run"]
+__all__ = [
+    "FRESH_STREAM",
+    "PRUNE_STREAM",
+    "FRESH_CONFIDENCE",
+    "FreshCoverage",
+    "fresh_samples",
+    "fresh_coverage",
+    "after_run",
+]
 
 #: ``run_rng("coverage", stream)`` keys: the coverage backend uses no stream key, so
 #: these streams are independent of its samples and of each other.
@@ -63,8 +70,9 @@ def fresh_samples(ctx: RunContext, count: int, stream: int = FRESH_STREAM) -> np
     return pts
 
 
-def fresh_coverage(samples: np.ndarray, regions: Sequence[Region], requested: int,
-                   confidence: float = FRESH_CONFIDENCE) -> FreshCoverage:
+def fresh_coverage(
+    samples: np.ndarray, regions: Sequence[Region], requested: int, confidence: float = FRESH_CONFIDENCE
+) -> FreshCoverage:
     """The share of ``samples`` inside the union of ``regions``, with its interval."""
     m = int(samples.shape[0])
     hits = int(in_any_region(list(regions), samples).sum()) if m and regions else 0
@@ -77,14 +85,20 @@ def stopping_rule(ctx: RunContext) -> str:
     choice = ctx.config.stages["coverage"]
     stop_on = getattr(choice.params, "stop_on", None)
     what = f" ({stop_on})" if stop_on else ""
-    return (f"the {choice.backend!r} coverage backend's estimate{what} >= alpha; "
-            "fresh_coverage is measured afterwards on independent samples")
+    return (
+        f"the {choice.backend!r} coverage backend's estimate{what} >= alpha; "
+        "fresh_coverage is measured afterwards on independent samples"
+    )
 
 
-def after_run(ctx: RunContext, regions: list[Region], coverage: CoverageEstimate | None,
-              coverage_of: Callable[[list[Region]], CoverageEstimate],
-              sampler: object = None, coverage_backend: object = None
-              ) -> tuple[list[Region], CoverageEstimate | None, dict]:
+def after_run(
+    ctx: RunContext,
+    regions: list[Region],
+    coverage: CoverageEstimate | None,
+    coverage_of: Callable[[list[Region]], CoverageEstimate],
+    sampler: object = None,
+    coverage_backend: object = None,
+) -> tuple[list[Region], CoverageEstimate | None, dict]:
     """The final regions, their coverage estimate and the summary's analysis keys.
 
     ``coverage_of(regions)`` runs the coverage backend on a region list (used to prune);
@@ -92,11 +106,15 @@ def after_run(ctx: RunContext, regions: list[Region], coverage: CoverageEstimate
     """
     out: dict[str, Any] = {"stopping_rule": stopping_rule(ctx)}
     conn = None
-    names, required = (sampler.required_points(ctx) if isinstance(sampler, RequiredPoints)
-                       else ([], np.zeros((0, ctx.dimension))))
+    names, required = (
+        sampler.required_points(ctx)
+        if isinstance(sampler, RequiredPoints)
+        else ([], np.zeros((0, ctx.dimension)))
+    )
     if ctx.config.pipeline.prune != "none":
-        regions, coverage, out["prune"], conn = prune_regions(ctx, regions, coverage, coverage_of,
-                                                              coverage_backend, required)
+        regions, coverage, out["prune"], conn = prune_regions(
+            ctx, regions, coverage, coverage_of, coverage_backend, required
+        )
     if len(names):
         out["required_points"] = required_points_report(ctx, regions, names, required)
     count = ctx.config.pipeline.fresh_coverage_samples
@@ -108,8 +126,9 @@ def after_run(ctx: RunContext, regions: list[Region], coverage: CoverageEstimate
     out["fresh_coverage"] = fresh.as_dict()
     out["stopped_short"] = bool(fresh.fraction < ctx.coverage_threshold)
     if fresh.num_samples < count:
-        out["fresh_coverage"]["note"] = (f"only {fresh.num_samples} of {count} free samples "
-                                         f"found in {1000 * count} draws")
+        out["fresh_coverage"]["note"] = (
+            f"only {fresh.num_samples} of {count} free samples found in {1000 * count} draws"
+        )
     if conn is None:
         conn = connectivity(regions, ctx.checker.lower, ctx.checker.upper, member)
     out["connectivity"] = conn.as_dict(member)
@@ -125,8 +144,9 @@ class RequiredPoints(Protocol):
     def required_points(self, ctx) -> tuple[list[str], np.ndarray]: ...
 
 
-def required_points_report(ctx: RunContext, regions: Sequence[Region], names: list[str],
-                           points: np.ndarray) -> dict[str, Any]:
+def required_points_report(
+    ctx: RunContext, regions: Sequence[Region], names: list[str], points: np.ndarray
+) -> dict[str, Any]:
     """For each required configuration, the first region that holds it, or why none does:
     in collision, or no straight free segment joins it to any region's seed (not visible
     from any clique), or visible from a region's seed but outside every region."""
@@ -135,8 +155,11 @@ def required_points_report(ctx: RunContext, regions: Sequence[Region], names: li
     rows = []
     for name, q, ok in zip(names, points, free):
         holders = [k for k, r in enumerate(regions) if r.contains(q[None])[0]]
-        row: dict[str, Any] = {"name": name, "configuration": q.tolist(),
-                               "region": holders[0] if holders else None}
+        row: dict[str, Any] = {
+            "name": name,
+            "configuration": q.tolist(),
+            "region": holders[0] if holders else None,
+        }
         if not holders:
             row["why_not"] = _why_not_covered(ctx, q, bool(ok), anchors)
         rows.append(row)
@@ -152,17 +175,24 @@ def _why_not_covered(ctx: RunContext, q: np.ndarray, free: bool, anchors: np.nda
     visible = ctx.checker.check_segments(np.repeat(q[None], anchors.shape[0], axis=0), anchors)
     if not visible.any():
         return "not visible from any clique: no straight free segment joins it to a region's seed"
-    return (f"free and visible from the seed of region {int(np.flatnonzero(visible)[0])}, "
-            "but outside every region")
+    return (
+        f"free and visible from the seed of region {int(np.flatnonzero(visible)[0])}, "
+        "but outside every region"
+    )
 
 
 #: free samples that order the regions for pruning (``run_rng("coverage", PRUNE_STREAM)``)
 PRUNE_SAMPLES = 10000
 
 
-def prune_regions(ctx: RunContext, regions: list[Region], coverage: CoverageEstimate | None,
-                  coverage_of: Callable[[list[Region]], CoverageEstimate],
-                  coverage_backend: object = None, required: np.ndarray | None = None):
+def prune_regions(
+    ctx: RunContext,
+    regions: list[Region],
+    coverage: CoverageEstimate | None,
+    coverage_of: Callable[[list[Region]], CoverageEstimate],
+    coverage_backend: object = None,
+    required: np.ndarray | None = None,
+):
     """``pipeline.prune``: the kept regions, their coverage, the summary's ``prune``
     entry and the connectivity of the kept regions (None when nothing was pruned).
 
@@ -172,25 +202,43 @@ def prune_regions(ctx: RunContext, regions: list[Region], coverage: CoverageEsti
     method = ctx.config.pipeline.prune
     before = len(regions)
     if coverage is None or not coverage.satisfied or before < 2:
-        return regions, coverage, {"method": method, "regions_before": before,
-                                   "regions_removed": 0, "skipped": "the run did not reach "
-                                   "alpha (or has fewer than 2 regions): every region is kept"}, None
+        return (
+            regions,
+            coverage,
+            {
+                "method": method,
+                "regions_before": before,
+                "regions_removed": 0,
+                "skipped": "the run did not reach alpha (or has fewer than 2 regions): every region is kept",
+            },
+            None,
+        )
     samples = coverage_samples(ctx, coverage_backend)
     source = "the coverage backend's samples"
     if samples is None:
-        samples, source = fresh_samples(ctx, PRUNE_SAMPLES, PRUNE_STREAM), (
-            f"{PRUNE_SAMPLES} samples of run_rng('coverage', {PRUNE_STREAM})")
+        samples, source = (
+            fresh_samples(ctx, PRUNE_SAMPLES, PRUNE_STREAM),
+            (f"{PRUNE_SAMPLES} samples of run_rng('coverage', {PRUNE_STREAM})"),
+        )
     member = membership(regions, samples)
     full = connectivity(regions, ctx.checker.lower, ctx.checker.upper, member)
     needed = membership(regions, required) if required is not None and len(required) else None
-    kept, added = prune_indices(member, full.graph, full.labels,
-                                lambda idx: coverage_of([regions[i] for i in idx]).satisfied, needed)
+    kept, added = prune_indices(
+        member, full.graph, full.labels, lambda idx: coverage_of([regions[i] for i in idx]).satisfied, needed
+    )
     graph = full.graph[kept][:, kept]
     conn = Connectivity(sp.csr_array(graph), components(graph), full.stats)
     new_regions = [regions[i] for i in kept]
-    entry = {"method": method, "regions_before": before, "regions_removed": before - len(kept),
-             "added_for_connectivity": added, "components_before": full.num_components,
-             "coverage_before": coverage.fraction, "ordered_on": source, "kept": kept}
+    entry = {
+        "method": method,
+        "regions_before": before,
+        "regions_removed": before - len(kept),
+        "added_for_connectivity": added,
+        "components_before": full.num_components,
+        "coverage_before": coverage.fraction,
+        "ordered_on": source,
+        "kept": kept,
+    }
     return new_regions, coverage_of(new_regions), entry, conn
 
 
@@ -214,25 +262,31 @@ def why_not_connected(ctx: RunContext, regions: Sequence[Region], conn: Connecti
         a = np.repeat(points[members], main.size, axis=0)
         b = np.tile(points[main], (members.size, 1))
         visible = ctx.checker.check_segments(a, b)
-        what = (f"component {c} (regions {members.tolist()[:10]}{'...' if members.size > 10 else ''}) "
-                "overlaps no region of the largest component; ")
+        what = (
+            f"component {c} (regions {members.tolist()[:10]}{'...' if members.size > 10 else ''}) "
+            "overlaps no region of the largest component; "
+        )
         if visible.any():
             k = int(np.flatnonzero(visible)[0])
-            lines.append(what + f"a straight free segment joins region {members[k // main.size]}'s "
-                         f"seed to region {main[k % main.size]}'s (a region grown around it would "
-                         "bridge them)")
+            lines.append(
+                what + f"a straight free segment joins region {members[k // main.size]}'s "
+                f"seed to region {main[k % main.size]}'s (a region grown around it would "
+                "bridge them)"
+            )
         else:
-            lines.append(what + "no straight free segment joins their seeds (it may lie in a "
-                         "part of C-free the largest component cannot reach directly)")
+            lines.append(
+                what + "no straight free segment joins their seeds (it may lie in a "
+                "part of C-free the largest component cannot reach directly)"
+            )
     return lines
 
 
 def _anchor(region: Region) -> np.ndarray:
+    """The region's seed, or its Chebyshev centre when it has none."""
     if region.seed is not None:
         return np.asarray(region.seed, dtype=float)
-    from .verify import chebyshev_center
-
-    return chebyshev_center(region)[0]
+    ball = chebyshev_center(region.A, region.b)
+    return ball[0] if ball is not None else np.full(region.dimension, np.nan)
 
 
 def stopped_short_text(analysis: dict, alpha: float) -> str:
@@ -242,6 +296,8 @@ def stopped_short_text(analysis: dict, alpha: float) -> str:
         return ""
     lo, hi = fresh["interval"]
     pct = round(100 * fresh["confidence"])
-    return (f"; stopped short by the independent measure: fresh coverage "
-            f"{fresh['fraction']:.3f} ({pct}% interval {lo:.3f} - {hi:.3f}, "
-            f"{fresh['num_samples']} samples) < alpha {alpha}")
+    return (
+        f"; stopped short by the independent measure: fresh coverage "
+        f"{fresh['fraction']:.3f} ({pct}% interval {lo:.3f} - {hi:.3f}, "
+        f"{fresh['num_samples']} samples) < alpha {alpha}"
+    )

@@ -18,9 +18,9 @@ import time
 from pathlib import Path
 
 from . import __version__
+from .analysis import stopped_short_text
 from .backends import ALL_STAGES, SCENE_STAGE, STAGES
 from .capabilities import describe as describe_capabilities
-from .analysis import stopped_short_text
 from .config import load_pipeline, load_pipeline_data
 from .errors import ConfigError, InputError, VccError
 from .observers import ProgressDisplay

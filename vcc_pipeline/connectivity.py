@@ -15,20 +15,20 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import linprog
 from scipy.sparse.csgraph import connected_components
 
 from .geometry import Region
+from .polytope import chebyshev_center, intersection
 
-__all__ = ["bounding_boxes", "membership", "overlap_graph", "components", "Connectivity",
-           "connectivity"]
+__all__ = ["bounding_boxes", "membership", "overlap_graph", "components", "Connectivity", "connectivity"]
 
 #: a pair overlaps when a ball of this radius (relative to the boxes' size) fits inside
 RADIUS_TOL = 1e-7
 
 
-def bounding_boxes(regions: Sequence[Region], lower: np.ndarray, upper: np.ndarray,
-                   sweeps: int = 4) -> tuple[np.ndarray, np.ndarray]:
+def bounding_boxes(
+    regions: Sequence[Region], lower: np.ndarray, upper: np.ndarray, sweeps: int = 4
+) -> tuple[np.ndarray, np.ndarray]:
     """(lo, hi) arrays (R, n): boxes that contain each region within ``[lower, upper]``,
     by interval propagation of its constraints (no LP; outer boxes, not the tightest;
     an empty region may get lo > hi)."""
@@ -60,27 +60,16 @@ def membership(regions: Sequence[Region], points: np.ndarray) -> np.ndarray:
     return out
 
 
-def _box_rows(lower: np.ndarray, upper: np.ndarray) -> Region:
-    n = lower.shape[0]
-    eye = np.eye(n)
-    return Region(np.vstack([eye, -eye]), np.concatenate([upper, -lower]))
+def _interior_radius(a: Region, b: Region, lower: np.ndarray, upper: np.ndarray) -> float:
+    """Radius of the largest ball in ``a``, ``b`` and the box (< 0: empty)."""
+    A, rhs = intersection((a.A, a.b), (b.A, b.b))
+    ball = chebyshev_center(A, rhs, box=(lower, upper), radius_bounds=(None, None))
+    return ball[1] if ball is not None else -1.0
 
 
-def _interior_radius(a: Region, b: Region, box: Region) -> float:
-    """Radius of the largest ball in ``a`` and ``b`` and ``box`` (< 0: empty)."""
-    A = np.vstack([a.A, b.A, box.A])
-    rhs = np.concatenate([a.b, b.b, box.b])
-    n = A.shape[1]
-    norms = np.linalg.norm(A, axis=1)
-    c = np.zeros(n + 1)
-    c[-1] = -1.0
-    res = linprog(c, A_ub=np.hstack([A, norms[:, None]]), b_ub=rhs,
-                  bounds=[(None, None)] * n + [(0, None)], method="highs")
-    return float(res.x[-1]) if res.status == 0 else -1.0
-
-
-def overlap_graph(regions: Sequence[Region], lower: np.ndarray, upper: np.ndarray,
-                  member: np.ndarray | None = None) -> tuple[sp.csr_array, dict[str, int]]:
+def overlap_graph(
+    regions: Sequence[Region], lower: np.ndarray, upper: np.ndarray, member: np.ndarray | None = None
+) -> tuple[sp.csr_array, dict[str, int]]:
     """Symmetric boolean R x R adjacency of the regions whose intersection has an
     interior inside the box ``[lower, upper]`` (the configuration limits), and the work
     it took (``candidate_pairs`` after the box filter, ``lp_checks``). ``member``
@@ -91,7 +80,7 @@ def overlap_graph(regions: Sequence[Region], lower: np.ndarray, upper: np.ndarra
         return sp.csr_array((r, r), dtype=bool), stats
     lo, hi = bounding_boxes(regions, lower, upper)
     tol = RADIUS_TOL * max(float(np.max(np.asarray(upper) - np.asarray(lower))), 1.0)
-    box = _box_rows(np.asarray(lower, dtype=float), np.asarray(upper, dtype=float))
+    low, high = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     iu, ju = np.triu_indices(r, 1)
     boxes_meet = np.all((lo[iu] <= hi[ju]) & (lo[ju] <= hi[iu]), axis=1)
     iu, ju = iu[boxes_meet], ju[boxes_meet]
@@ -105,12 +94,11 @@ def overlap_graph(regions: Sequence[Region], lower: np.ndarray, upper: np.ndarra
     for t in np.flatnonzero(~shared):
         a, b = regions[iu[t]], regions[ju[t]]
         both = Region(np.vstack([a.A, b.A]), np.concatenate([a.b, b.b]))
-        plo, phi = bounding_boxes([both], np.maximum(lo[iu[t]], lo[ju[t]]),
-                                  np.minimum(hi[iu[t]], hi[ju[t]]))
+        plo, phi = bounding_boxes([both], np.maximum(lo[iu[t]], lo[ju[t]]), np.minimum(hi[iu[t]], hi[ju[t]]))
         if np.any(plo > phi):
             continue  # propagation proves the intersection empty: no LP needed
         stats["lp_checks"] += 1
-        keep[t] = _interior_radius(a, b, box) > tol
+        keep[t] = _interior_radius(a, b, low, high) > tol
     rows = np.concatenate([iu[keep], ju[keep]])
     cols = np.concatenate([ju[keep], iu[keep]])
     graph = sp.csr_array((np.ones(rows.size, dtype=bool), (rows, cols)), shape=(r, r))
@@ -159,13 +147,15 @@ class Connectivity:
             in_largest = member[:, self.labels == 0].any(axis=1) if self.labels.size else covered
             out["largest_component_coverage"] = float(in_largest.mean())
             out["largest_component_share_of_covered"] = (
-                float(in_largest.sum() / covered.sum()) if covered.any() else 0.0)
+                float(in_largest.sum() / covered.sum()) if covered.any() else 0.0
+            )
             out["samples"] = int(member.shape[0])
         return out
 
 
-def connectivity(regions: Sequence[Region], lower: np.ndarray, upper: np.ndarray,
-                 member: np.ndarray | None = None) -> Connectivity:
+def connectivity(
+    regions: Sequence[Region], lower: np.ndarray, upper: np.ndarray, member: np.ndarray | None = None
+) -> Connectivity:
     """The overlap graph of ``regions`` in ``[lower, upper]`` and its components (see
     :func:`overlap_graph`)."""
     graph, stats = overlap_graph(regions, lower, upper, member)

@@ -32,22 +32,22 @@ class PlanError(VccError):
 
 @dataclass(frozen=True)
 class PlanOptions:
-    order: int = 1                # Bezier order of each segment
-    margin: float = 1e-4          # regions shrunk by this share of the box diagonal, so the
+    order: int = 1  # Bezier order of each segment
+    margin: float = 1e-4  # regions shrunk by this share of the box diagonal, so the
     # path keeps off the obstacle faces the regions touch (a closed obstacle collides there)
-    check_step: float = 0.005     # dense check spacing, as a share of the box diagonal
+    check_step: float = 0.005  # dense check spacing, as a share of the box diagonal
     max_rounded_paths: int = 10
-    preprocessing: bool = True    # GCS: drop edges on no start-goal path first
+    preprocessing: bool = True  # GCS: drop edges on no start-goal path first
 
 
 @dataclass
 class PlanResult:
-    times: np.ndarray             # (T,)
-    path: np.ndarray              # (T, n) the trajectory sampled at ``times``
+    times: np.ndarray  # (T,)
+    path: np.ndarray  # (T, n) the trajectory sampled at ``times``
     length: float
     solve_time_s: float
     duration_s: float
-    regions_used: int             # regions of the start's and goal's component
+    regions_used: int  # regions of the start's and goal's component
     collisions: list[int] = field(default_factory=list)  # indices into path (points or
     # the segment from that point to the next) found in collision
 
@@ -79,8 +79,7 @@ def _component(regions, checker, q0, q1) -> tuple[list[int], list[tuple[int, int
     start, goal = _holders(regions, q0), _holders(regions, q1)
     for name, q, held in (("start", q0, start), ("goal", q1, goal)):
         if not held:
-            raise PlanError(f"the {name} {q.tolist()} is outside every one of the "
-                            f"{len(regions)} regions")
+            raise PlanError(f"the {name} {q.tolist()} is outside every one of the {len(regions)} regions")
     conn = connectivity(regions, checker.lower, checker.upper)
     labels = conn.labels
     common = sorted({int(labels[k]) for k in start} & {int(labels[k]) for k in goal})
@@ -89,7 +88,8 @@ def _component(regions, checker, q0, q1) -> tuple[list[int], list[tuple[int, int
             f"the start (in regions {start}, component {sorted({int(labels[k]) for k in start})}) "
             f"and the goal (in regions {goal}, component {sorted({int(labels[k]) for k in goal})}) "
             f"lie in different components of the overlap graph ({conn.num_components} "
-            "components): no path through the regions joins them")
+            "components): no path through the regions joins them"
+        )
     members = [int(k) for k in np.flatnonzero(labels == common[0])]
     sub = conn.graph[members][:, members].tocoo()
     return members, [(int(i), int(j)) for i, j in zip(sub.row, sub.col)]
@@ -101,16 +101,17 @@ def _solve_gcs(regions: list[Region], edges, q0, q1, checker, options: PlanOptio
         from pydrake.geometry.optimization import GraphOfConvexSetsOptions, HPolyhedron, Point
         from pydrake.planning import GcsTrajectoryOptimization
     except ImportError:
-        raise InputError("vcc plan needs Drake: install it with: pip install "
-                         "'vcc-pipeline[drake]'") from None
+        raise InputError("vcc plan needs Drake: install it with: pip install 'vcc-pipeline[drake]'") from None
     import logging
 
     drake_log = logging.getLogger("drake")
-    if drake_log.getEffectiveLevel() < logging.WARNING and not logging.getLogger().isEnabledFor(logging.WARNING):
+    if drake_log.getEffectiveLevel() < logging.WARNING and not logging.getLogger().isEnabledFor(
+        logging.WARNING
+    ):
         drake_log.setLevel(logging.WARNING)  # Drake's INFO lines only with vcc -v
     n = q0.shape[0]
     gcs = GcsTrajectoryOptimization(n)
-    sets = [HPolyhedron(r.A, r.b) for r in regions]
+    sets: list = [HPolyhedron(r.A, r.b) for r in regions]  # type: ignore[arg-type]
     main = gcs.AddRegions(sets, edges, order=options.order, h_min=0.0, h_max=20.0, name="regions")
     source = gcs.AddRegions([Point(q0)], order=0, name="start")
     target = gcs.AddRegions([Point(q1)], order=0, name="goal")
@@ -128,8 +129,9 @@ def _solve_gcs(regions: list[Region], edges, q0, q1, checker, options: PlanOptio
     traj, result = gcs.SolvePath(source, target, opts)
     elapsed = time.perf_counter() - t0
     if not result.is_success():
-        raise PlanError(f"GCS found no path through the {len(regions)} regions "
-                        f"({result.get_solution_result()})")
+        raise PlanError(
+            f"GCS found no path through the {len(regions)} regions ({result.get_solution_result()})"
+        )
     return traj, elapsed
 
 
@@ -147,8 +149,13 @@ def dense_check(path: np.ndarray, checker: CollisionChecker) -> list[int]:
     return [int(i) for i in np.flatnonzero(bad)]
 
 
-def plan(regions: list[Region], q0: np.ndarray, q1: np.ndarray, checker: CollisionChecker,
-         options: PlanOptions = PlanOptions()) -> PlanResult:
+def plan(
+    regions: list[Region],
+    q0: np.ndarray,
+    q1: np.ndarray,
+    checker: CollisionChecker,
+    options: PlanOptions = PlanOptions(),
+) -> PlanResult:
     """A trajectory from ``q0`` to ``q1`` through ``regions``, checked with ``checker``."""
     n = checker.dimension
     dims = {r.dimension for r in regions}
@@ -169,8 +176,9 @@ def plan(regions: list[Region], q0: np.ndarray, q1: np.ndarray, checker: Collisi
     path = np.array([traj.value(t).ravel() for t in times])
     path[0], path[-1] = q0, q1
     length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
-    return PlanResult(times - t_start, path, length, solve_s, t_end - t_start, len(members),
-                      dense_check(path, checker))
+    return PlanResult(
+        times - t_start, path, length, solve_s, t_end - t_start, len(members), dense_check(path, checker)
+    )
 
 
 def write_csv(path: Path, result: PlanResult) -> None:
@@ -206,10 +214,15 @@ def cli_main(args) -> int:
     from .results import load_regions_yaml
     from .scenes import load
 
-    if args.order < 1 or args.max_rounded_paths < 1 or not 0 < args.check_step < 1 \
-            or not 0 <= args.margin < 0.1:
-        raise InputError("--order and --max-rounded-paths must be >= 1, 0 < --check-step < 1 "
-                         "and 0 <= --margin < 0.1")
+    if (
+        args.order < 1
+        or args.max_rounded_paths < 1
+        or not 0 < args.check_step < 1
+        or not 0 <= args.margin < 0.1
+    ):
+        raise InputError(
+            "--order and --max-rounded-paths must be >= 1, 0 < --check-step < 1 and 0 <= --margin < 0.1"
+        )
     config = load_pipeline(args.pipeline, args.overrides)
     loaded = load(config)
     checker = loaded.checker
@@ -222,13 +235,19 @@ def cli_main(args) -> int:
     if not regions:
         raise InputError(f"{args.regions}: no regions")
     if {r.dimension for r in regions} != {checker.dimension}:
-        raise InputError(f"{args.regions}: regions of dimension {sorted({r.dimension for r in regions})} "
-                         f"for the {checker.dimension}-D scene of {args.pipeline}")
+        raise InputError(
+            f"{args.regions}: regions of dimension {sorted({r.dimension for r in regions})} "
+            f"for the {checker.dimension}-D scene of {args.pipeline}"
+        )
     named = named_configurations(config, loaded)
     q0 = parse_configuration(args.start, checker.dimension, "start", named)
     q1 = parse_configuration(args.goal, checker.dimension, "goal", named)
-    options = PlanOptions(order=args.order, check_step=args.check_step, margin=args.margin,
-                          max_rounded_paths=args.max_rounded_paths)
+    options = PlanOptions(
+        order=args.order,
+        check_step=args.check_step,
+        margin=args.margin,
+        max_rounded_paths=args.max_rounded_paths,
+    )
     try:
         result = plan(regions, q0, q1, checker, options)
     except PlanError as exc:
@@ -236,15 +255,20 @@ def cli_main(args) -> int:
         return 1
     out = args.out or Path(args.regions).with_name("plan.csv")
     write_csv(out, result)
-    print(f"{args.regions}: path length {result.length:.4f}, solve time {result.solve_time_s:.3f} s "
-          f"(GCS over the {result.regions_used} regions of the start's component), "
-          f"duration {result.duration_s:.3f} s; {result.path.shape[0]} configurations "
-          f"checked with the {config.stages['visibility'].backend!r} checker; written to {out}")
+    print(
+        f"{args.regions}: path length {result.length:.4f}, solve time {result.solve_time_s:.3f} s "
+        f"(GCS over the {result.regions_used} regions of the start's component), "
+        f"duration {result.duration_s:.3f} s; {result.path.shape[0]} configurations "
+        f"checked with the {config.stages['visibility'].backend!r} checker; written to {out}"
+    )
     if result.collisions:
         first = result.collisions[0]
-        print(f"vcc plan: the trajectory collides at {len(result.collisions)} of its "
-              f"{result.path.shape[0]} checked configurations or the segments after them, first at "
-              f"t = {result.times[first]:.4f} ({result.path[first].tolist()})", file=sys.stderr)
+        print(
+            f"vcc plan: the trajectory collides at {len(result.collisions)} of its "
+            f"{result.path.shape[0]} checked configurations or the segments after them, first at "
+            f"t = {result.times[first]:.4f} ({result.path[first].tolist()})",
+            file=sys.stderr,
+        )
         return 1
     print("collision-free")
     return 0

@@ -90,10 +90,10 @@ def _path_to_other(graph: sp.csr_array, sources: set[int], targets: set[int]) ->
     r = graph.shape[0]
     # a virtual source joined to every source node: one breadth-first search
     rows = np.array(sorted(sources))
-    link = sp.csr_array((np.ones(rows.size, dtype=bool), (np.zeros(rows.size, dtype=int), rows)),
-                        shape=(1, r))
-    big = sp.block_array([[sp.csr_array((1, 1), dtype=bool), link],
-                          [link.T, graph]], format="csr")
+    link = sp.csr_array(
+        (np.ones(rows.size, dtype=bool), (np.zeros(rows.size, dtype=int), rows)), shape=(1, r)
+    )
+    big = sp.block_array([[sp.csr_array((1, 1), dtype=bool), link], [link.T, graph]], format="csr")
     order, pred = breadth_first_order(big, 0, directed=False, return_predecessors=True)
     hit = next(int(v) - 1 for v in order if int(v) - 1 in targets)
     path, v = [], hit + 1
@@ -103,9 +103,13 @@ def _path_to_other(graph: sp.csr_array, sources: set[int], targets: set[int]) ->
     return path
 
 
-def prune_indices(member: np.ndarray, graph: sp.csr_array, labels: np.ndarray,
-                  satisfied: Callable[[list[int]], bool],
-                  required: np.ndarray | None = None) -> tuple[list[int], int]:
+def prune_indices(
+    member: np.ndarray,
+    graph: sp.csr_array,
+    labels: np.ndarray,
+    satisfied: Callable[[list[int]], bool],
+    required: np.ndarray | None = None,
+) -> tuple[list[int], int]:
     """The indices of the regions to keep (sorted) and how many of them were added back
     for connectivity. ``satisfied(indices)`` asks the coverage backend about a subset;
     ``required`` (P, R) marks the regions holding configurations the user needs: each

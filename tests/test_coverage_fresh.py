@@ -30,7 +30,10 @@ def test_summary_reports_fresh_coverage_beside_the_stopping_estimate(tiny2d, tmp
     lo, hi = fresh["interval"]
     assert 0 < lo <= fresh["fraction"] <= hi < 1
     assert fresh["confidence"] == 0.95
-    assert "'monte-carlo' coverage backend's estimate (estimate)" in summary["stopping_rule"]
+    assert (
+        "'monte-carlo' coverage backend's estimate (coverage.stop_on = 'estimate')"
+        in (summary["stopping_rule"])
+    )
     assert summary["stopped_short"] == (fresh["fraction"] < summary["coverage_threshold"])
     # a different sample set from the stopping estimate's
     assert fresh["fraction"] != summary["coverage"]
@@ -105,6 +108,13 @@ def test_fresh_coverage_counts_and_interval():
     assert fc.fraction == 0.51  # x in [0, 0.5]: 51 of the 100 points
     assert fc.interval[0] < 0.51 < fc.interval[1]
     assert fresh_coverage(pts, [], 100).fraction == 0.0
+
+
+def test_stopping_rule_names_the_lower_bound(tiny2d):
+    _, result = _run(tiny2d, "coverage.stop_on=lower_bound", "pipeline.fresh_coverage_samples=0")
+    assert result.analysis["stopping_rule"].startswith(
+        "the 'monte-carlo' coverage backend's one-sided lower bound (coverage.stop_on = 'lower_bound')"
+    )
 
 
 def test_fresh_coverage_can_be_switched_off(tiny2d):

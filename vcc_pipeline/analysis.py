@@ -83,11 +83,11 @@ def fresh_coverage(
 def stopping_rule(ctx: RunContext) -> str:
     """What the run stops on, in words (for summary.json)."""
     choice = ctx.config.stages["coverage"]
-    stop_on = getattr(choice.params, "stop_on", None)
-    what = f" ({stop_on})" if stop_on else ""
+    stop_on = getattr(choice.params, "stop_on", "estimate")
+    what = "one-sided lower bound" if stop_on == "lower_bound" else "estimate"
     return (
-        f"the {choice.backend!r} coverage backend's estimate{what} >= alpha; "
-        "fresh_coverage is measured afterwards on independent samples"
+        f"the {choice.backend!r} coverage backend's {what} (coverage.stop_on = {stop_on!r}) "
+        ">= alpha; fresh_coverage is measured afterwards on independent samples"
     )
 
 

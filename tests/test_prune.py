@@ -125,3 +125,32 @@ def test_prune_keeps_a_region_for_each_required_configuration():
     assert prune_indices(member, graph, np.zeros(3, dtype=int), ok)[0] == [0, 1]
     required = np.array([[False, False, True], [True, False, False]])
     assert prune_indices(member, graph, np.zeros(3, dtype=int), ok, required)[0] == [0, 1, 2]
+
+
+def test_a_checkpoint_from_before_the_new_keys_resumes(tiny2d, tmp_path, capsys):
+    import json
+
+    out = tmp_path / "run"
+    assert (
+        main(
+            [
+                "run",
+                str(tiny2d),
+                "--out",
+                str(out),
+                "--set",
+                "pipeline.max_iterations=1",
+                "--set",
+                "pipeline.coverage_threshold=0.95",
+            ]
+        )
+        == 0
+    )
+    path = out / "checkpoint.json"
+    data = json.loads(path.read_text())
+    for key in ("prune", "fresh_coverage_samples"):
+        del data["pipeline"]["pipeline"][key]
+    path.write_text(json.dumps(data))
+    assert main(["run", "--resume", str(out), "--set", "pipeline.max_iterations=2"]) == 0
+    assert main(["run", "--resume", str(out), "--set", "pipeline.prune=greedy"]) == 2
+    assert "changed: pipeline.prune" in capsys.readouterr().err

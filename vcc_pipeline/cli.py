@@ -186,7 +186,9 @@ def _resume_config(args):
         config = load_pipeline(args.pipeline, args.overrides, seed=args.seed)
     else:
         config = load_pipeline_data(data["pipeline"], source, args.overrides, seed=args.seed)
-    before, after = _flatten(data["pipeline"]), _flatten(config.resolved())
+    # the checkpoint's pipeline re-validated: keys added since it was written take their defaults
+    before = _flatten(load_pipeline_data(data["pipeline"], source, []).resolved())
+    after = _flatten(config.resolved())
     changed = sorted(
         k for k in before.keys() | after.keys()
         if before.get(k) != after.get(k) and not k.startswith(RESUMABLE_CHANGES)

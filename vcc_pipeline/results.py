@@ -112,11 +112,13 @@ def build_summary(
     warnings: list[dict],
     error: str | None = None,
     note: str | None = None,
+    final_check: dict | None = None,
 ) -> dict[str, Any]:
     """The ``summary.json`` schema, from plain values: the one builder behind
     :func:`summary_dict` (a finished run) and :func:`write_interrupted_summary` (a run
     stopped hard, from its checkpoint). ``pipeline`` is the resolved configuration;
-    ``coverage`` is (fraction, lower bound, samples)."""
+    ``coverage`` is (fraction, lower bound, samples); ``final_check`` the run's own
+    sampled collision check of its regions (None when it did not get that far)."""
     out = {
         "name": pipeline["pipeline"]["name"],
         "run_id": run_id,
@@ -135,6 +137,7 @@ def build_summary(
         "backends": backends,
         "iteration_records": iteration_records,
         "warnings": warnings,
+        "final_check": final_check,
         "vcc_pipeline_version": __version__,
     }
     if error is not None:
@@ -168,6 +171,7 @@ def summary_dict(
         iteration_records=[r.as_dict() for r in result.records],
         warnings=[w.as_dict() for w in result.warnings],
         error=result.error,
+        final_check=result.final_check,
     )
     out.update(result.analysis)  # stopping_rule, fresh_coverage, connectivity, prune, ...
     return out

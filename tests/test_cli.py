@@ -92,7 +92,7 @@ def test_usage_error_exits_2(capsys):
         main(["run", "p.toml", "--bogus"])
     assert info.value.code == 2
     err = capsys.readouterr().err
-    assert "unrecognized arguments: --bogus" in err and "{run,validate,ablate,verify,plugins}" in err
+    assert "unrecognized arguments: --bogus" in err and "{run,validate,ablate,verify,plan,plugins}" in err
 
 
 def test_stage_failure_exits_1_and_keeps_results(tmp_path, tiny2d, capsys, monkeypatch):

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from . import __version__
+from .analysis import stopped_short_text
 from .backends import ALL_STAGES, SCENE_STAGE, STAGES
 from .capabilities import describe as describe_capabilities
 from .config import load_pipeline, load_pipeline_data
@@ -84,6 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
     ver.add_argument("--confidence", type=float, default=0.95, help="confidence level (default 0.95)")
     ver.add_argument("--seed", type=int, default=0, help="seed of the verification samples (default 0)")
 
+    _add_plan(sub)
+
     plg = sub.add_parser("plugins", help="list every backend per stage with its parameters and origin")
     plg.add_argument("--json", action="store_true", help="print JSON instead of text")
     return p
@@ -93,6 +96,24 @@ def _add_address(p: argparse.ArgumentParser) -> None:
     p.add_argument("--address", metavar="HOST:PORT", default=None,
                    help="the Ray cluster of --executor ray (default: RAY_ADDRESS, else a Ray "
                         "started on this machine); docs/cluster.md")
+
+
+def _add_plan(sub) -> None:
+    pl = sub.add_parser("plan", help="a trajectory through a region set (Drake's GcsTrajectoryOptimization)")
+    pl.add_argument("regions", type=Path, help="regions.yaml (ours or Drake's)")
+    pl.add_argument("--pipeline", type=Path, required=True, help="the pipeline whose scene the regions cover")
+    _add_set(pl)
+    for end in ("start", "goal"):
+        pl.add_argument(f"--{end}", required=True, metavar="Q",
+                        help="a configuration: comma list, or a name from the pipeline's sampler.seeds_file")
+    pl.add_argument("--out", type=Path, help="trajectory CSV (default: plan.csv beside REGIONS)")
+    pl.add_argument("--order", type=int, default=1, help="Bezier order of each segment (default 1)")
+    pl.add_argument("--check-step", type=float, default=0.005,
+                    help="dense check spacing, as a share of the box diagonal (default 0.005)")
+    pl.add_argument("--max-rounded-paths", type=int, default=10,
+                    help="GCS: paths rounded from the convex relaxation (default 10)")
+    pl.add_argument("--margin", type=float, default=1e-4,
+                    help="plan in regions shrunk by this share of the box diagonal (default 1e-4)")
 
 
 def _add_set(p: argparse.ArgumentParser) -> None:
@@ -115,6 +136,10 @@ def main(argv: list[str] | None = None) -> int:
             return _validate(args)
         if args.command == "verify":
             return _verify(args)
+        if args.command == "plan":
+            from .plan import cli_main as plan_main
+
+            return plan_main(args)
         if args.command == "ablate":
             from .ablate import main as ablate_main
 
@@ -132,7 +157,9 @@ def _validate(args) -> int:
     from .api import Pipeline
 
     config = load_pipeline(args.pipeline, args.overrides)
-    facts = Pipeline(config).describe()
+    pipe = Pipeline(config)
+    _check_backend_inputs(config, pipe.loaded)
+    facts = pipe.describe()
     print(
         f"{args.pipeline}: valid ({config.name}: {facts['dimension']}-D scene "
         f"{config.scene_file}; "
@@ -142,6 +169,16 @@ def _validate(args) -> int:
     for line in describe_lines(facts):
         print(line)
     return EXIT_OK
+
+
+def _check_backend_inputs(config, loaded) -> None:
+    """The stage backends' own inputs (e.g. a seeds file), as a run checks them."""
+    from .context import RunContext
+    from .runner import check_backend_inputs
+    from .scenes import instantiate
+
+    ctx = RunContext(config=config, checker=loaded.checker, scene=loaded.scene)
+    check_backend_inputs([instantiate(config.stages[s]) for s in STAGES], ctx)
 
 
 def describe_lines(facts: dict) -> list[str]:
@@ -204,7 +241,9 @@ def _resume_config(args):
         config = load_pipeline(args.pipeline, args.overrides, seed=args.seed)
     else:
         config = load_pipeline_data(data["pipeline"], source, args.overrides, seed=args.seed)
-    before, after = _flatten(data["pipeline"]), _flatten(config.resolved())
+    # the checkpoint's pipeline re-validated: keys added since it was written take their defaults
+    before = _flatten(load_pipeline_data(data["pipeline"], source, []).resolved())
+    after = _flatten(config.resolved())
     changed = sorted(
         k for k in before.keys() | after.keys()
         if before.get(k) != after.get(k) and not k.startswith(RESUMABLE_CHANGES)
@@ -300,6 +339,8 @@ def _run(args) -> int:
             display = ProgressDisplay(show_warnings=not args.verbose)
             result = Run(config, [display, writer], checker=loaded.checker,
                          scene=loaded.scene, run_id=run_id, resume=state).execute()
+    except InputError:
+        raise  # a backend's own input (e.g. a seeds file), checked before the run: exit 2
     except VccError as exc:
         print(f"vcc: run failed: {exc}\nvcc: what was computed is in {out}", file=sys.stderr)
         return EXIT_FAILURE
@@ -336,7 +377,7 @@ def closing_line(config, result, out: Path) -> str:
             f"collisions in the final check ({check['samples_per_region']} samples each; "
             f"vcc verify {out / 'regions.yaml'} --pipeline {pipeline} checks more); "
         )
-    return text + f"results in {out}"
+    return text + f"results in {out}" + stopped_short_text(result.analysis, config.coverage_threshold)
 
 
 def _print_warnings(warnings) -> None:

@@ -73,6 +73,15 @@ class PipelineParams:
         None, "the Ray cluster of executor = \"ray\" (HOST:PORT; default RAY_ADDRESS, else a Ray "
         "started here)"
     )
+    prune: Literal["none", "greedy"] = param(
+        "none", "after the run, drop the regions alpha does not need: \"greedy\" keeps a "
+        "greedy set cover that still satisfies the coverage backend and keeps each overlap "
+        "component connected; \"none\" keeps every region"
+    )
+    fresh_coverage_samples: int = param(
+        10000, "free samples drawn after the run, independent of the run's, to measure "
+        "coverage with a two-sided interval and the regions' connectivity (0: skip)", ge=0
+    )
 
 
 @dataclass(frozen=True)

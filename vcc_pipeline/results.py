@@ -160,7 +160,7 @@ def summary_dict(
 ) -> dict[str, Any]:
     """The ``summary.json`` of a run that ended (however it ended)."""
     cov = result.coverage
-    return build_summary(
+    out = build_summary(
         pipeline=config.resolved(),
         run_id=run_id,
         num_regions=len(result.regions),
@@ -176,6 +176,8 @@ def summary_dict(
         error=result.error,
         final_check=result.final_check,
     )
+    out.update(result.analysis)  # stopping_rule, fresh_coverage, connectivity, prune, ...
+    return out
 
 
 CHECKPOINT = "checkpoint.json"

@@ -91,6 +91,7 @@ class RunResult:
     records: list[IterationRecord] = field(default_factory=list)
     warnings: list[RunWarning] = field(default_factory=list)
     error: str | None = None
+    analysis: dict = field(default_factory=dict)  # after the run (vcc_pipeline.analysis)
     #: the run's own final collision check of its regions (:func:`final_collision_check`);
     #: None when the run was interrupted or failed
     final_check: dict | None = None
@@ -175,6 +176,7 @@ class Run:
         self.scene = scene
         self.run_id = run_id or uuid.uuid4().hex
         self.resume = resume
+        self._backends: dict[str, object] = {}
 
     def _plugin_manager(self, timer: StageTimer) -> pluggy.PluginManager:
         config = self.config
@@ -183,6 +185,7 @@ class Run:
         for stage in STAGES:
             choice = config.stages[stage]
             backend = instantiate(choice)
+            self._backends[stage] = backend
             pm.register(adapter_for(stage, backend, choice.backend), name=f"stage:{stage}")
         pm.register(timer, name="stage-timer")
         for name, choice in config.trace.items():
@@ -210,12 +213,14 @@ class Run:
         ctx = RunContext(config=config, checker=checker, run_id=self.run_id,
                          iteration=state.iteration, warnings=list(state.warnings), scene=scene)
         ctx.started_at -= state.elapsed_s
+        self._check_inputs(ctx)
         regions = list(state.regions)
         records = list(state.records)
         coverage: CoverageEstimate | None = None
         terminated_by = "error"
         error: str | None = None
         limit = config.pipeline.time_limit_s
+        analysis: dict = {}
         try:
             hook.vcc_run_start(ctx=ctx)
             coverage = self._coverage(hook, ctx, regions)
@@ -245,6 +250,7 @@ class Run:
                 records.append(record)
                 ctx.iteration += 1
                 hook.vcc_iteration_end(ctx=ctx, record=record, regions=regions)
+            regions, coverage, analysis = self._after_run(hook, ctx, regions, coverage)
         except KeyboardInterrupt:
             terminated_by = "interrupted"
         except Exception as exc:
@@ -265,6 +271,7 @@ class Run:
                 records=records,
                 warnings=ctx.warnings,
                 error=error,
+                analysis=analysis,
                 final_check=final,
             )
             hook.vcc_run_end(ctx=ctx, result=result)
@@ -309,6 +316,17 @@ class Run:
             batched_result=True,
         )
         return record, _check_regions(ctx, [r for group in grown for r in group])
+
+    def _check_inputs(self, ctx: RunContext) -> None:
+        check_backend_inputs(self._backends.values(), ctx)
+
+    def _after_run(self, hook, ctx: RunContext, regions: list[Region], coverage):
+        """Pruning (``pipeline.prune``) and the fresh-sample measures of the final regions."""
+        from .analysis import after_run
+
+        return after_run(ctx, regions, coverage, lambda rs: self._coverage(hook, ctx, rs),
+                         sampler=self._backends.get("sampler"),
+                         coverage_backend=self._backends.get("coverage"))
 
     def _retrying(self, ctx: RunContext, stage: str, call):
         """``call()``, retried once when it raises; a second failure stops the run."""
@@ -373,6 +391,16 @@ class Run:
         if not isinstance(cov, CoverageEstimate):
             raise _fail(ctx.config, "coverage", f"returned {type(cov).__name__}, expected CoverageEstimate")
         return cov
+
+
+def check_backend_inputs(backends: Iterable[object], ctx: RunContext) -> None:
+    """Backends that read inputs of their own (a seeds file) check them with
+    ``check_inputs(ctx)`` before the run (and ``vcc validate``): an InputError there
+    means nothing runs."""
+    for backend in backends:
+        check = getattr(backend, "check_inputs", None)
+        if callable(check):
+            check(ctx)
 
 
 # -- contract checks at the hook boundary ----------------------------------------------

@@ -153,7 +153,7 @@ def test_no_suggestion_when_nothing_is_close(tiny2d):
     with pytest.raises(ConfigError) as err:
         load_pipeline(tiny2d, ["sampler.zzzz=1"])
     assert "did you mean" not in str(err.value)
-    assert "(allowed: max_batch, max_draws_factor, num_samples)" in str(err.value)
+    assert "(allowed: max_batch, max_draws_factor, num_samples, seeds_file)" in str(err.value)
     from vcc_pipeline.params import did_you_mean
 
     assert did_you_mean("bogus", ["boxes", "padding"]) == ""       # 0.6 alike: not offered

@@ -99,6 +99,11 @@ def load_regions_yaml(path: Path) -> dict[str, Region]:
     return out
 
 
+#: What the runner measures after the run (vcc_pipeline.analysis), in summary.json order.
+ANALYSIS_KEYS = ("stopping_rule", "prune", "required_points", "fresh_coverage", "stopped_short",
+                 "connectivity")
+
+
 def build_summary(
     *,
     pipeline: dict[str, Any],
@@ -116,12 +121,15 @@ def build_summary(
     error: str | None = None,
     note: str | None = None,
     final_check: dict | None = None,
+    analysis: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The ``summary.json`` schema, from plain values: the one builder behind
     :func:`summary_dict` (a finished run) and :func:`write_interrupted_summary` (a run
     stopped hard, from its checkpoint). ``pipeline`` is the resolved configuration;
     ``coverage`` is (fraction, lower bound, samples); ``final_check`` the run's own
-    sampled collision check of its regions (None when it did not get that far)."""
+    sampled collision check of its regions (None when it did not get that far);
+    ``analysis`` what was measured after the run (:data:`ANALYSIS_KEYS`, each None
+    when not measured: a run stopped hard, or a measure switched off)."""
     out = {
         "name": pipeline["pipeline"]["name"],
         "run_id": run_id,
@@ -143,6 +151,7 @@ def build_summary(
         "final_check": final_check,
         "vcc_pipeline_version": __version__,
     }
+    out.update({key: (analysis or {}).get(key) for key in ANALYSIS_KEYS})
     if error is not None:
         out["error"] = error
     if note is not None:
@@ -175,8 +184,8 @@ def summary_dict(
         warnings=[w.as_dict() for w in result.warnings],
         error=result.error,
         final_check=result.final_check,
+        analysis=result.analysis,
     )
-    out.update(result.analysis)  # stopping_rule, fresh_coverage, connectivity, prune, ...
     return out
 
 

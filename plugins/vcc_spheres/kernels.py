@@ -1,0 +1,279 @@
+"""Numba kernels of the ``spheres`` checker, batched over configurations (threads over
+blocks of configurations or segments, ``parallel=True``, ``cache=True``).
+
+The scene is a tuple of arrays (:func:`vcc_spheres.checker.compile_scene` builds it):
+
+- kinematics: per link its parent, fixed joint origin (4, 4), joint kind (0 none,
+  1 revolute, 2 prismatic), axis, DOF index, and the links parents-first;
+- robot spheres in their link's frame (``sp_start`` offsets per link) and each link's
+  bounding sphere (centre in the link frame, radius covering all its spheres);
+- obstacles in the world frame: kind (0 box, 1 sphere, 2 cylinder, 3 capsule,
+  4 convex polytope), pose, size (box half extents; radius and half length), planes of
+  the polytopes (unit normal n and offset b: n.x <= b inside), bounding spheres;
+- checks: (robot link, obstacle, padding) and (robot link, robot link, padding).
+
+``gap`` is the smallest (sphere surface to obstacle) or (sphere to sphere) distance
+minus the padding, negative in collision; against boxes, spheres, cylinders and
+capsules it is exact, against a polytope the signed distance is replaced by
+``max_i(n_i.x - b_i)``, which is exact inside and a lower bound outside (so the test
+may report a collision that is not there, never miss one). A link pair is skipped when
+its bounding spheres' lower bound cannot beat the best gap so far; ``cap`` starts the
+best there (a caller that needs no more than ``cap`` prunes more).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+_BLOCK = 64  # configurations (or segments) per thread block
+
+
+@njit(cache=True, inline="always")
+def _sd(kind, T, size, planes, p0, p1, x, y, z):
+    """Signed distance (a lower bound for polytopes) from a world point to an obstacle."""
+    if kind == 4:
+        m = -np.inf
+        for k in range(p0, p1):
+            v = planes[k, 0] * x + planes[k, 1] * y + planes[k, 2] * z - planes[k, 3]
+            if v > m:
+                m = v
+        return m
+    dx, dy, dz = x - T[0, 3], y - T[1, 3], z - T[2, 3]
+    lx = T[0, 0] * dx + T[1, 0] * dy + T[2, 0] * dz
+    ly = T[0, 1] * dx + T[1, 1] * dy + T[2, 1] * dz
+    lz = T[0, 2] * dx + T[1, 2] * dy + T[2, 2] * dz
+    if kind == 0:
+        qx, qy, qz = abs(lx) - size[0], abs(ly) - size[1], abs(lz) - size[2]
+        out = math.sqrt(max(qx, 0.0) ** 2 + max(qy, 0.0) ** 2 + max(qz, 0.0) ** 2)
+        return out + min(max(qx, max(qy, qz)), 0.0)
+    if kind == 1:
+        return math.sqrt(lx * lx + ly * ly + lz * lz) - size[0]
+    if kind == 2:
+        qr, qz = math.sqrt(lx * lx + ly * ly) - size[0], abs(lz) - size[1]
+        out = math.sqrt(max(qr, 0.0) ** 2 + max(qz, 0.0) ** 2)
+        return out + min(max(qr, qz), 0.0)
+    zc = min(max(lz, -size[1]), size[1])
+    return math.sqrt(lx * lx + ly * ly + (lz - zc) ** 2) - size[0]
+
+
+@njit(cache=True)
+def _fk(q, scene, R, t):
+    """World rotation R (L, 3, 3) and position t (L, 3) of every link."""
+    parent, origin, jkind, axis, dof, order = scene[0], scene[1], scene[2], scene[3], scene[4], scene[5]
+    for idx in range(order.shape[0]):
+        l = order[idx]
+        p = parent[l]
+        if p < 0:
+            for i in range(3):
+                for j in range(3):
+                    R[l, i, j] = 1.0 if i == j else 0.0
+                t[l, i] = 0.0
+            continue
+        for i in range(3):
+            for j in range(3):
+                R[l, i, j] = R[p, i, 0] * origin[l, 0, j] + R[p, i, 1] * origin[l, 1, j] + R[p, i, 2] * origin[l, 2, j]
+            t[l, i] = R[p, i, 0] * origin[l, 0, 3] + R[p, i, 1] * origin[l, 1, 3] + R[p, i, 2] * origin[l, 2, 3] + t[p, i]
+        k = jkind[l]
+        if k == 1:
+            th = q[dof[l]]
+            c, s = math.cos(th), math.sin(th)
+            C = 1.0 - c
+            x, y, z = axis[l, 0], axis[l, 1], axis[l, 2]
+            M = np.empty((3, 3))
+            M[0, 0], M[0, 1], M[0, 2] = c + x * x * C, x * y * C - z * s, x * z * C + y * s
+            M[1, 0], M[1, 1], M[1, 2] = y * x * C + z * s, c + y * y * C, y * z * C - x * s
+            M[2, 0], M[2, 1], M[2, 2] = z * x * C - y * s, z * y * C + x * s, c + z * z * C
+            A = R[l].copy()
+            for i in range(3):
+                for j in range(3):
+                    R[l, i, j] = A[i, 0] * M[0, j] + A[i, 1] * M[1, j] + A[i, 2] * M[2, j]
+        elif k == 2:
+            d = q[dof[l]]
+            for i in range(3):
+                t[l, i] += d * (R[l, i, 0] * axis[l, 0] + R[l, i, 1] * axis[l, 1] + R[l, i, 2] * axis[l, 2])
+
+
+@njit(cache=True)
+def _place(scene, R, t, W, C):
+    """World centres of the robot spheres W (S, 3) and link bounding spheres C (L, 3)."""
+    sp_start, sp_c, lb_c = scene[6], scene[7], scene[9]
+    for l in range(lb_c.shape[0]):
+        for i in range(3):
+            C[l, i] = R[l, i, 0] * lb_c[l, 0] + R[l, i, 1] * lb_c[l, 1] + R[l, i, 2] * lb_c[l, 2] + t[l, i]
+        for s in range(sp_start[l], sp_start[l + 1]):
+            for i in range(3):
+                W[s, i] = R[l, i, 0] * sp_c[s, 0] + R[l, i, 1] * sp_c[s, 1] + R[l, i, 2] * sp_c[s, 2] + t[l, i]
+
+
+@njit(cache=True)
+def _gap(q, scene, cap, exact, R, t, W, C):
+    """Smallest gap (min with ``cap``) of configuration ``q``; without ``exact``, returns
+    as soon as a collision (gap <= 0) is found."""
+    sp_start, sp_r, lb_r = scene[6], scene[8], scene[10]
+    ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[11:18]
+    ck_link, ck_obs, ck_pad, sf_a, sf_b, sf_pad = scene[18:24]
+    _fk(q, scene, R, t)
+    _place(scene, R, t, W, C)
+    best = cap
+    for k in range(ck_link.shape[0]):
+        l, o, pad = ck_link[k], ck_obs[k], ck_pad[k]
+        cx, cy, cz = C[l, 0], C[l, 1], C[l, 2]
+        far = math.sqrt((cx - ob_bc[o, 0]) ** 2 + (cy - ob_bc[o, 1]) ** 2 + (cz - ob_bc[o, 2]) ** 2)
+        if far - ob_br[o] - lb_r[l] - pad >= best:
+            continue
+        kind, p0, p1 = ob_kind[o], ob_pl[o], ob_pl[o + 1]
+        if _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, cx, cy, cz) - lb_r[l] - pad >= best:
+            continue
+        for s in range(sp_start[l], sp_start[l + 1]):
+            g = _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, W[s, 0], W[s, 1], W[s, 2]) - sp_r[s] - pad
+            if g < best:
+                best = g
+                if best <= 0.0 and not exact:
+                    return best
+    for k in range(sf_a.shape[0]):
+        a, b, pad = sf_a[k], sf_b[k], sf_pad[k]
+        d = math.sqrt((C[a, 0] - C[b, 0]) ** 2 + (C[a, 1] - C[b, 1]) ** 2 + (C[a, 2] - C[b, 2]) ** 2)
+        if d - lb_r[a] - lb_r[b] - pad >= best:
+            continue
+        for s in range(sp_start[a], sp_start[a + 1]):
+            ds = math.sqrt((W[s, 0] - C[b, 0]) ** 2 + (W[s, 1] - C[b, 1]) ** 2 + (W[s, 2] - C[b, 2]) ** 2)
+            if ds - sp_r[s] - lb_r[b] - pad >= best:
+                continue  # this sphere is far from all of link b
+            for u in range(sp_start[b], sp_start[b + 1]):
+                g = math.sqrt((W[s, 0] - W[u, 0]) ** 2 + (W[s, 1] - W[u, 1]) ** 2
+                              + (W[s, 2] - W[u, 2]) ** 2) - sp_r[s] - sp_r[u] - pad
+                if g < best:
+                    best = g
+                    if best <= 0.0 and not exact:
+                        return best
+    return best
+
+
+@njit(cache=True)
+def _scratch(scene):
+    L = scene[0].shape[0]
+    return (np.empty((L, 3, 3)), np.empty((L, 3)), np.empty((scene[7].shape[0], 3)),
+            np.empty((L, 3)))
+
+
+@njit(cache=True, parallel=True)
+def gaps(Q, scene, cap, exact):
+    """Gap of every configuration Q (N, n), capped at ``cap``."""
+    N = Q.shape[0]
+    out = np.empty(N)
+    for blk in prange((N + _BLOCK - 1) // _BLOCK):
+        R, t, W, C = _scratch(scene)
+        for i in range(blk * _BLOCK, min(N, (blk + 1) * _BLOCK)):
+            out[i] = _gap(Q[i], scene, cap, exact, R, t, W, C)
+    return out
+
+
+@njit(cache=True, parallel=True)
+def link_poses(Q, scene):
+    """World transforms (N, L, 4, 4) of every link (forward kinematics)."""
+    N, L = Q.shape[0], scene[0].shape[0]
+    out = np.zeros((N, L, 4, 4))
+    for blk in prange((N + _BLOCK - 1) // _BLOCK):
+        R, t = np.empty((L, 3, 3)), np.empty((L, 3))
+        for i in range(blk * _BLOCK, min(N, (blk + 1) * _BLOCK)):
+            _fk(Q[i], scene, R, t)
+            out[i, :, :3, :3] = R
+            out[i, :, :3, 3] = t
+            out[i, :, 3, 3] = 1.0
+    return out
+
+
+_QMAX = 4096  # open intervals a certified segment keeps at once
+
+
+@njit(cache=True)
+def _certify(P, i, j, d0, d1, w, scene, max_evals, R, t, W, C, q, Qs):
+    """Certified check of the segment P[i] -> P[j] whose end gaps are d0, d1: returns
+    1 + the number of configurations checked when free, minus that number when a checked
+    configuration collides (0 for a colliding end), -2**40 when undecided (more than
+    ``max_evals`` configurations or intervals; the caller counts it as not free)."""
+    if d0 <= 0.0 or d1 <= 0.0:
+        return 0
+    n = P.shape[1]
+    Lr = 0.0
+    for k in range(n):
+        Lr += w[k] * abs(P[j, k] - P[i, k])
+    if Lr <= 0.0:
+        return 1
+    # ring buffer of intervals (t0, t1, certified radius at t0, at t1), in units of t
+    head, size = 0, 1
+    Qs[0, 0], Qs[0, 1], Qs[0, 2], Qs[0, 3] = 0.0, 1.0, d0 / Lr, d1 / Lr
+    evals = 0
+    while size > 0:
+        t0, t1, e0, e1 = Qs[head, 0], Qs[head, 1], Qs[head, 2], Qs[head, 3]
+        head = (head + 1) % _QMAX
+        size -= 1
+        lo, hi = t0 + e0, t1 - e1
+        if lo > hi:  # the two open certified intervals overlap
+            continue
+        tm = 0.5 * (lo + hi)
+        for k in range(n):
+            q[k] = P[i, k] + tm * (P[j, k] - P[i, k])
+        d = _gap(q, scene, 0.51 * (hi - lo) * Lr + 1e-12, False, R, t, W, C)
+        evals += 1
+        if d <= 0.0:
+            return -evals
+        if evals > max_evals or size + 2 > _QMAX:
+            return -(1 << 40)
+        em = d / Lr
+        tail = (head + size) % _QMAX
+        Qs[tail, 0], Qs[tail, 1], Qs[tail, 2], Qs[tail, 3] = t0, tm, e0, em
+        tail = (tail + 1) % _QMAX
+        Qs[tail, 0], Qs[tail, 1], Qs[tail, 2], Qs[tail, 3] = tm, t1, em, e1
+        size += 2
+    return evals + 1
+
+
+@njit(cache=True)
+def _sampled(P, i, j, d0, d1, step, scene, R, t, W, C, q):
+    """The segment at points k/m (m = ceil(|P[j] - P[i]| / step)), coarse to fine:
+    1 when every point is free, else 0."""
+    if d0 <= 0.0 or d1 <= 0.0:
+        return 0
+    n = P.shape[1]
+    length = 0.0
+    for k in range(n):
+        length += (P[j, k] - P[i, k]) ** 2
+    m = max(1, int(math.ceil(math.sqrt(length) / step - 1e-12)))
+    s = 1
+    while s * 2 < m:
+        s *= 2
+    while s >= 1 and m > 1:  # the odd multiples of s, s = the largest power of 2 below m, ..., 1
+        kk = s
+        while kk < m:
+            tm = kk / m
+            for k in range(n):
+                q[k] = P[i, k] + tm * (P[j, k] - P[i, k])
+            if _gap(q, scene, 1e-9, False, R, t, W, C) <= 0.0:
+                return 0
+            kk += 2 * s
+        s //= 2
+    return 1
+
+
+@njit(cache=True, parallel=True)
+def segments(P, I, J, D, w, scene, certified, step, max_evals):
+    """Status of the segments P[I[k]] -> P[J[k]] (end gaps D): > 0 free, <= 0 colliding,
+    -2**40 undecided (certified mode only); the size is the number of configurations
+    checked (+ 1 when free)."""
+    M = I.shape[0]
+    out = np.empty(M, dtype=np.int64)
+    for blk in prange((M + _BLOCK - 1) // _BLOCK):
+        R, t, W, C = _scratch(scene)
+        q = np.empty(P.shape[1])
+        Qs = np.empty((_QMAX, 4))
+        for k in range(blk * _BLOCK, min(M, (blk + 1) * _BLOCK)):
+            i, j = I[k], J[k]
+            if certified:
+                out[k] = _certify(P, i, j, D[i], D[j], w, scene, max_evals, R, t, W, C, q, Qs)
+            else:
+                out[k] = _sampled(P, i, j, D[i], D[j], step, scene, R, t, W, C, q)
+    return out

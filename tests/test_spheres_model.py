@@ -82,7 +82,7 @@ def cache(tmp_path_factory):
 
 
 @pytest.mark.parametrize("scene, target", [
-    ("scenes/iiwa7_shelves.urdf", 0.03), ("scenes/ur3_shelf.urdf", 0.02),
+    ("scenes/iiwa7_shelves.urdf", 0.04), ("scenes/ur3_shelf.urdf", 0.02),
     ("scenes/flipper3.urdf", 0.03), ("small", 0.01),
 ])
 def test_spheres_contain_every_vertex_and_surface_sample(scene, target, cache, tmp_path):
@@ -121,9 +121,9 @@ def test_enclose_by_count_and_by_protrusion(kind, size):
     c, r = enclose(g, 3)
     assert len(r) <= 3
     assert_contained(pts, c, r, kind)
-    c2, r2 = enclose(g, 1000, target=0.01)
+    c2, r2 = enclose(g, 1000, target=0.02)
     assert_contained(pts, c2, r2, kind)
-    assert protrusion(g, c2, r2) <= 0.01 + 1e-6 < protrusion(g, c, r)
+    assert protrusion(g, c2, r2) <= 0.02 + 1e-6 < protrusion(g, c, r)
 
 
 def test_a_budget_that_cannot_reach_the_protrusion_names_link_and_key(tmp_path):

@@ -103,10 +103,36 @@ def compile_scene(model, spheres: LinkSpheres) -> tuple:
     sf = np.array(sf, dtype=float).reshape(-1, 3)
     i64 = lambda x: np.ascontiguousarray(x, dtype=np.int64)  # noqa: E731
     f64 = lambda x: np.ascontiguousarray(x, dtype=float)  # noqa: E731
+    dof_link, ds_start, ds_link = _downstream(model, sp_start)
+    spread = np.zeros(L)
+    for l in range(L):
+        if sp_start[l + 1] > sp_start[l]:
+            spread[l] = np.max(np.linalg.norm(centre[sp_start[l]:sp_start[l + 1]] - lb_c[l], axis=1))
     return (i64(model.parent), f64(model.origin), jkind, f64(model.axis), i64(model.dof),
             i64(model.order), sp_start, f64(centre), f64(radius), f64(lb_c), f64(lb_r),
             *obstacles, i64(ck[:, 0]), i64(ck[:, 1]), f64(ck[:, 2]),
-            i64(sf[:, 0]), i64(sf[:, 1]), f64(sf[:, 2]))
+            i64(sf[:, 0]), i64(sf[:, 1]), f64(sf[:, 2]), dof_link, ds_start, ds_link, f64(spread))
+
+
+def _downstream(model, sp_start):
+    """Per DOF: its link, and (CSR) the links with spheres at or below it."""
+    n = model.dimension
+    dof_link = np.zeros(n, dtype=np.int64)
+    rows: list[list[int]] = [[] for _ in range(n)]
+    for l in range(model.num_links):
+        if sp_start[l + 1] == sp_start[l]:
+            continue
+        k = l
+        while k > 0:
+            if model.dof[k] >= 0:
+                rows[model.dof[k]].append(l)
+            k = int(model.parent[k])
+    for l in range(model.num_links):
+        if model.dof[l] >= 0:
+            dof_link[model.dof[l]] = l
+    ds_start = np.cumsum([0] + [len(r) for r in rows]).astype(np.int64)
+    ds_link = np.array([l for r in rows for l in r], dtype=np.int64)
+    return dof_link, ds_start, ds_link
 
 
 def joint_motion_bounds(model, spheres: LinkSpheres) -> np.ndarray:

@@ -186,6 +186,46 @@ def link_poses(Q, scene):
     return out
 
 
+@njit(cache=True)
+def _rate(scene, R, t, C, P, i, j, d, w):
+    """``sum_k w'_k |P[j, k] - P[i, k]|`` at the configuration whose kinematics R, t, C
+    were just computed, with ``w'_k = min(w_k, rho_k + d)``: rho_k is the largest
+    distance from joint k's axis to a sphere centre downstream now (bounded through the
+    links' bounding spheres). Within displacement d of here no centre is farther than
+    rho_k + d from that axis (the distance changes only by the motion relative to joint
+    k's link, itself at most d), so these weights bound the motion there."""
+    jkind, axis, dof_link, ds_start, ds_link, spread = scene[2], scene[3], scene[24], scene[25], scene[26], scene[27]
+    total = 0.0
+    for k in range(dof_link.shape[0]):
+        dk = abs(P[j, k] - P[i, k])
+        if dk == 0.0:
+            continue
+        l = dof_link[k]
+        if jkind[l] != 1:
+            total += w[k] * dk
+            continue
+        ax = R[l, 0, 0] * axis[l, 0] + R[l, 0, 1] * axis[l, 1] + R[l, 0, 2] * axis[l, 2]
+        ay = R[l, 1, 0] * axis[l, 0] + R[l, 1, 1] * axis[l, 1] + R[l, 1, 2] * axis[l, 2]
+        az = R[l, 2, 0] * axis[l, 0] + R[l, 2, 1] * axis[l, 1] + R[l, 2, 2] * axis[l, 2]
+        rho = 0.0
+        for m in range(ds_start[k], ds_start[k + 1]):
+            u = ds_link[m]
+            vx, vy, vz = C[u, 0] - t[l, 0], C[u, 1] - t[l, 1], C[u, 2] - t[l, 2]
+            a = vx * ax + vy * ay + vz * az
+            r = math.sqrt(max(vx * vx + vy * vy + vz * vz - a * a, 0.0)) + spread[u]
+            if r > rho:
+                rho = r
+        total += min(w[k], rho + d) * dk
+    return total
+
+
+@njit(cache=True)
+def _end_rate(q, scene, R, t, W, C, P, i, j, d, w):
+    _fk(q, scene, R, t)
+    _place(scene, R, t, W, C)
+    return _rate(scene, R, t, C, P, i, j, d, w)
+
+
 _QMAX = 4096  # open intervals a certified segment keeps at once
 
 
@@ -203,9 +243,11 @@ def _certify(P, i, j, d0, d1, w, scene, max_evals, R, t, W, C, q, Qs):
         Lr += w[k] * abs(P[j, k] - P[i, k])
     if Lr <= 0.0:
         return 1
+    r0 = _end_rate(P[i], scene, R, t, W, C, P, i, j, d0, w)
+    r1 = _end_rate(P[j], scene, R, t, W, C, P, i, j, d1, w)
     # ring buffer of intervals (t0, t1, certified radius at t0, at t1), in units of t
     head, size = 0, 1
-    Qs[0, 0], Qs[0, 1], Qs[0, 2], Qs[0, 3] = 0.0, 1.0, d0 / Lr, d1 / Lr
+    Qs[0, 0], Qs[0, 1], Qs[0, 2], Qs[0, 3] = 0.0, 1.0, d0 / r0, d1 / r1
     evals = 0
     while size > 0:
         t0, t1, e0, e1 = Qs[head, 0], Qs[head, 1], Qs[head, 2], Qs[head, 3]
@@ -223,7 +265,7 @@ def _certify(P, i, j, d0, d1, w, scene, max_evals, R, t, W, C, q, Qs):
             return -evals
         if evals > max_evals or size + 2 > _QMAX:
             return -(1 << 40)
-        em = d / Lr
+        em = d / _rate(scene, R, t, C, P, i, j, d, w)
         tail = (head + size) % _QMAX
         Qs[tail, 0], Qs[tail, 1], Qs[tail, 2], Qs[tail, 3] = t0, tm, e0, em
         tail = (tail + 1) % _QMAX

@@ -36,7 +36,7 @@ from vcc_pipeline import ConfigError
 __all__ = ["LinkSpheres", "enclose", "protrusion", "build_link_spheres", "write_sphere_urdf",
            "sphere_cache_dir"]
 
-_VERSION = "3"
+_VERSION = "4"
 _SLACK = 1e-7
 _PRISM_SIDES = 24
 
@@ -157,10 +157,10 @@ def _covers(cand, rad, cells) -> np.ndarray:
     return cover
 
 
-def _greedy(cover, chosen: list[int]) -> tuple[list[int], np.ndarray]:
+def _greedy(cover, chosen: list[int], limit: int) -> tuple[list[int], np.ndarray]:
     left = ~np.any(cover[chosen], axis=0) if chosen else np.ones(cover.shape[1], dtype=bool)
     chosen = list(chosen)
-    while left.any():
+    while left.any() and len(chosen) <= limit:
         gain = cover[:, left].sum(axis=1)
         j = int(np.argmax(gain))
         if gain[j] == 0:
@@ -170,11 +170,12 @@ def _greedy(cover, chosen: list[int]) -> tuple[list[int], np.ndarray]:
     return chosen, np.flatnonzero(left)
 
 
-def _cover_polytope(A, b, target: float, size: float) -> tuple[np.ndarray, np.ndarray]:
+def _cover_polytope(A, b, target: float, size: float, limit: int = 1 << 30):
     """Greedy set cover of the cells by candidate balls B(c, depth(c) + target) centred
     at the cells' centroids (each protrudes at most ``target`` past any face). A cell no
     candidate contains is split in 8 (twice at most, adding the parts' centroids as
-    candidates); one still left gets the ball around its own vertices."""
+    candidates); one still left gets the ball around its own vertices. None when the
+    cover needs more than ``limit`` balls."""
     verts = _vertices(A, b)
     cells = _cells(A, b, verts.min(axis=0), verts.max(axis=0), size)
     cand = np.empty((0, 3))
@@ -183,7 +184,9 @@ def _cover_polytope(A, b, target: float, size: float) -> tuple[np.ndarray, np.nd
         new = np.array([v.mean(axis=0) for v, _, _ in cells])
         cand = np.vstack([cand, new, _medial(A, b, new)])
         rad = np.maximum(np.min(b[None, :] - cand @ A.T, axis=1), 0) + target
-        chosen, left = _greedy(_covers(cand, rad, cells), chosen)
+        chosen, left = _greedy(_covers(cand, rad, cells), chosen, limit)
+        if len(chosen) + (left.size if level == 2 else 0) > limit:
+            return None
         if left.size == 0 or level == 2:
             break
         cells = [sub for i in left for sub in _cells(A, b, cells[i][1], cells[i][2],
@@ -220,26 +223,33 @@ def _vertices(A, b) -> np.ndarray:
 
 
 def _fit_polytope(A, b, k, target):
-    """With ``target``: the cover for that protrusion. Without: the smallest protrusion
-    (from a ladder) whose cover has at most ``k`` spheres."""
+    """With ``target``: the cover for that protrusion (None if it takes more than ``k``
+    balls). Without: the smallest protrusion (from a ladder) whose cover has at most
+    ``k`` balls, or the coarsest cover of the ladder."""
     verts = _vertices(A, b)
     ext = verts.max(axis=0) - verts.min(axis=0)
     size = float(min(0.02, max(ext.min() / 4, ext.max() / 24)))
     if target is not None:
-        return _cover_polytope(A, b, target, size)
-    best = None
-    for p in (0.001, 0.002, 0.003, 0.005, 0.0075, 0.01, 0.015, 0.02, 0.03, 0.05, 0.08, 0.12):
-        c, r = _cover_polytope(A, b, p, max(size, p))
-        best = (c, r)
-        if len(r) <= k:
-            return c, r
-    return best
+        return _cover_polytope(A, b, target, size, k)
+    ladder = (0.001, 0.002, 0.003, 0.005, 0.0075, 0.01, 0.015, 0.02, 0.03, 0.05, 0.08, 0.12)
+    lo, hi, found = 0, len(ladder) - 1, None  # bisection: the count falls as p grows
+    while lo <= hi:
+        mid = (lo + hi) // 2
+        out = _cover_polytope(A, b, ladder[mid], max(size, ladder[mid]), k)
+        if out is not None:
+            found, hi = out, mid - 1
+        else:
+            lo = mid + 1
+    if found is not None:
+        return found
+    c, r = _ball(verts)  # one ball around every vertex
+    return c[None], np.array([r + _SLACK])
 
 
-def enclose(geom, k: int, target: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """At most ``k`` spheres (centres (m, 3) in the geometry frame, radii (m,)) whose
-    union contains the shape; with ``target``, the fewest the grid search needs to
-    protrude at most that much (or the best of at most ``k`` when it cannot)."""
+def enclose(geom, k: int, target: float | None = None):
+    """About ``k`` spheres (centres (m, 3) in the geometry frame, radii (m,)) whose
+    union contains the shape; with ``target``, a set that protrudes at most that much,
+    or None when that takes more than ``k`` spheres."""
     if geom.kind == "sphere":
         return np.zeros((1, 3)), np.array([float(geom.size[0]) + _SLACK])
     if geom.kind == "capsule":
@@ -308,7 +318,10 @@ def _cached_enclose(geom, k: int, target, cache: Path | None) -> tuple[np.ndarra
                 return data["centre"], data["radius"]
         except (OSError, ValueError, KeyError):
             pass  # a damaged entry: recompute it
-    c, r = enclose(geom, k, target)
+    out = enclose(geom, k, target)
+    if out is None:
+        return None
+    c, r = out
     cache.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
     np.savez(tmp, centre=c, radius=r)
@@ -317,12 +330,13 @@ def _cached_enclose(geom, k: int, target, cache: Path | None) -> tuple[np.ndarra
 
 
 def _fit_to_protrusion(geom, target: float, max_spheres: int, cache, name: str):
-    c, r = _cached_enclose(geom, max_spheres, target, cache)
-    p = protrusion(geom, c, r)
-    if len(r) > max_spheres or p > target + 1e-6:
+    out = _cached_enclose(geom, max_spheres, target, cache)
+    c, r = out if out is not None else (np.zeros((0, 3)), np.zeros(0))
+    p = protrusion(geom, c, r) if out is not None else np.inf
+    if out is None or len(r) > max_spheres or p > target + 1e-6:
         raise ConfigError(
             f"link {name!r} ({geom.kind}): the sphere budget (visibility.max_spheres = "
-            f"{max_spheres}) cannot reach this protrusion ({len(r)} spheres protrude {p:.4g} m); "
+            f"{max_spheres}) cannot reach this protrusion; "
             "raise visibility.max_spheres or visibility.protrusion",
             key="visibility.protrusion", value=target)
     return c, r, p

@@ -125,16 +125,16 @@ def _cells(A, b, lo, hi, size) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]
     idx = np.stack(np.meshgrid(*[np.arange(k) for k in n], indexing="ij"), -1).reshape(-1, 3)
     corner = np.stack(np.meshgrid([0, 1], [0, 1], [0, 1], indexing="ij"), -1).reshape(-1, 3)
     cells = []
-    for ijk in idx:
-        clo, chi = lo + ijk * step, lo + (ijk + 1) * step
-        pts = clo + corner * (chi - clo)
-        viol = pts @ A.T - b  # (8, F)
-        if np.any(np.all(viol > 0, axis=0)):
-            continue  # one face has the whole box outside: no part of S
-        if np.all(viol <= 0):
+    los, his = lo + idx * step, lo + (idx + 1) * step
+    pts_all = los[:, None, :] + corner[None] * (his - los)[:, None, :]  # (N, 8, 3)
+    out_all = np.einsum("nkj,fj->nkf", pts_all, A) > b  # corner k outside face f
+    gone = np.any(np.all(out_all, axis=1), axis=1)  # one face has the whole box outside
+    for c in np.flatnonzero(~gone):
+        clo, chi, pts = los[c], his[c], pts_all[c]
+        cut = np.any(out_all[c], axis=0)  # the faces that cut the box (the rest hold on it)
+        if not cut.any():
             cells.append((pts, clo, chi))
             continue
-        cut = np.any(viol > 0, axis=0)  # the faces that cut the box (the rest hold on it)
         Bb, bb = _box_halfspaces(clo, chi)
         Ac, bc = np.vstack([A[cut], Bb]), np.concatenate([b[cut], bb])
         x, t = _chebyshev(Ac, bc)
@@ -151,9 +151,13 @@ def _covers(cand, rad, cells) -> np.ndarray:
     for i, (v, _, _) in enumerate(cells):
         V[i, : len(v)] = v
         V[i, len(v):] = v[0]
+    from scipy.spatial.distance import cdist
+
+    flat = V.reshape(-1, 3)
     cover = np.empty((len(cand), len(cells)), dtype=bool)
-    for j in range(len(cand)):
-        cover[j] = np.all(np.sum((V - cand[j]) ** 2, axis=2) <= rad[j] ** 2, axis=1)
+    for s in range(0, len(cand), 256):
+        d = cdist(cand[s:s + 256], flat, "sqeuclidean").reshape(-1, len(cells), vmax)
+        cover[s:s + 256] = np.all(d <= (rad[s:s + 256] ** 2)[:, None, None], axis=2)
     return cover
 
 

@@ -12,7 +12,7 @@ from vcc_pipeline import Region
 from vcc_pipeline.cli import main
 from vcc_pipeline.config import load_pipeline
 from vcc_pipeline.results import write_regions_yaml
-from vcc_pipeline.runner import load_checker
+from vcc_pipeline.scenes import load_checker
 from vcc_pipeline.verify import VerifyOptions, uniform_in_polytope, verify_regions
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -60,8 +60,12 @@ def test_verify_table_and_bad_input(tiny2d, tmp_path, capsys):
     out = capsys.readouterr().out
     assert "coverage of C-free" in out and "region_0000" in out
     assert main(["verify", str(tmp_path / "none.yaml"), "--pipeline", str(tiny2d)]) == 2
+    assert capsys.readouterr().err.strip() == f"vcc: error: {tmp_path / 'none.yaml'}: regions file not found"
     (tmp_path / "junk.yaml").write_text("a: [1, 2\n")
     assert main(["verify", str(tmp_path / "junk.yaml"), "--pipeline", str(tiny2d)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"vcc: error: {tmp_path / 'junk.yaml'}: not a regions file"), err
+    assert "line 1" in err
 
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in (ROOT / "pipelines").glob("*.toml")))

@@ -47,14 +47,15 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.optimize import linprog, nnls
 from scipy.spatial import HalfspaceIntersection
 
 from vcc_pipeline.errors import StageError
 from vcc_pipeline.geometry import Ellipsoid, Region
 from vcc_pipeline.params import param
+from vcc_pipeline.polytope import chebyshev_center, least_distance
 
-from .checker import PolytopeChecker
+from vcc_pipeline.capabilities import ConvexObstacles
+
 from .scene import Obstacle, PolytopeScene
 
 __all__ = ["IrisParams", "IrisInflator", "inflate_region", "iris", "mvie", "region_obstacle"]
@@ -101,8 +102,9 @@ class IrisParams:
 class IrisInflator:
     """Inflator backend ``iris``: one convex region per ellipsoid.
 
-    Requires the run's checker to be a :class:`~vcc_polytope.checker.PolytopeChecker`;
-    uses its padded obstacles, so regions keep ``padding`` away from the obstacles.
+    Requires a checker with the ``ConvexObstacles`` capability
+    (:mod:`vcc_pipeline.capabilities`); by default uses its padded obstacles, so regions
+    keep the checker's padding away from the obstacles.
     """
 
     def __init__(self, params: IrisParams | None = None) -> None:
@@ -116,21 +118,16 @@ class IrisInflator:
         regions: list[Region],
     ) -> list[Region]:
         checker = ctx.checker
-        if not isinstance(checker, PolytopeChecker):
-            raise StageError(
-                "inflator", "iris",
-                f"needs the exact polytope checker (visibility backend 'polytope'), "
-                f"got {type(checker).__name__}; for other scenes use iris-np or iris-zo",
-            )
         out: list[Region] = []
         if not ellipsoids:
             return out
         p = self.params
-        scene = checker.padded_scene if p.padded_obstacles else checker.scene
+        scene = ctx.memo(("iris-obstacles", p.padded_obstacles),
+                         lambda: obstacle_scene(checker, p.padded_obstacles))
         extra: list[Obstacle] = []
         if p.regions_as_obstacles:
             for r in regions:
-                ob = self._region_obstacle(r, scene)
+                ob = self._region_obstacle(ctx, r, scene)
                 if ob is not None:
                     extra.append(ob)
         centers = np.array([np.asarray(e.center, dtype=float) for e in ellipsoids])
@@ -158,21 +155,35 @@ class IrisInflator:
             region = Region(A, b, seed=c.copy(), iteration=ctx.iteration)
             out.append(region)
             if p.regions_as_obstacles:
-                ob = self._region_obstacle(region, scene)
+                ob = self._region_obstacle(ctx, region, scene)
                 if ob is not None:
                     extra.append(ob)
         return out
 
-    def _region_obstacle(self, region: Region, scene: PolytopeScene) -> Obstacle | None:
-        """The region as an obstacle, cached by identity (regions never change)."""
-        cache = self.__dict__.setdefault("_obstacle_cache", {})
-        key = id(region)
-        hit = cache.get(key)
-        if hit is not None and hit[0] is region:
-            return hit[1]
-        ob = region_obstacle(region.A, region.b, scene.lower, scene.upper)
-        cache[key] = (region, ob)
-        return ob
+    @staticmethod
+    def _region_obstacle(ctx, region: Region, scene: PolytopeScene) -> Obstacle | None:
+        """The region as an obstacle, once per run (regions never change)."""
+        key = ("iris-region-obstacle", region.A.tobytes(), region.b.tobytes())
+        return ctx.memo(key, lambda: region_obstacle(region.A, region.b, scene.lower, scene.upper))
+
+
+def obstacle_scene(checker, padded: bool) -> PolytopeScene:
+    """The obstacles of a ``ConvexObstacles`` checker as a :class:`PolytopeScene`
+    (the stacked arrays IRIS works on)."""
+    if not isinstance(checker, ConvexObstacles):
+        raise StageError(
+            "inflator", "iris",
+            f"needs a checker with convex obstacles (the ConvexObstacles capability), got "
+            f"{type(checker).__name__}; for other scenes use iris-np, iris-zo or oracle-zo",
+        )
+    obstacles = [
+        o if isinstance(o, Obstacle) else Obstacle(
+            np.asarray(o.A, dtype=float), np.asarray(o.b, dtype=float),
+            np.asarray(o.vertices, dtype=float), getattr(o, "name", f"obstacle {i}"), "polytope", i)
+        for i, o in enumerate(checker.convex_obstacles(padded))
+    ]
+    return PolytopeScene(lower=np.asarray(checker.lower, dtype=float),
+                         upper=np.asarray(checker.upper, dtype=float), obstacles=obstacles)
 
 
 def inflate_region(
@@ -239,27 +250,37 @@ def inflate_region(
         for o in np.argsort(near, kind="stable"):
             if not excluded[o]:
                 sl = slice(fstart[o], fstart[o + 1])
-                add_hyperplane(int(o), _least_distance(G[sl], h[sl]))
+                add_hyperplane(int(o), least_distance(G[sl], h[sl]))
     else:
-        gnorm = np.sqrt(np.einsum("ij,ij->i", G, G))
-        lb = np.maximum.reduceat(np.maximum(-h, 0.0) / gnorm, fstart[:-1])
-        heap = [(float(lb[o]), 0, o) for o in range(nobs)]
-        heapq.heapify(heap)
-        ys: dict[int, np.ndarray | None] = {}
-        while heap:
-            d, exact, o = heapq.heappop(heap)
-            if excluded[o]:
-                continue
-            if not exact:
-                sl = slice(fstart[o], fstart[o + 1])
-                y = _least_distance(G[sl], h[sl])
-                ys[o] = y
-                heapq.heappush(heap, (float(np.linalg.norm(y)) if y is not None else d, 1, o))
-                continue
-            add_hyperplane(o, ys[o])
+        _nearest_first(G, h, fstart, excluded, add_hyperplane)
     A = np.vstack([np.array(rows), dom_A])
     b = np.concatenate([np.array(offsets), dom_b])
     return A, b
+
+
+def _nearest_first(G, h, fstart, excluded, add_hyperplane) -> None:
+    """Call ``add_hyperplane(o, y)`` for the obstacles not yet ``excluded``, by exact
+    metric distance ``|y|`` (``y`` the obstacle's least-distance point in y-space).
+
+    A heap keyed first by a lower bound on the distance (the largest distance to the
+    plane of a facet the centre violates), replaced by the exact distance when an
+    obstacle reaches the top; ``add_hyperplane`` updates ``excluded`` in place."""
+    gnorm = np.sqrt(np.einsum("ij,ij->i", G, G))
+    lb = np.maximum.reduceat(np.maximum(-h, 0.0) / gnorm, fstart[:-1])
+    heap = [(float(lb[o]), 0, o) for o in range(excluded.shape[0])]
+    heapq.heapify(heap)
+    ys: dict[int, np.ndarray | None] = {}
+    while heap:
+        d, exact, o = heapq.heappop(heap)
+        if excluded[o]:
+            continue
+        if not exact:
+            sl = slice(fstart[o], fstart[o + 1])
+            y = least_distance(G[sl], h[sl])
+            ys[o] = y
+            heapq.heappush(heap, (float(np.linalg.norm(y)) if y is not None else d, 1, o))
+            continue
+        add_hyperplane(o, ys[o])
 
 
 def iris(
@@ -313,9 +334,10 @@ def mvie(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] |
     A, b = A[keep] / norms[keep, None], b[keep] / norms[keep]
     n = A.shape[1]
     # Centre and scale the problem for the solver: x = s * z + x0.
-    x0 = _chebyshev_center(A, b)
-    if x0 is None:
+    ball = chebyshev_center(A, b, unit_rows=True)
+    if ball is None or ball[1] <= 0:
         return None
+    x0 = ball[0]
     bz = b - A @ x0
     s = float(max(np.max(np.abs(bz)), 1e-12))
     bz = bz / s
@@ -345,19 +367,6 @@ def mvie(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] |
     return Cv, dv, float(logdet)
 
 
-def _chebyshev_center(A: np.ndarray, b: np.ndarray) -> np.ndarray | None:
-    """Centre of the largest ball in ``{A x <= b}`` (rows of unit length), or ``None``
-    when it has no interior."""
-    n = A.shape[1]
-    cost = np.zeros(n + 1)
-    cost[-1] = -1.0
-    res = linprog(cost, A_ub=np.hstack([A, np.ones((A.shape[0], 1))]), b_ub=b,
-                  bounds=[(None, None)] * n + [(0, None)], method="highs")
-    if res.status != 0 or res.x[-1] <= 0:
-        return None
-    return res.x[:n]
-
-
 def region_obstacle(A, b, lower, upper) -> Obstacle | None:
     """The H-polytope ``{A x <= b}`` clipped to the box ``[lower, upper]`` as an
     :class:`Obstacle` (unit rows, vertices by ``HalfspaceIntersection``); ``None`` when
@@ -371,11 +380,11 @@ def region_obstacle(A, b, lower, upper) -> Obstacle | None:
     keep = norms > 0
     A = np.vstack([A[keep] / norms[keep, None], np.eye(n), -np.eye(n)])
     b = np.concatenate([b[keep] / norms[keep], upper, -lower])
-    x0 = _chebyshev_center(A, b)
-    if x0 is None:
+    ball = chebyshev_center(A, b, unit_rows=True)
+    if ball is None or ball[1] <= 0:
         return None
     try:
-        hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), x0)
+        hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), ball[0])
     except Exception:
         return None
     verts = np.unique(np.round(hs.intersections, 12), axis=0)
@@ -412,24 +421,3 @@ def _factor(E: np.ndarray) -> np.ndarray:
         top = max(float(w.max()), 1e-300)
         w = np.maximum(w, top * 1e-12)
         return np.linalg.cholesky((U * w) @ U.T)
-
-
-def _least_distance(G: np.ndarray, h: np.ndarray) -> np.ndarray | None:
-    """argmin ||y|| subject to G y <= h, by NNLS (Lawson & Hanson's LDP).
-
-    LDP: min ||y|| s.t. P y >= q with P = -G, q = -h. Solve the NNLS
-    min_{u >= 0} ||[P^T; q^T] u - e_{n+1}||; with residual r, y = -r[:n] / r[n].
-    A zero residual means the set is empty (returns None).
-    """
-    n = G.shape[1]
-    M = np.vstack([-G.T, -h[None, :]])
-    f = np.zeros(n + 1)
-    f[n] = 1.0
-    try:
-        u, _ = nnls(M, f)
-    except RuntimeError:
-        return None
-    r = M @ u - f
-    if not abs(r[n]) > 1e-14:
-        return None
-    return -r[:n] / r[n]

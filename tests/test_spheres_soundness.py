@@ -42,6 +42,8 @@ TEST_URDF = """<?xml version="1.0"?>
 EXTRA_BOX = ((0.0, 0.45, 0.2, 0.3, 0.1, 0.4, 0.0, 0.0, 0.5),)
 
 SCENES = ["flipper3", "ur3_shelf", "iiwa7_shelves", "test"]
+# ur3's links pass within 5-8 mm of its base: coarser spheres leave almost no free space
+PROTRUSION = {"flipper3": 0.02, "ur3_shelf": 0.005, "iiwa7_shelves": 0.03, "test": 0.02}
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +59,7 @@ def _pair(name, tmp_path, cache):
     else:
         file = ROOT / "scenes" / f"{name}.urdf"
         uopt, dopt = UrdfSceneOptions(), DrakeSceneOptions()
-    spheres = SphereChecker(load_urdf_model(file, uopt), protrusion=0.03, cache_dir=cache)
+    spheres = SphereChecker(load_urdf_model(file, uopt), protrusion=PROTRUSION[name], cache_dir=cache)
     return spheres, DrakeChecker(file, dopt, num_threads=2)
 
 

@@ -1,0 +1,145 @@
+"""The ``spheres`` checker against Drake on the exact geometry, in the same run.
+
+    python benchmarks/bench_spheres.py soundness [--scenes iiwa7 ur3 flipper3 test]
+        [--configs 100000] [--segments 10000] [--segment-length 0.5]
+    python benchmarks/bench_spheres.py speed [--configs 20000]
+    python benchmarks/bench_spheres.py graph [--k-iiwa 1500] [--k-ur3 1000] [--edge-mode certified]
+
+soundness: random configurations (uniform in the limits): spheres-free but Drake-colliding
+must be 0; the free-space loss is the fraction of Drake-free configurations spheres calls
+colliding. Random segments (from a spheres-free start, a random direction, the given
+length in radians, clipped to the limits): every one spheres calls free is checked by
+Drake at 0.005 rad steps. speed: point checks per second on iiwa7, spheres and Drake's
+CheckConfigsCollisionFree on the same configurations. graph: the visibility graph of K
+spheres-free samples (time, edges, configurations checked).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+SCENES = {"iiwa7": "iiwa7_shelves", "ur3": "ur3_shelf", "flipper3": "flipper3", "test": "test"}
+PROTRUSION = {"iiwa7": 0.01, "ur3": 0.005, "flipper3": 0.01, "test": 0.01}
+
+
+def build(name: str, protrusion: float | None, edge_mode: str = "certified"):
+    from vcc_drake.checker import DrakeChecker
+    from vcc_drake.scene import DrakeSceneOptions
+    from vcc_spheres.checker import SphereChecker
+    from vcc_urdf.urdf import UrdfSceneOptions, load_urdf_model
+
+    if name == "test":
+        from test_spheres_soundness import EXTRA_BOX, TEST_URDF
+
+        file = Path(tempfile.mkdtemp()) / "arm.urdf"
+        file.write_text(TEST_URDF)
+        uopt, dopt = UrdfSceneOptions(boxes=EXTRA_BOX), DrakeSceneOptions(boxes=EXTRA_BOX)
+    else:
+        file = ROOT / "scenes" / f"{SCENES[name]}.urdf"
+        uopt, dopt = UrdfSceneOptions(), DrakeSceneOptions()
+    p = PROTRUSION[name] if protrusion is None else protrusion
+    t = time.perf_counter()
+    spheres = SphereChecker(load_urdf_model(file, uopt), protrusion=p, edge_mode=edge_mode)
+    built = time.perf_counter() - t
+    spheres.check_points(spheres.lower[None])  # compile (or load the numba cache)
+    return spheres, DrakeChecker(file, dopt), {"protrusion": p, "spheres": spheres.num_spheres,
+                                               "build_s": round(built, 2)}
+
+
+def soundness(name, args) -> dict:
+    spheres, drake, info = build(name, args.protrusion)
+    rng = np.random.default_rng(args.seed)
+    q = rng.uniform(spheres.lower, spheres.upper, size=(args.configs, spheres.dimension))
+    s_free, d_free = spheres.check_points(q), drake.check_points(q)
+    out = dict(scene=name, **info, configs=args.configs, drake_free=float(d_free.mean()),
+               spheres_free=float(s_free.mean()),
+               unsound_points=int(np.count_nonzero(s_free & ~d_free)),
+               free_space_loss=float(np.count_nonzero(d_free & ~s_free) / max(1, d_free.sum())))
+    starts = q[s_free][: args.segments]
+    step = rng.normal(size=starts.shape)
+    ends = np.clip(starts + args.segment_length * step / np.linalg.norm(step, axis=1, keepdims=True),
+                   spheres.lower, spheres.upper)
+    t = time.perf_counter()
+    free = spheres.check_segments(starts, ends)
+    out["segment_s"] = round(time.perf_counter() - t, 3)
+    bad = 0
+    for block in np.array_split(np.flatnonzero(free), max(1, int(free.sum()) // 500)):
+        pts, owner = [], []
+        for k in block:
+            n = int(np.ceil(np.linalg.norm(ends[k] - starts[k]) / 0.005))
+            pts.append(starts[k] + np.linspace(0, 1, n + 1)[:, None] * (ends[k] - starts[k]))
+            owner.append(np.full(n + 1, k))
+        if pts:
+            ok = drake.check_points(np.vstack(pts))
+            bad += np.unique(np.concatenate(owner)[~ok]).size
+    out.update(segments=int(len(starts)), segments_free=int(free.sum()), unsound_segments=int(bad),
+               undecided_segments=spheres.undecided_segments)
+    return out
+
+
+def speed(args) -> dict:
+    spheres, drake, info = build("iiwa7", args.protrusion)
+    q = np.random.default_rng(args.seed).uniform(spheres.lower, spheres.upper,
+                                                 size=(args.configs, spheres.dimension))
+    t = time.perf_counter()
+    spheres.check_points(q)
+    ts = time.perf_counter() - t
+    t = time.perf_counter()
+    drake.check_points(q[: max(1, args.configs // 10)])
+    td = (time.perf_counter() - t) * 10
+    return dict(scene="iiwa7", **info, configs=args.configs, spheres_per_s=round(args.configs / ts),
+                drake_per_s=round(args.configs / td), ratio=round(td / ts, 1), cpus=os.cpu_count())
+
+
+def graph(name, k, args) -> dict:
+    spheres, _, info = build(name, args.protrusion, args.edge_mode)
+    rng = np.random.default_rng(args.seed)
+    pts = np.empty((0, spheres.dimension))
+    while len(pts) < k:
+        q = rng.uniform(spheres.lower, spheres.upper, size=(4 * k, spheres.dimension))
+        pts = np.vstack([pts, q[spheres.check_points(q)]])
+    pts = pts[:k]
+    t = time.perf_counter()
+    g = spheres.visibility_graph(pts)
+    dt = time.perf_counter() - t
+    return dict(scene=name, **info, edge_mode=args.edge_mode, K=k, graph_s=round(dt, 2),
+                edges=int(g.nnz // 2), pairs=k * (k - 1) // 2,
+                configs_checked=spheres.segment_configs, undecided=spheres.undecided_segments)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("what", choices=["soundness", "speed", "graph"])
+    ap.add_argument("--scenes", nargs="+", default=list(SCENES), choices=list(SCENES))
+    ap.add_argument("--configs", type=int, default=100_000)
+    ap.add_argument("--segments", type=int, default=10_000)
+    ap.add_argument("--segment-length", type=float, default=0.5)
+    ap.add_argument("--protrusion", type=float, default=None, help="default: per scene")
+    ap.add_argument("--k-iiwa", type=int, default=1500)
+    ap.add_argument("--k-ur3", type=int, default=1000)
+    ap.add_argument("--edge-mode", default="certified", choices=["certified", "sampled"])
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    if args.what == "soundness":
+        rows = [soundness(s, args) for s in args.scenes]
+    elif args.what == "speed":
+        rows = [speed(args)]
+    else:
+        rows = [graph("iiwa7", args.k_iiwa, args), graph("ur3", args.k_ur3, args)]
+    for r in rows:
+        print(json.dumps(r), flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -82,14 +82,14 @@ def _fk(q, scene, R, t):
             c, s = math.cos(th), math.sin(th)
             C = 1.0 - c
             x, y, z = axis[l, 0], axis[l, 1], axis[l, 2]
-            M = np.empty((3, 3))
-            M[0, 0], M[0, 1], M[0, 2] = c + x * x * C, x * y * C - z * s, x * z * C + y * s
-            M[1, 0], M[1, 1], M[1, 2] = y * x * C + z * s, c + y * y * C, y * z * C - x * s
-            M[2, 0], M[2, 1], M[2, 2] = z * x * C - y * s, z * y * C + x * s, c + z * z * C
-            A = R[l].copy()
+            m00, m01, m02 = c + x * x * C, x * y * C - z * s, x * z * C + y * s
+            m10, m11, m12 = y * x * C + z * s, c + y * y * C, y * z * C - x * s
+            m20, m21, m22 = z * x * C - y * s, z * y * C + x * s, c + z * z * C
             for i in range(3):
-                for j in range(3):
-                    R[l, i, j] = A[i, 0] * M[0, j] + A[i, 1] * M[1, j] + A[i, 2] * M[2, j]
+                a0, a1, a2 = R[l, i, 0], R[l, i, 1], R[l, i, 2]
+                R[l, i, 0] = a0 * m00 + a1 * m10 + a2 * m20
+                R[l, i, 1] = a0 * m01 + a1 * m11 + a2 * m21
+                R[l, i, 2] = a0 * m02 + a1 * m12 + a2 * m22
         elif k == 2:
             d = q[dof[l]]
             for i in range(3):
@@ -97,15 +97,26 @@ def _fk(q, scene, R, t):
 
 
 @njit(cache=True)
-def _place(scene, R, t, W, C):
-    """World centres of the robot spheres W (S, 3) and link bounding spheres C (L, 3)."""
-    sp_start, sp_c, lb_c = scene[6], scene[7], scene[9]
+def _place(scene, R, t, C):
+    """World centres of the links' bounding spheres C[:, :3]; C[:, 3] = 0 marks every
+    link's spheres as not placed yet (:func:`_place_link` places them when needed)."""
+    lb_c = scene[9]
     for l in range(lb_c.shape[0]):
         for i in range(3):
             C[l, i] = R[l, i, 0] * lb_c[l, 0] + R[l, i, 1] * lb_c[l, 1] + R[l, i, 2] * lb_c[l, 2] + t[l, i]
-        for s in range(sp_start[l], sp_start[l + 1]):
-            for i in range(3):
-                W[s, i] = R[l, i, 0] * sp_c[s, 0] + R[l, i, 1] * sp_c[s, 1] + R[l, i, 2] * sp_c[s, 2] + t[l, i]
+        C[l, 3] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _place_link(scene, R, t, W, C, l):
+    """World centres W of link l's spheres, once per configuration."""
+    if C[l, 3] != 0.0:
+        return
+    sp_start, sp_c = scene[6], scene[7]
+    for s in range(sp_start[l], sp_start[l + 1]):
+        for i in range(3):
+            W[s, i] = R[l, i, 0] * sp_c[s, 0] + R[l, i, 1] * sp_c[s, 1] + R[l, i, 2] * sp_c[s, 2] + t[l, i]
+    C[l, 3] = 1.0
 
 
 @njit(cache=True)
@@ -116,7 +127,7 @@ def _gap(q, scene, cap, exact, R, t, W, C):
     ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[11:18]
     ck_link, ck_obs, ck_pad, sf_a, sf_b, sf_pad = scene[18:24]
     _fk(q, scene, R, t)
-    _place(scene, R, t, W, C)
+    _place(scene, R, t, C)
     best = cap
     for k in range(ck_link.shape[0]):
         l, o, pad = ck_link[k], ck_obs[k], ck_pad[k]
@@ -127,8 +138,13 @@ def _gap(q, scene, cap, exact, R, t, W, C):
         kind, p0, p1 = ob_kind[o], ob_pl[o], ob_pl[o + 1]
         if _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, cx, cy, cz) - lb_r[l] - pad >= best:
             continue
+        _place_link(scene, R, t, W, C, l)
         for s in range(sp_start[l], sp_start[l + 1]):
-            g = _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, W[s, 0], W[s, 1], W[s, 2]) - sp_r[s] - pad
+            wx, wy, wz = W[s, 0], W[s, 1], W[s, 2]
+            far = math.sqrt((wx - ob_bc[o, 0]) ** 2 + (wy - ob_bc[o, 1]) ** 2 + (wz - ob_bc[o, 2]) ** 2)
+            if far - ob_br[o] - sp_r[s] - pad >= best:
+                continue  # outside the obstacle's bounding sphere by more than the best gap
+            g = _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, wx, wy, wz) - sp_r[s] - pad
             if g < best:
                 best = g
                 if best <= 0.0 and not exact:
@@ -138,6 +154,8 @@ def _gap(q, scene, cap, exact, R, t, W, C):
         d = math.sqrt((C[a, 0] - C[b, 0]) ** 2 + (C[a, 1] - C[b, 1]) ** 2 + (C[a, 2] - C[b, 2]) ** 2)
         if d - lb_r[a] - lb_r[b] - pad >= best:
             continue
+        _place_link(scene, R, t, W, C, a)
+        _place_link(scene, R, t, W, C, b)
         for s in range(sp_start[a], sp_start[a + 1]):
             ds = math.sqrt((W[s, 0] - C[b, 0]) ** 2 + (W[s, 1] - C[b, 1]) ** 2 + (W[s, 2] - C[b, 2]) ** 2)
             if ds - sp_r[s] - lb_r[b] - pad >= best:
@@ -156,7 +174,7 @@ def _gap(q, scene, cap, exact, R, t, W, C):
 def _scratch(scene):
     L = scene[0].shape[0]
     return (np.empty((L, 3, 3)), np.empty((L, 3)), np.empty((scene[7].shape[0], 3)),
-            np.empty((L, 3)))
+            np.empty((L, 4)))
 
 
 @njit(cache=True, parallel=True)
@@ -222,7 +240,7 @@ def _rate(scene, R, t, C, P, i, j, d, w):
 @njit(cache=True)
 def _end_rate(q, scene, R, t, W, C, P, i, j, d, w):
     _fk(q, scene, R, t)
-    _place(scene, R, t, W, C)
+    _place(scene, R, t, C)
     return _rate(scene, R, t, C, P, i, j, d, w)
 
 

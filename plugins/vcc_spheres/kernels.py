@@ -32,14 +32,17 @@ _BLOCK = 64  # configurations (or segments) per thread block
 
 
 @njit(cache=True, inline="always")
-def _sd(kind, T, size, planes, p0, p1, x, y, z):
-    """Signed distance (a lower bound for polytopes) from a world point to an obstacle."""
+def _sd(kind, T, size, planes, p0, p1, x, y, z, enough):
+    """Signed distance (a lower bound for polytopes) from a world point to an obstacle;
+    for a polytope, any value >= ``enough`` may be returned as soon as one plane shows it."""
     if kind == 4:
         m = -np.inf
         for k in range(p0, p1):
             v = planes[k, 0] * x + planes[k, 1] * y + planes[k, 2] * z - planes[k, 3]
             if v > m:
                 m = v
+                if m >= enough:
+                    return m
         return m
     dx, dy, dz = x - T[0, 3], y - T[1, 3], z - T[2, 3]
     lx = T[0, 0] * dx + T[1, 0] * dy + T[2, 0] * dz
@@ -136,7 +139,7 @@ def _gap(q, scene, cap, exact, R, t, W, C):
         if far - ob_br[o] - lb_r[l] - pad >= best:
             continue
         kind, p0, p1 = ob_kind[o], ob_pl[o], ob_pl[o + 1]
-        if _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, cx, cy, cz) - lb_r[l] - pad >= best:
+        if _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, cx, cy, cz, best + lb_r[l] + pad) - lb_r[l] - pad >= best:
             continue
         _place_link(scene, R, t, W, C, l)
         for s in range(sp_start[l], sp_start[l + 1]):
@@ -144,7 +147,7 @@ def _gap(q, scene, cap, exact, R, t, W, C):
             far = math.sqrt((wx - ob_bc[o, 0]) ** 2 + (wy - ob_bc[o, 1]) ** 2 + (wz - ob_bc[o, 2]) ** 2)
             if far - ob_br[o] - sp_r[s] - pad >= best:
                 continue  # outside the obstacle's bounding sphere by more than the best gap
-            g = _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, wx, wy, wz) - sp_r[s] - pad
+            g = _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, wx, wy, wz, best + sp_r[s] + pad) - sp_r[s] - pad
             if g < best:
                 best = g
                 if best <= 0.0 and not exact:

@@ -53,8 +53,11 @@ def build(name: str, protrusion: float | None, edge_mode: str = "certified"):
     spheres = SphereChecker(load_urdf_model(file, uopt), protrusion=p, edge_mode=edge_mode)
     built = time.perf_counter() - t
     spheres.check_points(spheres.lower[None])  # compile (or load the numba cache)
-    return spheres, DrakeChecker(file, dopt), {"protrusion": p, "spheres": spheres.num_spheres,
-                                               "build_s": round(built, 2)}
+    return (
+        spheres,
+        DrakeChecker(file, dopt),
+        {"protrusion": p, "spheres": spheres.num_spheres, "build_s": round(built, 2)},
+    )
 
 
 def soundness(name, args) -> dict:
@@ -62,14 +65,22 @@ def soundness(name, args) -> dict:
     rng = np.random.default_rng(args.seed)
     q = rng.uniform(spheres.lower, spheres.upper, size=(args.configs, spheres.dimension))
     s_free, d_free = spheres.check_points(q), drake.check_points(q)
-    out = dict(scene=name, **info, configs=args.configs, drake_free=float(d_free.mean()),
-               spheres_free=float(s_free.mean()),
-               unsound_points=int(np.count_nonzero(s_free & ~d_free)),
-               free_space_loss=float(np.count_nonzero(d_free & ~s_free) / max(1, d_free.sum())))
+    out = dict(
+        scene=name,
+        **info,
+        configs=args.configs,
+        drake_free=float(d_free.mean()),
+        spheres_free=float(s_free.mean()),
+        unsound_points=int(np.count_nonzero(s_free & ~d_free)),
+        free_space_loss=float(np.count_nonzero(d_free & ~s_free) / max(1, d_free.sum())),
+    )
     starts = q[s_free][: args.segments]
     step = rng.normal(size=starts.shape)
-    ends = np.clip(starts + args.segment_length * step / np.linalg.norm(step, axis=1, keepdims=True),
-                   spheres.lower, spheres.upper)
+    ends = np.clip(
+        starts + args.segment_length * step / np.linalg.norm(step, axis=1, keepdims=True),
+        spheres.lower,
+        spheres.upper,
+    )
     t = time.perf_counter()
     free = spheres.check_segments(starts, ends)
     out["segment_s"] = round(time.perf_counter() - t, 3)
@@ -83,23 +94,35 @@ def soundness(name, args) -> dict:
         if pts:
             ok = drake.check_points(np.vstack(pts))
             bad += np.unique(np.concatenate(owner)[~ok]).size
-    out.update(segments=int(len(starts)), segments_free=int(free.sum()), unsound_segments=int(bad),
-               undecided_segments=spheres.undecided_segments)
+    out.update(
+        segments=int(len(starts)),
+        segments_free=int(free.sum()),
+        unsound_segments=int(bad),
+        undecided_segments=spheres.undecided_segments,
+    )
     return out
 
 
 def speed(args) -> dict:
     spheres, drake, info = build("iiwa7", args.protrusion)
-    q = np.random.default_rng(args.seed).uniform(spheres.lower, spheres.upper,
-                                                 size=(args.configs, spheres.dimension))
+    q = np.random.default_rng(args.seed).uniform(
+        spheres.lower, spheres.upper, size=(args.configs, spheres.dimension)
+    )
     t = time.perf_counter()
     spheres.check_points(q)
     ts = time.perf_counter() - t
     t = time.perf_counter()
     drake.check_points(q[: max(1, args.configs // 10)])
     td = (time.perf_counter() - t) * 10
-    return dict(scene="iiwa7", **info, configs=args.configs, spheres_per_s=round(args.configs / ts),
-                drake_per_s=round(args.configs / td), ratio=round(td / ts, 1), cpus=os.cpu_count())
+    return dict(
+        scene="iiwa7",
+        **info,
+        configs=args.configs,
+        spheres_per_s=round(args.configs / ts),
+        drake_per_s=round(args.configs / td),
+        ratio=round(td / ts, 1),
+        cpus=os.cpu_count(),
+    )
 
 
 def graph(name, k, args) -> dict:
@@ -113,9 +136,17 @@ def graph(name, k, args) -> dict:
     t = time.perf_counter()
     g = spheres.visibility_graph(pts)
     dt = time.perf_counter() - t
-    return dict(scene=name, **info, edge_mode=args.edge_mode, K=k, graph_s=round(dt, 2),
-                edges=int(g.nnz // 2), pairs=k * (k - 1) // 2,
-                configs_checked=spheres.segment_configs, undecided=spheres.undecided_segments)
+    return dict(
+        scene=name,
+        **info,
+        edge_mode=args.edge_mode,
+        K=k,
+        graph_s=round(dt, 2),
+        edges=int(g.nnz // 2),
+        pairs=k * (k - 1) // 2,
+        configs_checked=spheres.segment_configs,
+        undecided=spheres.undecided_segments,
+    )
 
 
 def main() -> None:

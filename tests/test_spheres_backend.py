@@ -1,3 +1,4 @@
+# ruff: noqa: E501  (URDF text)
 """The ``spheres`` visibility backend: registration, the checker it builds, bad input."""
 
 from __future__ import annotations
@@ -57,8 +58,9 @@ def test_registered_with_its_parameters_and_requirement():
 def test_checker_from_a_robot_scene(tmp_path):
     box = (0.3, 0.0, 0.45, 0.1, 0.4, 0.3)
     scene = _scene(tmp_path, boxes=(box,))
-    params = SpheresParams(protrusion=0.02, cache_dir=tmp_path / "cache",
-                           export_urdf=tmp_path / "spheres.urdf")
+    params = SpheresParams(
+        protrusion=0.02, cache_dir=tmp_path / "cache", export_urdf=tmp_path / "spheres.urdf"
+    )
     checker = SpheresVisibility(params).checker(scene)
     assert isinstance(scene, __import__("vcc_pipeline.capabilities", fromlist=["RobotScene"]).RobotScene)
     assert checker.dimension == 2 and (tmp_path / "spheres.urdf").is_file()
@@ -78,10 +80,12 @@ def test_checker_from_a_robot_scene(tmp_path):
 def test_sampled_and_certified_agree_on_a_clear_case(tmp_path):
     scene = _scene(tmp_path, boxes=((0.3, 0.0, 0.45, 0.1, 0.4, 0.3),))
     for mode in ("certified", "sampled"):
-        checker = SpheresVisibility(SpheresParams(protrusion=0.02, edge_mode=mode,
-                                                  cache_dir=tmp_path / "c")).checker(scene)
-        assert checker.check_segments(np.array([[3.0, 0.0], [3.0, 0.0]]),
-                                      np.array([[-3.0, 0.0], [2.0, 0.5]])).tolist() == [False, True]
+        checker = SpheresVisibility(
+            SpheresParams(protrusion=0.02, edge_mode=mode, cache_dir=tmp_path / "c")
+        ).checker(scene)
+        assert checker.check_segments(
+            np.array([[3.0, 0.0], [3.0, 0.0]]), np.array([[-3.0, 0.0], [2.0, 0.5]])
+        ).tolist() == [False, True]
 
 
 def test_an_unbounded_joint_names_the_joint_and_the_keys(tmp_path):
@@ -93,8 +97,9 @@ def test_an_unbounded_joint_names_the_joint_and_the_keys(tmp_path):
 
 def test_a_budget_too_small_for_the_protrusion_names_link_and_key(tmp_path):
     with pytest.raises(ConfigError) as err:
-        SpheresVisibility(SpheresParams(protrusion=0.001, max_spheres=3,
-                                        cache_dir=tmp_path / "c")).checker(_scene(tmp_path))
+        SpheresVisibility(SpheresParams(protrusion=0.001, max_spheres=3, cache_dir=tmp_path / "c")).checker(
+            _scene(tmp_path)
+        )
     text = str(err.value)
     assert "visibility.protrusion" in text and "visibility.max_spheres = 3" in text
     assert "link 'l1'" in text or "link 'l2'" in text

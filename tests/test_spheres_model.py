@@ -1,3 +1,4 @@
+# ruff: noqa: E501  (URDF text)
 """The sphere model contains every link's collision geometry (vcc_spheres.model)."""
 
 from __future__ import annotations
@@ -52,8 +53,9 @@ def surface_and_volume_samples(g: Geometry, n: int, rng) -> np.ndarray:
             d[:, 2] += np.sign(d[:, 2]) * 0.5 * length
             return np.vstack([side, d])
         rho = r * np.sqrt(rng.random(n))
-        cap = np.column_stack([rho * np.cos(ang), rho * np.sin(ang),
-                               np.where(rng.random(n) < 0.5, -0.5, 0.5) * length])
+        cap = np.column_stack(
+            [rho * np.cos(ang), rho * np.sin(ang), np.where(rng.random(n) < 0.5, -0.5, 0.5) * length]
+        )
         rim = np.column_stack([r * np.cos(ang), r * np.sin(ang), np.sign(z) * 0.5 * length])
         return np.vstack([side, cap, rim])
     if g.kind == "sphere":
@@ -81,10 +83,15 @@ def cache(tmp_path_factory):
     return tmp_path_factory.mktemp("spheres-cache")
 
 
-@pytest.mark.parametrize("scene, target", [
-    ("scenes/iiwa7_shelves.urdf", 0.04), ("scenes/ur3_shelf.urdf", 0.02),
-    ("scenes/flipper3.urdf", 0.03), ("small", 0.01),
-])
+@pytest.mark.parametrize(
+    "scene, target",
+    [
+        ("scenes/iiwa7_shelves.urdf", 0.04),
+        ("scenes/ur3_shelf.urdf", 0.02),
+        ("scenes/flipper3.urdf", 0.03),
+        ("small", 0.01),
+    ],
+)
 def test_spheres_contain_every_vertex_and_surface_sample(scene, target, cache, tmp_path):
     if scene == "small":
         file = tmp_path / "shapes.urdf"
@@ -93,8 +100,7 @@ def test_spheres_contain_every_vertex_and_surface_sample(scene, target, cache, t
         file = ROOT / scene
     model = load_urdf_model(file)
     moving = model.group != model.group[0]
-    spheres = build_link_spheres(model, moving, protrusion_target=target, max_spheres=256,
-                                 cache_dir=cache)
+    spheres = build_link_spheres(model, moving, protrusion_target=target, max_spheres=256, cache_dir=cache)
     rng = np.random.default_rng(0)
     checked = 0
     for gi, g in enumerate(model.geometries):
@@ -102,19 +108,20 @@ def test_spheres_contain_every_vertex_and_surface_sample(scene, target, cache, t
             continue
         sel = spheres.link == g.link
         pts = link_frame(g, surface_and_volume_samples(g, 4000, rng))
-        assert_contained(pts, spheres.centre[sel], spheres.radius[sel],
-                         f"{file.name} link {model.link_names[g.link]}")
+        assert_contained(
+            pts, spheres.centre[sel], spheres.radius[sel], f"{file.name} link {model.link_names[g.link]}"
+        )
         assert spheres.protrusion[gi] <= target + 1e-6
         checked += 1
     assert checked >= 2
     # the sets are cached: a second build reads the same spheres back
-    again = build_link_spheres(model, moving, protrusion_target=target, max_spheres=256,
-                               cache_dir=cache)
+    again = build_link_spheres(model, moving, protrusion_target=target, max_spheres=256, cache_dir=cache)
     np.testing.assert_array_equal(again.radius, spheres.radius)
 
 
-@pytest.mark.parametrize("kind, size", [("capsule", (0.05, 0.3)), ("box", (0.4, 0.02, 0.1)),
-                                        ("cylinder", (0.1, 0.02))])
+@pytest.mark.parametrize(
+    "kind, size", [("capsule", (0.05, 0.3)), ("box", (0.4, 0.02, 0.1)), ("cylinder", (0.1, 0.02))]
+)
 def test_enclose_by_count_and_by_protrusion(kind, size):
     g = Geometry(0, kind, size, np.eye(4))
     pts = surface_and_volume_samples(g, 3000, np.random.default_rng(1))
@@ -131,8 +138,9 @@ def test_a_budget_that_cannot_reach_the_protrusion_names_link_and_key(tmp_path):
     file.write_text(SMALL_URDF)
     model = load_urdf_model(file)
     with pytest.raises(ConfigError) as err:
-        build_link_spheres(model, model.group != model.group[0], protrusion_target=0.001,
-                           max_spheres=4, use_cache=False)
+        build_link_spheres(
+            model, model.group != model.group[0], protrusion_target=0.001, max_spheres=4, use_cache=False
+        )
     text = str(err.value)
     assert "visibility.protrusion" in text and "visibility.max_spheres" in text
     assert "link 'a'" in text or "link 'b'" in text

@@ -1,3 +1,4 @@
+# ruff: noqa: E501  (URDF text)
 """The ``spheres`` checker is never optimistic: what it calls free is free for Drake on
 the exact geometry (points, and segments checked by Drake at 0.005 rad steps)."""
 
@@ -85,8 +86,7 @@ def test_no_segment_spheres_calls_free_collides_for_drake(name, mode, tmp_path, 
     q = rng.uniform(spheres.lower, spheres.upper, size=(4000, spheres.dimension))
     a = q[spheres.check_points(q)][:150]
     step = rng.normal(size=a.shape)
-    b = np.clip(a + 0.6 * step / np.linalg.norm(step, axis=1, keepdims=True),
-                spheres.lower, spheres.upper)
+    b = np.clip(a + 0.6 * step / np.linalg.norm(step, axis=1, keepdims=True), spheres.lower, spheres.upper)
     free = spheres.check_segments(a, b)
     assert 5 <= free.sum() < len(free), "the segments should be mixed for the test to mean anything"
     pts, owner = [], []

@@ -36,13 +36,13 @@ _PAIR_BLOCK = 1 << 20  # segments per kernel call in the visibility graph
 
 def _link_bounds(spheres: LinkSpheres, L: int) -> tuple[np.ndarray, np.ndarray]:
     lb_c, lb_r = np.zeros((L, 3)), np.zeros(L)
-    for l in range(L):
-        sel = spheres.link == l
+    for lk in range(L):
+        sel = spheres.link == lk
         if sel.any():
             c = spheres.centre[sel]
             centre = 0.5 * (c.min(axis=0) + c.max(axis=0))
-            lb_c[l] = centre
-            lb_r[l] = np.max(np.linalg.norm(c - centre, axis=1) + spheres.radius[sel]) + 1e-9
+            lb_c[lk] = centre
+            lb_r[lk] = np.max(np.linalg.norm(c - centre, axis=1) + spheres.radius[sel]) + 1e-9
     return lb_c, lb_r
 
 
@@ -76,9 +76,15 @@ def _obstacles(model, static: np.ndarray):
         br.append(float(np.linalg.norm(h)) + 1e-9)
     planes = np.concatenate(planes) if planes else np.zeros((0, 4))
     arr = lambda x, shape: np.array(x, dtype=float).reshape(shape)  # noqa: E731
-    return (np.array(kinds, dtype=np.int64), arr(poses, (-1, 4, 4)), arr(sizes, (-1, 3)),
-            np.array(pl_start, dtype=np.int64), np.ascontiguousarray(planes), arr(bc, (-1, 3)),
-            arr(br, (-1,))), index
+    return (
+        np.array(kinds, dtype=np.int64),
+        arr(poses, (-1, 4, 4)),
+        arr(sizes, (-1, 3)),
+        np.array(pl_start, dtype=np.int64),
+        np.ascontiguousarray(planes),
+        arr(bc, (-1, 3)),
+        arr(br, (-1,)),
+    ), index
 
 
 def compile_scene(model, spheres: LinkSpheres) -> tuple:
@@ -105,13 +111,33 @@ def compile_scene(model, spheres: LinkSpheres) -> tuple:
     f64 = lambda x: np.ascontiguousarray(x, dtype=float)  # noqa: E731
     dof_link, ds_start, ds_link = _downstream(model, sp_start)
     spread = np.zeros(L)
-    for l in range(L):
-        if sp_start[l + 1] > sp_start[l]:
-            spread[l] = np.max(np.linalg.norm(centre[sp_start[l]:sp_start[l + 1]] - lb_c[l], axis=1))
-    return (i64(model.parent), f64(model.origin), jkind, f64(model.axis), i64(model.dof),
-            i64(model.order), sp_start, f64(centre), f64(radius), f64(lb_c), f64(lb_r),
-            *obstacles, i64(ck[:, 0]), i64(ck[:, 1]), f64(ck[:, 2]),
-            i64(sf[:, 0]), i64(sf[:, 1]), f64(sf[:, 2]), dof_link, ds_start, ds_link, f64(spread))
+    for lk in range(L):
+        if sp_start[lk + 1] > sp_start[lk]:
+            spread[lk] = np.max(np.linalg.norm(centre[sp_start[lk] : sp_start[lk + 1]] - lb_c[lk], axis=1))
+    return (
+        i64(model.parent),
+        f64(model.origin),
+        jkind,
+        f64(model.axis),
+        i64(model.dof),
+        i64(model.order),
+        sp_start,
+        f64(centre),
+        f64(radius),
+        f64(lb_c),
+        f64(lb_r),
+        *obstacles,
+        i64(ck[:, 0]),
+        i64(ck[:, 1]),
+        f64(ck[:, 2]),
+        i64(sf[:, 0]),
+        i64(sf[:, 1]),
+        f64(sf[:, 2]),
+        dof_link,
+        ds_start,
+        ds_link,
+        f64(spread),
+    )
 
 
 def _downstream(model, sp_start):
@@ -119,19 +145,19 @@ def _downstream(model, sp_start):
     n = model.dimension
     dof_link = np.zeros(n, dtype=np.int64)
     rows: list[list[int]] = [[] for _ in range(n)]
-    for l in range(model.num_links):
-        if sp_start[l + 1] == sp_start[l]:
+    for lk in range(model.num_links):
+        if sp_start[lk + 1] == sp_start[lk]:
             continue
-        k = l
+        k = lk
         while k > 0:
             if model.dof[k] >= 0:
-                rows[model.dof[k]].append(l)
+                rows[model.dof[k]].append(lk)
             k = int(model.parent[k])
-    for l in range(model.num_links):
-        if model.dof[l] >= 0:
-            dof_link[model.dof[l]] = l
+    for lk in range(model.num_links):
+        if model.dof[lk] >= 0:
+            dof_link[model.dof[lk]] = lk
     ds_start = np.cumsum([0] + [len(r) for r in rows]).astype(np.int64)
-    ds_link = np.array([l for r in rows for l in r], dtype=np.int64)
+    ds_link = np.array([lk for r in rows for lk in r], dtype=np.int64)
     return dof_link, ds_start, ds_link
 
 
@@ -140,14 +166,14 @@ def joint_motion_bounds(model, spheres: LinkSpheres) -> np.ndarray:
     joint (metres per radian or per metre)."""
     w = np.zeros(model.dimension)
     travel = np.zeros(model.num_links)
-    for l in range(model.num_links):
-        if model.joint_type[l] == "prismatic":
-            d = model.dof[l]
-            travel[l] = max(abs(model.lower[d]), abs(model.upper[d]))
+    for lk in range(model.num_links):
+        if model.joint_type[lk] == "prismatic":
+            d = model.dof[lk]
+            travel[lk] = max(abs(model.lower[d]), abs(model.upper[d]))
     step = np.linalg.norm(model.origin[:, :3, 3], axis=1) + travel
     for s in range(len(spheres.radius)):
-        l, c = int(spheres.link[s]), spheres.centre[s]
-        reach, k = float(np.linalg.norm(c)), l  # |centre - frame k's origin| bound
+        lk, c = int(spheres.link[s]), spheres.centre[s]
+        reach, k = float(np.linalg.norm(c)), lk  # |centre - frame k's origin| bound
         while k > 0:
             d = model.dof[k]
             if d >= 0:
@@ -155,7 +181,7 @@ def joint_motion_bounds(model, spheres: LinkSpheres) -> np.ndarray:
                     w[d] = max(w[d], 1.0)
                 else:
                     a = model.axis[k]
-                    own = np.linalg.norm(c - (c @ a) * a) if k == l else reach
+                    own = np.linalg.norm(c - (c @ a) * a) if k == lk else reach
                     w[d] = max(w[d], own)
             reach += step[k]
             k = int(model.parent[k])
@@ -168,24 +194,47 @@ class SphereChecker(CollisionChecker):
     process). Sphere parameters: ``protrusion`` (metres, per geometry) unless
     ``spheres_per_link`` is given; ``max_spheres`` per geometry."""
 
-    def __init__(self, model, *, protrusion: float = 0.01, spheres_per_link: int | None = None,
-                 max_spheres: int = 256, edge_mode: str = "certified", edge_step: float = 0.05,
-                 max_evals: int = 20000, num_threads: int = 0, cache_dir: Path | None = None,
-                 export_urdf: Path | None = None, options=None) -> None:
+    def __init__(
+        self,
+        model,
+        *,
+        protrusion: float = 0.01,
+        spheres_per_link: int | None = None,
+        max_spheres: int = 256,
+        edge_mode: str = "certified",
+        edge_step: float = 0.05,
+        max_evals: int = 20000,
+        num_threads: int = 0,
+        cache_dir: Path | None = None,
+        export_urdf: Path | None = None,
+        options=None,
+    ) -> None:
         super().__init__()
         if edge_mode not in ("certified", "sampled"):
             raise ValueError(f"edge_mode must be 'certified' or 'sampled', not {edge_mode!r}")
         self.model = model
         self.file, self.options = Path(model.file), options
         self.edge_mode, self.edge_step, self.max_evals = edge_mode, float(edge_step), int(max_evals)
-        self._kw = dict(protrusion=protrusion, spheres_per_link=spheres_per_link,
-                        max_spheres=max_spheres, edge_mode=edge_mode, edge_step=edge_step,
-                        max_evals=max_evals, num_threads=num_threads, cache_dir=cache_dir)
+        self._kw = dict(
+            protrusion=protrusion,
+            spheres_per_link=spheres_per_link,
+            max_spheres=max_spheres,
+            edge_mode=edge_mode,
+            edge_step=edge_step,
+            max_evals=max_evals,
+            num_threads=num_threads,
+            cache_dir=cache_dir,
+        )
         self.lower, self.upper = model.lower.copy(), model.upper.copy()
         moving = model.group != model.group[0]
         self.spheres = build_link_spheres(
-            model, moving, protrusion_target=protrusion, spheres_per_link=spheres_per_link,
-            max_spheres=max_spheres, cache_dir=cache_dir)
+            model,
+            moving,
+            protrusion_target=protrusion,
+            spheres_per_link=spheres_per_link,
+            max_spheres=max_spheres,
+            cache_dir=cache_dir,
+        )
         self.scene = compile_scene(model, self.spheres)
         self.weights = joint_motion_bounds(model, self.spheres)
         self.undecided_segments = 0
@@ -227,9 +276,18 @@ class SphereChecker(CollisionChecker):
         idx = np.arange(M, dtype=np.int64)
         return self._segment_status(P, idx, idx + M, self._gaps(P)) == 1
 
-    def _segment_status(self, P, I, J, D) -> np.ndarray:
-        status = kernels.segments(P, I, J, D, self.weights, self.scene,
-                                  self.edge_mode == "certified", self.edge_step, self.max_evals)
+    def _segment_status(self, P, ii, jj, D) -> np.ndarray:
+        status = kernels.segments(
+            P,
+            ii,
+            jj,
+            D,
+            self.weights,
+            self.scene,
+            self.edge_mode == "certified",
+            self.edge_step,
+            self.max_evals,
+        )
         self.undecided_segments += int(np.count_nonzero(status == -(1 << 40)))
         self.segment_configs += int(np.sum(np.abs(status[status != -(1 << 40)])))
         return np.where(status > 0, 1, 0)

@@ -67,36 +67,47 @@ def _fk(q, scene, R, t):
     """World rotation R (L, 3, 3) and position t (L, 3) of every link."""
     parent, origin, jkind, axis, dof, order = scene[0], scene[1], scene[2], scene[3], scene[4], scene[5]
     for idx in range(order.shape[0]):
-        l = order[idx]
-        p = parent[l]
+        lk = order[idx]
+        p = parent[lk]
         if p < 0:
             for i in range(3):
                 for j in range(3):
-                    R[l, i, j] = 1.0 if i == j else 0.0
-                t[l, i] = 0.0
+                    R[lk, i, j] = 1.0 if i == j else 0.0
+                t[lk, i] = 0.0
             continue
         for i in range(3):
             for j in range(3):
-                R[l, i, j] = R[p, i, 0] * origin[l, 0, j] + R[p, i, 1] * origin[l, 1, j] + R[p, i, 2] * origin[l, 2, j]
-            t[l, i] = R[p, i, 0] * origin[l, 0, 3] + R[p, i, 1] * origin[l, 1, 3] + R[p, i, 2] * origin[l, 2, 3] + t[p, i]
-        k = jkind[l]
+                R[lk, i, j] = (
+                    R[p, i, 0] * origin[lk, 0, j]
+                    + R[p, i, 1] * origin[lk, 1, j]
+                    + R[p, i, 2] * origin[lk, 2, j]
+                )
+            t[lk, i] = (
+                R[p, i, 0] * origin[lk, 0, 3]
+                + R[p, i, 1] * origin[lk, 1, 3]
+                + R[p, i, 2] * origin[lk, 2, 3]
+                + t[p, i]
+            )
+        k = jkind[lk]
         if k == 1:
-            th = q[dof[l]]
+            th = q[dof[lk]]
             c, s = math.cos(th), math.sin(th)
             C = 1.0 - c
-            x, y, z = axis[l, 0], axis[l, 1], axis[l, 2]
+            x, y, z = axis[lk, 0], axis[lk, 1], axis[lk, 2]
             m00, m01, m02 = c + x * x * C, x * y * C - z * s, x * z * C + y * s
             m10, m11, m12 = y * x * C + z * s, c + y * y * C, y * z * C - x * s
             m20, m21, m22 = z * x * C - y * s, z * y * C + x * s, c + z * z * C
             for i in range(3):
-                a0, a1, a2 = R[l, i, 0], R[l, i, 1], R[l, i, 2]
-                R[l, i, 0] = a0 * m00 + a1 * m10 + a2 * m20
-                R[l, i, 1] = a0 * m01 + a1 * m11 + a2 * m21
-                R[l, i, 2] = a0 * m02 + a1 * m12 + a2 * m22
+                a0, a1, a2 = R[lk, i, 0], R[lk, i, 1], R[lk, i, 2]
+                R[lk, i, 0] = a0 * m00 + a1 * m10 + a2 * m20
+                R[lk, i, 1] = a0 * m01 + a1 * m11 + a2 * m21
+                R[lk, i, 2] = a0 * m02 + a1 * m12 + a2 * m22
         elif k == 2:
-            d = q[dof[l]]
+            d = q[dof[lk]]
             for i in range(3):
-                t[l, i] += d * (R[l, i, 0] * axis[l, 0] + R[l, i, 1] * axis[l, 1] + R[l, i, 2] * axis[l, 2])
+                t[lk, i] += d * (
+                    R[lk, i, 0] * axis[lk, 0] + R[lk, i, 1] * axis[lk, 1] + R[lk, i, 2] * axis[lk, 2]
+                )
 
 
 @njit(cache=True)
@@ -104,22 +115,26 @@ def _place(scene, R, t, C):
     """World centres of the links' bounding spheres C[:, :3]; C[:, 3] = 0 marks every
     link's spheres as not placed yet (:func:`_place_link` places them when needed)."""
     lb_c = scene[9]
-    for l in range(lb_c.shape[0]):
+    for lk in range(lb_c.shape[0]):
         for i in range(3):
-            C[l, i] = R[l, i, 0] * lb_c[l, 0] + R[l, i, 1] * lb_c[l, 1] + R[l, i, 2] * lb_c[l, 2] + t[l, i]
-        C[l, 3] = 0.0
+            C[lk, i] = (
+                R[lk, i, 0] * lb_c[lk, 0] + R[lk, i, 1] * lb_c[lk, 1] + R[lk, i, 2] * lb_c[lk, 2] + t[lk, i]
+            )
+        C[lk, 3] = 0.0
 
 
 @njit(cache=True, inline="always")
-def _place_link(scene, R, t, W, C, l):
-    """World centres W of link l's spheres, once per configuration."""
-    if C[l, 3] != 0.0:
+def _place_link(scene, R, t, W, C, lk):
+    """World centres W of link lk's spheres, once per configuration."""
+    if C[lk, 3] != 0.0:
         return
     sp_start, sp_c = scene[6], scene[7]
-    for s in range(sp_start[l], sp_start[l + 1]):
+    for s in range(sp_start[lk], sp_start[lk + 1]):
         for i in range(3):
-            W[s, i] = R[l, i, 0] * sp_c[s, 0] + R[l, i, 1] * sp_c[s, 1] + R[l, i, 2] * sp_c[s, 2] + t[l, i]
-    C[l, 3] = 1.0
+            W[s, i] = (
+                R[lk, i, 0] * sp_c[s, 0] + R[lk, i, 1] * sp_c[s, 1] + R[lk, i, 2] * sp_c[s, 2] + t[lk, i]
+            )
+    C[lk, 3] = 1.0
 
 
 @njit(cache=True)
@@ -133,21 +148,28 @@ def _gap(q, scene, cap, exact, R, t, W, C):
     _place(scene, R, t, C)
     best = cap
     for k in range(ck_link.shape[0]):
-        l, o, pad = ck_link[k], ck_obs[k], ck_pad[k]
-        cx, cy, cz = C[l, 0], C[l, 1], C[l, 2]
+        lk, o, pad = ck_link[k], ck_obs[k], ck_pad[k]
+        cx, cy, cz = C[lk, 0], C[lk, 1], C[lk, 2]
         far = math.sqrt((cx - ob_bc[o, 0]) ** 2 + (cy - ob_bc[o, 1]) ** 2 + (cz - ob_bc[o, 2]) ** 2)
-        if far - ob_br[o] - lb_r[l] - pad >= best:
+        if far - ob_br[o] - lb_r[lk] - pad >= best:
             continue
         kind, p0, p1 = ob_kind[o], ob_pl[o], ob_pl[o + 1]
-        if _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, cx, cy, cz, best + lb_r[l] + pad) - lb_r[l] - pad >= best:
+        if (
+            _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, cx, cy, cz, best + lb_r[lk] + pad) - lb_r[lk] - pad
+            >= best
+        ):
             continue
-        _place_link(scene, R, t, W, C, l)
-        for s in range(sp_start[l], sp_start[l + 1]):
+        _place_link(scene, R, t, W, C, lk)
+        for s in range(sp_start[lk], sp_start[lk + 1]):
             wx, wy, wz = W[s, 0], W[s, 1], W[s, 2]
             far = math.sqrt((wx - ob_bc[o, 0]) ** 2 + (wy - ob_bc[o, 1]) ** 2 + (wz - ob_bc[o, 2]) ** 2)
             if far - ob_br[o] - sp_r[s] - pad >= best:
                 continue  # outside the obstacle's bounding sphere by more than the best gap
-            g = _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, wx, wy, wz, best + sp_r[s] + pad) - sp_r[s] - pad
+            g = (
+                _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, wx, wy, wz, best + sp_r[s] + pad)
+                - sp_r[s]
+                - pad
+            )
             if g < best:
                 best = g
                 if best <= 0.0 and not exact:
@@ -164,8 +186,12 @@ def _gap(q, scene, cap, exact, R, t, W, C):
             if ds - sp_r[s] - lb_r[b] - pad >= best:
                 continue  # this sphere is far from all of link b
             for u in range(sp_start[b], sp_start[b + 1]):
-                g = math.sqrt((W[s, 0] - W[u, 0]) ** 2 + (W[s, 1] - W[u, 1]) ** 2
-                              + (W[s, 2] - W[u, 2]) ** 2) - sp_r[s] - sp_r[u] - pad
+                g = (
+                    math.sqrt((W[s, 0] - W[u, 0]) ** 2 + (W[s, 1] - W[u, 1]) ** 2 + (W[s, 2] - W[u, 2]) ** 2)
+                    - sp_r[s]
+                    - sp_r[u]
+                    - pad
+                )
                 if g < best:
                     best = g
                     if best <= 0.0 and not exact:
@@ -176,8 +202,7 @@ def _gap(q, scene, cap, exact, R, t, W, C):
 @njit(cache=True)
 def _scratch(scene):
     L = scene[0].shape[0]
-    return (np.empty((L, 3, 3)), np.empty((L, 3)), np.empty((scene[7].shape[0], 3)),
-            np.empty((L, 4)))
+    return (np.empty((L, 3, 3)), np.empty((L, 3)), np.empty((scene[7].shape[0], 3)), np.empty((L, 4)))
 
 
 @njit(cache=True, parallel=True)
@@ -215,23 +240,30 @@ def _rate(scene, R, t, C, P, i, j, d, w):
     links' bounding spheres). Within displacement d of here no centre is farther than
     rho_k + d from that axis (the distance changes only by the motion relative to joint
     k's link, itself at most d), so these weights bound the motion there."""
-    jkind, axis, dof_link, ds_start, ds_link, spread = scene[2], scene[3], scene[24], scene[25], scene[26], scene[27]
+    jkind, axis, dof_link, ds_start, ds_link, spread = (
+        scene[2],
+        scene[3],
+        scene[24],
+        scene[25],
+        scene[26],
+        scene[27],
+    )
     total = 0.0
     for k in range(dof_link.shape[0]):
         dk = abs(P[j, k] - P[i, k])
         if dk == 0.0:
             continue
-        l = dof_link[k]
-        if jkind[l] != 1:
+        lk = dof_link[k]
+        if jkind[lk] != 1:
             total += w[k] * dk
             continue
-        ax = R[l, 0, 0] * axis[l, 0] + R[l, 0, 1] * axis[l, 1] + R[l, 0, 2] * axis[l, 2]
-        ay = R[l, 1, 0] * axis[l, 0] + R[l, 1, 1] * axis[l, 1] + R[l, 1, 2] * axis[l, 2]
-        az = R[l, 2, 0] * axis[l, 0] + R[l, 2, 1] * axis[l, 1] + R[l, 2, 2] * axis[l, 2]
+        ax = R[lk, 0, 0] * axis[lk, 0] + R[lk, 0, 1] * axis[lk, 1] + R[lk, 0, 2] * axis[lk, 2]
+        ay = R[lk, 1, 0] * axis[lk, 0] + R[lk, 1, 1] * axis[lk, 1] + R[lk, 1, 2] * axis[lk, 2]
+        az = R[lk, 2, 0] * axis[lk, 0] + R[lk, 2, 1] * axis[lk, 1] + R[lk, 2, 2] * axis[lk, 2]
         rho = 0.0
         for m in range(ds_start[k], ds_start[k + 1]):
             u = ds_link[m]
-            vx, vy, vz = C[u, 0] - t[l, 0], C[u, 1] - t[l, 1], C[u, 2] - t[l, 2]
+            vx, vy, vz = C[u, 0] - t[lk, 0], C[u, 1] - t[lk, 1], C[u, 2] - t[lk, 2]
             a = vx * ax + vy * ay + vz * az
             r = math.sqrt(max(vx * vx + vy * vy + vz * vz - a * a, 0.0)) + spread[u]
             if r > rho:
@@ -323,18 +355,18 @@ def _sampled(P, i, j, d0, d1, step, scene, R, t, W, C, q):
 
 
 @njit(cache=True, parallel=True)
-def segments(P, I, J, D, w, scene, certified, step, max_evals):
-    """Status of the segments P[I[k]] -> P[J[k]] (end gaps D): > 0 free, <= 0 colliding,
+def segments(P, ii, jj, D, w, scene, certified, step, max_evals):
+    """Status of the segments P[ii[k]] -> P[jj[k]] (end gaps D): > 0 free, <= 0 colliding,
     -2**40 undecided (certified mode only); the size is the number of configurations
     checked (+ 1 when free)."""
-    M = I.shape[0]
+    M = ii.shape[0]
     out = np.empty(M, dtype=np.int64)
     for blk in prange((M + _BLOCK - 1) // _BLOCK):
         R, t, W, C = _scratch(scene)
         q = np.empty(P.shape[1])
         Qs = np.empty((_QMAX, 4))
         for k in range(blk * _BLOCK, min(M, (blk + 1) * _BLOCK)):
-            i, j = I[k], J[k]
+            i, j = ii[k], jj[k]
             if certified:
                 out[k] = _certify(P, i, j, D[i], D[j], w, scene, max_evals, R, t, W, C, q, Qs)
             else:

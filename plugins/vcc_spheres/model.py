@@ -33,8 +33,14 @@ import numpy as np
 
 from vcc_pipeline import ConfigError
 
-__all__ = ["LinkSpheres", "enclose", "protrusion", "build_link_spheres", "write_sphere_urdf",
-           "sphere_cache_dir"]
+__all__ = [
+    "LinkSpheres",
+    "enclose",
+    "protrusion",
+    "build_link_spheres",
+    "write_sphere_urdf",
+    "sphere_cache_dir",
+]
 
 _VERSION = "4"
 _SLACK = 1e-7
@@ -150,14 +156,14 @@ def _covers(cand, rad, cells) -> np.ndarray:
     V = np.empty((len(cells), vmax, 3))
     for i, (v, _, _) in enumerate(cells):
         V[i, : len(v)] = v
-        V[i, len(v):] = v[0]
+        V[i, len(v) :] = v[0]
     from scipy.spatial.distance import cdist
 
     flat = V.reshape(-1, 3)
     cover = np.empty((len(cand), len(cells)), dtype=bool)
     for s in range(0, len(cand), 256):
-        d = cdist(cand[s:s + 256], flat, "sqeuclidean").reshape(-1, len(cells), vmax)
-        cover[s:s + 256] = np.all(d <= (rad[s:s + 256] ** 2)[:, None, None], axis=2)
+        d = cdist(cand[s : s + 256], flat, "sqeuclidean").reshape(-1, len(cells), vmax)
+        cover[s : s + 256] = np.all(d <= (rad[s : s + 256] ** 2)[:, None, None], axis=2)
     return cover
 
 
@@ -193,8 +199,11 @@ def _cover_polytope(A, b, target: float, size: float, limit: int = 1 << 30):
             return None
         if left.size == 0 or level == 2:
             break
-        cells = [sub for i in left for sub in _cells(A, b, cells[i][1], cells[i][2],
-                                                      0.5 * float(np.max(cells[i][2] - cells[i][1])))]
+        cells = [
+            sub
+            for i in left
+            for sub in _cells(A, b, cells[i][1], cells[i][2], 0.5 * float(np.max(cells[i][2] - cells[i][1])))
+        ]
         # the chosen balls stay chosen; the sub-cells are what is left to cover
     centres = [cand[j] for j in chosen]
     radii = [rad[j] + _SLACK for j in chosen]
@@ -342,22 +351,35 @@ def _fit_to_protrusion(geom, target: float, max_spheres: int, cache, name: str):
             f"link {name!r} ({geom.kind}): the sphere budget (visibility.max_spheres = "
             f"{max_spheres}) cannot reach this protrusion; "
             "raise visibility.max_spheres or visibility.protrusion",
-            key="visibility.protrusion", value=target)
+            key="visibility.protrusion",
+            value=target,
+        )
     return c, r, p
 
 
-def build_link_spheres(model, moving: np.ndarray, *, protrusion_target: float = 0.01,
-                       spheres_per_link: int | None = None, max_spheres: int = 64,
-                       cache_dir: Path | None = None, use_cache: bool = True) -> LinkSpheres:
+def build_link_spheres(
+    model,
+    moving: np.ndarray,
+    *,
+    protrusion_target: float = 0.01,
+    spheres_per_link: int | None = None,
+    max_spheres: int = 64,
+    cache_dir: Path | None = None,
+    use_cache: bool = True,
+) -> LinkSpheres:
     """Spheres (link frame) for every geometry of the links with ``moving[link]`` True."""
     cache = sphere_cache_dir(cache_dir) if use_cache else None
     by_link: dict[int, list] = {}
     for g in model.geometries:
         if moving[g.link]:
             if g.kind not in _KINDS:
-                raise ConfigError(f"link {model.link_names[g.link]!r} has a {g.kind!r} collision "
-                                  "geometry the sphere model cannot enclose",
-                                  key="visibility.backend", value="spheres", allowed=_KINDS)
+                raise ConfigError(
+                    f"link {model.link_names[g.link]!r} has a {g.kind!r} collision "
+                    "geometry the sphere model cannot enclose",
+                    key="visibility.backend",
+                    value="spheres",
+                    allowed=_KINDS,
+                )
             by_link.setdefault(g.link, []).append(g)
     links, centres, radii, prot = [], [], [], {}
     for link in sorted(by_link):
@@ -382,8 +404,11 @@ def build_link_spheres(model, moving: np.ndarray, *, protrusion_target: float = 
 
 def _split(geoms, total: int, name: str) -> list[int]:
     if total < len(geoms):
-        raise ConfigError(f"link {name!r} has {len(geoms)} collision geometries, more than "
-                          "spheres_per_link", key="visibility.spheres_per_link", value=total)
+        raise ConfigError(
+            f"link {name!r} has {len(geoms)} collision geometries, more than spheres_per_link",
+            key="visibility.spheres_per_link",
+            value=total,
+        )
     vol = np.array([_volume(g) for g in geoms])
     share = np.maximum(1, np.floor(total * vol / vol.sum())).astype(int)
     return [int(s) for s in share]

@@ -21,27 +21,34 @@ class SpheresParams:
     """The ``[visibility]`` table of the ``spheres`` backend."""
 
     protrusion: float = param(
-        0.01, "how far (metres) the spheres may stick out of each collision geometry, "
-        "along its face normals (ignored when spheres_per_link is set)", gt=0,
+        0.01,
+        "how far (metres) the spheres may stick out of each collision geometry, "
+        "along its face normals (ignored when spheres_per_link is set)",
+        gt=0,
     )
     spheres_per_link: int | None = param(
-        None, "a fixed number of spheres per link (split over its geometries by volume) "
-        "instead of a protrusion target", ge=1,
+        None,
+        "a fixed number of spheres per link (split over its geometries by volume) "
+        "instead of a protrusion target",
+        ge=1,
     )
     max_spheres: int = param(256, "most spheres per geometry the protrusion target may use", ge=1)
     edge_mode: Literal["certified", "sampled"] = param(
-        "certified", "certified: a segment is free when configurations with positive "
+        "certified",
+        "certified: a segment is free when configurations with positive "
         "clearance certify all of it (no collision between checked points can be missed); "
         "sampled: points at steps of edge_step",
     )
     edge_step: float = param(0.05, "step (Euclidean in configuration space) of the sampled mode", gt=0)
     max_evals: int = param(
-        20000, "configurations a certified segment may check; more: counted as not free", ge=1,
+        20000,
+        "configurations a certified segment may check; more: counted as not free",
+        ge=1,
     )
     num_threads: int = param(0, "numba threads (0: every core)", ge=0)
     cache_dir: Path | None = param(
-        None, "where sphere sets are cached (default $VCC_CACHE_DIR/spheres or "
-        "~/.cache/vcc_pipeline/spheres)",
+        None,
+        "where sphere sets are cached (default $VCC_CACHE_DIR/spheres or ~/.cache/vcc_pipeline/spheres)",
     )
     export_urdf: Path | None = param(None, "write the sphere model as a URDF of spheres here")
 
@@ -61,10 +68,17 @@ class SpheresVisibility(VisibilityBackend):
         p = self.params
         model = load_urdf_model(Path(scene.file), scene.options)
         return SphereChecker(
-            model, options=scene.options, protrusion=p.protrusion,
-            spheres_per_link=p.spheres_per_link, max_spheres=p.max_spheres,
-            edge_mode=p.edge_mode, edge_step=p.edge_step, max_evals=p.max_evals,
-            num_threads=p.num_threads, cache_dir=p.cache_dir, export_urdf=p.export_urdf,
+            model,
+            options=scene.options,
+            protrusion=p.protrusion,
+            spheres_per_link=p.spheres_per_link,
+            max_spheres=p.max_spheres,
+            edge_mode=p.edge_mode,
+            edge_step=p.edge_step,
+            max_evals=p.max_evals,
+            num_threads=p.num_threads,
+            cache_dir=p.cache_dir,
+            export_urdf=p.export_urdf,
         )
 
 

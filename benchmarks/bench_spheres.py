@@ -163,14 +163,14 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     if args.what == "soundness":
-        rows = [soundness(s, args) for s in args.scenes]
+        jobs = [lambda s=s: soundness(s, args) for s in args.scenes]
     elif args.what == "speed":
-        rows = [speed(args)]
+        jobs = [lambda: speed(args)]
     else:
-        rows = [graph("iiwa7", args.k_iiwa, args), graph("ur3", args.k_ur3, args)]
-    for r in rows:
-        print(json.dumps(r), flush=True)
-
+        jobs = [lambda: graph("iiwa7", args.k_iiwa, args), lambda: graph("ur3", args.k_ur3, args)]
+        jobs = [j for j, k in zip(jobs, (args.k_iiwa, args.k_ur3)) if k > 0]
+    for job in jobs:
+        print(json.dumps(job()), flush=True)
 
 if __name__ == "__main__":
     main()

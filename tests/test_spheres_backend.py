@@ -103,3 +103,24 @@ def test_a_budget_too_small_for_the_protrusion_names_link_and_key(tmp_path):
     text = str(err.value)
     assert "visibility.protrusion" in text and "visibility.max_spheres = 3" in text
     assert "link 'l1'" in text or "link 'l2'" in text
+
+
+def test_a_shipped_pipeline_loads_with_spheres_through_the_robot_scene(tmp_path):
+    from vcc_pipeline import scenes
+    from vcc_pipeline.config import load_pipeline
+    from vcc_spheres.checker import SphereChecker
+
+    config = load_pipeline(
+        ROOT / "pipelines" / "flipper3.toml",
+        [
+            "visibility.backend=spheres",
+            "inflator.backend=oracle-zo",
+            f"visibility.cache_dir={tmp_path / 'cache'}",
+            "visibility.protrusion=0.02",
+        ],
+    )
+    loaded = scenes.load(config)
+    assert isinstance(loaded.checker, SphereChecker)
+    assert loaded.checker.dimension == 3
+    q = np.random.default_rng(0).uniform(loaded.checker.lower, loaded.checker.upper, (500, 3))
+    assert 0 < loaded.checker.check_points(q).mean() < 1

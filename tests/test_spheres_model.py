@@ -80,13 +80,14 @@ def link_frame(g: Geometry, pts: np.ndarray) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory):
-    return tmp_path_factory.mktemp("spheres-cache")
+    # one folder for the whole session: test files asking for the same sets share them
+    return tmp_path_factory.getbasetemp() / "spheres-cache"
 
 
 @pytest.mark.parametrize(
     "scene, target",
     [
-        ("scenes/iiwa7_shelves.urdf", 0.04),
+        ("scenes/iiwa7_shelves.urdf", 0.03),
         ("scenes/ur3_shelf.urdf", 0.02),
         ("scenes/flipper3.urdf", 0.03),
         ("small", 0.01),

@@ -49,7 +49,8 @@ PROTRUSION = {"flipper3": 0.02, "ur3_shelf": 0.005, "iiwa7_shelves": 0.03, "test
 
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory):
-    return tmp_path_factory.mktemp("spheres-cache")
+    # one folder for the whole session: test files asking for the same sets share them
+    return tmp_path_factory.getbasetemp() / "spheres-cache"
 
 
 def _pair(name, tmp_path, cache):

@@ -330,7 +330,7 @@ def _certify(P, i, j, d0, d1, w, scene, max_evals, R, t, W, C, q, Qs):
 @njit(cache=True)
 def _sampled(P, i, j, d0, d1, step, scene, R, t, W, C, q):
     """The segment at points k/m (m = ceil(|P[j] - P[i]| / step)), coarse to fine:
-    1 when every point is free, else 0."""
+    1 + the number of points checked when every point is free, else minus that number."""
     if d0 <= 0.0 or d1 <= 0.0:
         return 0
     n = P.shape[1]
@@ -338,6 +338,7 @@ def _sampled(P, i, j, d0, d1, step, scene, R, t, W, C, q):
     for k in range(n):
         length += (P[j, k] - P[i, k]) ** 2
     m = max(1, int(math.ceil(math.sqrt(length) / step - 1e-12)))
+    checked = 0
     s = 1
     while s * 2 < m:
         s *= 2
@@ -347,11 +348,12 @@ def _sampled(P, i, j, d0, d1, step, scene, R, t, W, C, q):
             tm = kk / m
             for k in range(n):
                 q[k] = P[i, k] + tm * (P[j, k] - P[i, k])
+            checked += 1
             if _gap(q, scene, 1e-9, False, R, t, W, C) <= 0.0:
-                return 0
+                return -checked
             kk += 2 * s
         s //= 2
-    return 1
+    return checked + 1
 
 
 @njit(cache=True, parallel=True)

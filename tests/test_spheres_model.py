@@ -121,7 +121,7 @@ def test_spheres_contain_every_vertex_and_surface_sample(scene, target, cache, t
 
 
 @pytest.mark.parametrize(
-    "kind, size", [("capsule", (0.05, 0.3)), ("box", (0.4, 0.02, 0.1)), ("cylinder", (0.1, 0.02))]
+    "kind, size", [("capsule", (0.05, 0.3)), ("box", (0.4, 0.02, 0.1)), ("cylinder", (0.05, 0.12))]
 )
 def test_enclose_by_count_and_by_protrusion(kind, size):
     g = Geometry(0, kind, size, np.eye(4))

@@ -114,6 +114,11 @@ def compile_scene(model, spheres: LinkSpheres) -> tuple:
     for lk in range(L):
         if sp_start[lk + 1] > sp_start[lk]:
             spread[lk] = np.max(np.linalg.norm(centre[sp_start[lk] : sp_start[lk + 1]] - lb_c[lk], axis=1))
+    Wl = link_motion_bounds(model, spheres)
+    up = _upstream(model)
+    Wp = np.array([(Wl[a] + Wl[b]) * (up[a] != up[b]) for a, b in sf[:, :2].astype(int)]).reshape(
+        -1, model.dimension
+    )
     return (
         i64(model.parent),
         f64(model.origin),
@@ -137,6 +142,8 @@ def compile_scene(model, spheres: LinkSpheres) -> tuple:
         ds_start,
         ds_link,
         f64(spread),
+        f64(Wl),
+        f64(Wp),
     )
 
 
@@ -159,6 +166,30 @@ def _downstream(model, sp_start):
     ds_start = np.cumsum([0] + [len(r) for r in rows]).astype(np.int64)
     ds_link = np.array([lk for r in rows for lk in r], dtype=np.int64)
     return dof_link, ds_start, ds_link
+
+
+def _upstream(model) -> np.ndarray:
+    """(L, n): whether each DOF's joint is at or above each link."""
+    up = np.zeros((model.num_links, model.dimension), dtype=bool)
+    for lk in range(model.num_links):
+        k = lk
+        while k > 0:
+            if model.dof[k] >= 0:
+                up[lk, model.dof[k]] = True
+            k = int(model.parent[k])
+    return up
+
+
+def link_motion_bounds(model, spheres: LinkSpheres) -> np.ndarray:
+    """(L, n): per link and DOF, a bound on how far the link's sphere centres move per
+    unit of the joint (0 for joints not above the link)."""
+    out = np.zeros((model.num_links, model.dimension))
+    for lk in np.unique(spheres.link):
+        sel = spheres.link == lk
+        out[lk] = joint_motion_bounds(
+            model, LinkSpheres(spheres.link[sel], spheres.centre[sel], spheres.radius[sel], {})
+        )
+    return out
 
 
 def joint_motion_bounds(model, spheres: LinkSpheres) -> np.ndarray:

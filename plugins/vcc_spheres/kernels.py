@@ -138,64 +138,83 @@ def _place_link(scene, R, t, W, C, lk):
 
 
 @njit(cache=True)
-def _gap(q, scene, cap, exact, R, t, W, C):
+def _gap(q, scene, cap, exact, R, t, W, C, rl, rp, tau):
     """Smallest gap (min with ``cap``) of configuration ``q``; without ``exact``, returns
-    as soon as a collision (gap <= 0) is found."""
+    as soon as a collision (gap <= 0) is found. With rates (``rl`` per link, ``rp`` per
+    checked link pair: how fast each check's gap can change per unit of the segment
+    parameter), ``tau[0]`` gets the smallest (lower bound of the check's gap) / (its
+    rate): the parameter distance certified free by the checks one by one."""
     sp_start, sp_r, lb_r = scene[6], scene[8], scene[10]
     ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[11:18]
     ck_link, ck_obs, ck_pad, sf_a, sf_b, sf_pad = scene[18:24]
     _fk(q, scene, R, t)
     _place(scene, R, t, C)
     best = cap
+    want = rl.shape[0] > 0
+    tmin = np.inf
     for k in range(ck_link.shape[0]):
         lk, o, pad = ck_link[k], ck_obs[k], ck_pad[k]
+        rate = rl[lk] if want else 0.0
         cx, cy, cz = C[lk, 0], C[lk, 1], C[lk, 2]
         far = math.sqrt((cx - ob_bc[o, 0]) ** 2 + (cy - ob_bc[o, 1]) ** 2 + (cz - ob_bc[o, 2]) ** 2)
-        if far - ob_br[o] - lb_r[lk] - pad >= best:
-            continue
+        v = far - ob_br[o] - lb_r[lk] - pad
         kind, p0, p1 = ob_kind[o], ob_pl[o], ob_pl[o + 1]
-        if (
-            _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, cx, cy, cz, best + lb_r[lk] + pad) - lb_r[lk] - pad
-            >= best
-        ):
-            continue
-        _place_link(scene, R, t, W, C, lk)
-        for s in range(sp_start[lk], sp_start[lk + 1]):
-            wx, wy, wz = W[s, 0], W[s, 1], W[s, 2]
-            far = math.sqrt((wx - ob_bc[o, 0]) ** 2 + (wy - ob_bc[o, 1]) ** 2 + (wz - ob_bc[o, 2]) ** 2)
-            if far - ob_br[o] - sp_r[s] - pad >= best:
-                continue  # outside the obstacle's bounding sphere by more than the best gap
-            g = (
-                _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, wx, wy, wz, best + sp_r[s] + pad)
-                - sp_r[s]
+        if v < best:
+            v = (
+                _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, cx, cy, cz, best + lb_r[lk] + pad)
+                - lb_r[lk]
                 - pad
             )
-            if g < best:
-                best = g
-                if best <= 0.0 and not exact:
-                    return best
+        if v < best:
+            _place_link(scene, R, t, W, C, lk)
+            v = np.inf  # now the smallest lower bound over the link's spheres
+            for s in range(sp_start[lk], sp_start[lk + 1]):
+                wx, wy, wz = W[s, 0], W[s, 1], W[s, 2]
+                far = math.sqrt((wx - ob_bc[o, 0]) ** 2 + (wy - ob_bc[o, 1]) ** 2 + (wz - ob_bc[o, 2]) ** 2)
+                g = far - ob_br[o] - sp_r[s] - pad
+                if g < best:  # inside the obstacle's bounding sphere's reach: the shape
+                    g = _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, wx, wy, wz, best + sp_r[s] + pad)
+                    g = g - sp_r[s] - pad
+                    if g < best:
+                        best = g
+                        if best <= 0.0 and not exact:
+                            return best
+                v = min(v, g)
+        if rate > 0.0:
+            tmin = min(tmin, v / rate)
     for k in range(sf_a.shape[0]):
         a, b, pad = sf_a[k], sf_b[k], sf_pad[k]
+        rate = rp[k] if want else 0.0
         d = math.sqrt((C[a, 0] - C[b, 0]) ** 2 + (C[a, 1] - C[b, 1]) ** 2 + (C[a, 2] - C[b, 2]) ** 2)
-        if d - lb_r[a] - lb_r[b] - pad >= best:
-            continue
-        _place_link(scene, R, t, W, C, a)
-        _place_link(scene, R, t, W, C, b)
-        for s in range(sp_start[a], sp_start[a + 1]):
-            ds = math.sqrt((W[s, 0] - C[b, 0]) ** 2 + (W[s, 1] - C[b, 1]) ** 2 + (W[s, 2] - C[b, 2]) ** 2)
-            if ds - sp_r[s] - lb_r[b] - pad >= best:
-                continue  # this sphere is far from all of link b
-            for u in range(sp_start[b], sp_start[b + 1]):
-                g = (
-                    math.sqrt((W[s, 0] - W[u, 0]) ** 2 + (W[s, 1] - W[u, 1]) ** 2 + (W[s, 2] - W[u, 2]) ** 2)
-                    - sp_r[s]
-                    - sp_r[u]
-                    - pad
-                )
-                if g < best:
-                    best = g
-                    if best <= 0.0 and not exact:
-                        return best
+        v = d - lb_r[a] - lb_r[b] - pad
+        if v < best:
+            _place_link(scene, R, t, W, C, a)
+            _place_link(scene, R, t, W, C, b)
+            v = np.inf
+            for s in range(sp_start[a], sp_start[a + 1]):
+                ds = math.sqrt((W[s, 0] - C[b, 0]) ** 2 + (W[s, 1] - C[b, 1]) ** 2 + (W[s, 2] - C[b, 2]) ** 2)
+                g0 = ds - sp_r[s] - lb_r[b] - pad
+                if g0 >= best:
+                    v = min(v, g0)  # this sphere is far from all of link b
+                    continue
+                for u in range(sp_start[b], sp_start[b + 1]):
+                    g = (
+                        math.sqrt(
+                            (W[s, 0] - W[u, 0]) ** 2 + (W[s, 1] - W[u, 1]) ** 2 + (W[s, 2] - W[u, 2]) ** 2
+                        )
+                        - sp_r[s]
+                        - sp_r[u]
+                        - pad
+                    )
+                    if g < best:
+                        best = g
+                        if best <= 0.0 and not exact:
+                            return best
+                    v = min(v, g)
+        if rate > 0.0:
+            tmin = min(tmin, v / rate)
+    if want:
+        tau[0] = tmin
     return best
 
 
@@ -210,10 +229,11 @@ def gaps(Q, scene, cap, exact):
     """Gap of every configuration Q (N, n), capped at ``cap``."""
     N = Q.shape[0]
     out = np.empty(N)
+    none = np.empty(0)
     for blk in prange((N + _BLOCK - 1) // _BLOCK):
         R, t, W, C = _scratch(scene)
         for i in range(blk * _BLOCK, min(N, (blk + 1) * _BLOCK)):
-            out[i] = _gap(Q[i], scene, cap, exact, R, t, W, C)
+            out[i] = _gap(Q[i], scene, cap, exact, R, t, W, C, none, none, none)
     return out
 
 
@@ -283,7 +303,7 @@ _QMAX = 4096  # open intervals a certified segment keeps at once
 
 
 @njit(cache=True)
-def _certify(P, i, j, d0, d1, w, scene, max_evals, R, t, W, C, q, Qs):
+def _certify(P, i, j, d0, d1, w, scene, max_evals, R, t, W, C, q, Qs, rl, rp, tau):
     """Certified check of the segment P[i] -> P[j] whose end gaps are d0, d1: returns
     1 + the number of configurations checked when free, minus that number when a checked
     configuration collides (0 for a colliding end), -2**40 when undecided (more than
@@ -296,6 +316,15 @@ def _certify(P, i, j, d0, d1, w, scene, max_evals, R, t, W, C, q, Qs):
         Lr += w[k] * abs(P[j, k] - P[i, k])
     if Lr <= 0.0:
         return 1
+    Wl, Wp = scene[28], scene[29]
+    for u in range(Wl.shape[0]):
+        rl[u] = 0.0
+        for k in range(n):
+            rl[u] += Wl[u, k] * abs(P[j, k] - P[i, k])
+    for u in range(Wp.shape[0]):
+        rp[u] = 0.0
+        for k in range(n):
+            rp[u] += Wp[u, k] * abs(P[j, k] - P[i, k])
     r0 = _end_rate(P[i], scene, R, t, W, C, P, i, j, d0, w)
     r1 = _end_rate(P[j], scene, R, t, W, C, P, i, j, d1, w)
     # ring buffer of intervals (t0, t1, certified radius at t0, at t1), in units of t
@@ -312,13 +341,13 @@ def _certify(P, i, j, d0, d1, w, scene, max_evals, R, t, W, C, q, Qs):
         tm = 0.5 * (lo + hi)
         for k in range(n):
             q[k] = P[i, k] + tm * (P[j, k] - P[i, k])
-        d = _gap(q, scene, 0.51 * (hi - lo) * Lr + 1e-12, False, R, t, W, C)
+        d = _gap(q, scene, 0.51 * (hi - lo) * Lr + 1e-12, False, R, t, W, C, rl, rp, tau)
         evals += 1
         if d <= 0.0:
             return -evals
         if evals > max_evals or size + 2 > _QMAX:
             return -(1 << 40)
-        em = d / _rate(scene, R, t, C, P, i, j, d, w)
+        em = max(d / _rate(scene, R, t, C, P, i, j, d, w), tau[0])
         tail = (head + size) % _QMAX
         Qs[tail, 0], Qs[tail, 1], Qs[tail, 2], Qs[tail, 3] = t0, tm, e0, em
         tail = (tail + 1) % _QMAX
@@ -339,6 +368,7 @@ def _sampled(P, i, j, d0, d1, step, scene, R, t, W, C, q):
         length += (P[j, k] - P[i, k]) ** 2
     m = max(1, int(math.ceil(math.sqrt(length) / step - 1e-12)))
     checked = 0
+    none = np.empty(0)
     s = 1
     while s * 2 < m:
         s *= 2
@@ -349,7 +379,7 @@ def _sampled(P, i, j, d0, d1, step, scene, R, t, W, C, q):
             for k in range(n):
                 q[k] = P[i, k] + tm * (P[j, k] - P[i, k])
             checked += 1
-            if _gap(q, scene, 1e-9, False, R, t, W, C) <= 0.0:
+            if _gap(q, scene, 1e-9, False, R, t, W, C, none, none, none) <= 0.0:
                 return -checked
             kk += 2 * s
         s //= 2
@@ -367,10 +397,11 @@ def segments(P, ii, jj, D, w, scene, certified, step, max_evals):
         R, t, W, C = _scratch(scene)
         q = np.empty(P.shape[1])
         Qs = np.empty((_QMAX, 4))
+        rl, rp, tau = np.empty(scene[28].shape[0]), np.empty(scene[29].shape[0]), np.empty(1)
         for k in range(blk * _BLOCK, min(M, (blk + 1) * _BLOCK)):
             i, j = ii[k], jj[k]
             if certified:
-                out[k] = _certify(P, i, j, D[i], D[j], w, scene, max_evals, R, t, W, C, q, Qs)
+                out[k] = _certify(P, i, j, D[i], D[j], w, scene, max_evals, R, t, W, C, q, Qs, rl, rp, tau)
             else:
                 out[k] = _sampled(P, i, j, D[i], D[j], step, scene, R, t, W, C, q)
     return out

@@ -9,7 +9,10 @@ distance from the joint's axis to a sphere centre downstream, bounded by the cha
 joint offsets, as the links may turn). The gap of a configuration (balls against
 obstacles, balls against balls) is 1-Lipschitz in the centres, and the relative motion
 of two links depends only on the joints on the path between them, so ``gap(q) > 0``
-certifies every ``q'`` with ``sum_i w[i] |q'_i - q_i| < gap(q)``. A segment is free when
+certifies every ``q'`` with ``sum_i w[i] |q'_i - q_i| < gap(q)``; check by check, the
+gap of one link against an obstacle changes only through the joints above that link,
+and of two links only through the joints above exactly one of them (per-link bounds
+``Wl``), which certifies more. A segment is free when
 such certified pieces cover it: bisection from both ends, breadth first (coarse to
 fine), one configuration gap per interval; it collides when a checked configuration
 collides. A segment that needs more than ``max_evals`` configurations is counted as

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 from .hookspecs import hookimpl
-from .params import NoParams
+from .params import NoParams, did_you_mean
 
 if TYPE_CHECKING:
     from pathlib import Path
@@ -161,7 +161,9 @@ class VisibilityBackend:
         raise NotImplementedError
 
     def visibility_graph(self, ctx: RunContext, points: np.ndarray) -> sp.csr_array:
-        return ctx.checker.visibility_graph(points)
+        from .checker import visibility_graph_reporting
+
+        return visibility_graph_reporting(ctx.checker, points, ctx.progress_callback("visibility", "pairs"))
 
 
 def _capabilities(value: object, what: str, stage: str, name: str) -> tuple[type, ...]:
@@ -204,7 +206,8 @@ class Backend:
 
     def __post_init__(self) -> None:
         if self.stage not in ALL_STAGES:
-            raise ValueError(f"unknown stage {self.stage!r}; stages: {', '.join(ALL_STAGES)}")
+            raise ValueError(f"unknown stage {self.stage!r} (stages: {', '.join(ALL_STAGES)})"
+                             + did_you_mean(self.stage, ALL_STAGES))
         for what in ("requires", "provides"):
             caps = _capabilities(getattr(self, what), what, self.stage, self.name)
             object.__setattr__(self, what, caps)

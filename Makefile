@@ -6,13 +6,13 @@ PIPELINE ?= pipelines/village.toml
 OUT    ?= runs/village
 ARGS   ?=
 
-.PHONY: run test test-all bench table1 install clean
+.PHONY: run test test-all lint bench table1 install clean
 
 $(BIN)/vcc: pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "need $(PYTHON) (set PYTHON=/path/to/python3.11)"; exit 1; }
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[all,test,robots]'
+	$(BIN)/python -m pip install --quiet -e '.[all,test,robots,dev]'
 	@touch $(BIN)/vcc
 
 install: $(BIN)/vcc
@@ -24,6 +24,10 @@ run: $(BIN)/vcc
 ## Run the fast test suite.
 test: $(BIN)/vcc
 	$(BIN)/python -m pytest -q $(ARGS)
+
+## The quality gate: ruff (lint and format), mypy on the core, import-linter contracts.
+lint: $(BIN)/vcc
+	bash .ci/quality
 
 ## Run every test, the slow end-to-end ones included.
 test-all: $(BIN)/vcc

@@ -53,9 +53,16 @@ def bench_checkers(args):
                 t = time.perf_counter()
                 g = c.visibility_graph(free)
                 graph_s = time.perf_counter() - t
-            rows.append({"scene": scene, "checker": kind, "point_checks_per_s": round(pts),
-                         "graph_k": int(free.shape[0]), "graph_s": graph_s and round(graph_s, 2),
-                         "edges": int(g.nnz // 2) if k > 0 else None})
+            rows.append(
+                {
+                    "scene": scene,
+                    "checker": kind,
+                    "point_checks_per_s": round(pts),
+                    "graph_k": int(free.shape[0]),
+                    "graph_s": graph_s and round(graph_s, 2),
+                    "edges": int(g.nnz // 2) if k > 0 else None,
+                }
+            )
             print(json.dumps(rows[-1]), flush=True)
             getattr(c, "close", lambda: None)()
     return rows
@@ -78,11 +85,23 @@ def bench_inflators(args):
     drake = (time.perf_counter() - t) / len(seeds)
     t = time.perf_counter()
     for i, s in enumerate(seeds):
-        grow_region(c.check_points, c.lower, c.upper, s, E, None, OracleZoParams(containment=False),
-                    np.random.default_rng(i))
+        grow_region(
+            c.check_points,
+            c.lower,
+            c.upper,
+            s,
+            E,
+            None,
+            OracleZoParams(containment=False),
+            np.random.default_rng(i),
+        )
     ours = (time.perf_counter() - t) / len(seeds)
-    row = {"scene": "flipper3", "checker": "drake", "iris_zo_s_per_region": round(drake, 3),
-           "oracle_zo_s_per_region": round(ours, 3)}
+    row = {
+        "scene": "flipper3",
+        "checker": "drake",
+        "iris_zo_s_per_region": round(drake, 3),
+        "oracle_zo_s_per_region": round(ours, 3),
+    }
     print(json.dumps(row), flush=True)
     return row
 

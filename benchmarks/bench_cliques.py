@@ -72,7 +72,10 @@ def bench_graph(label, adj, args):
     t_multi = time.perf_counter() - t
     t = time.perf_counter()
     res = cpsat_max_clique(
-        adj, hint=multi, time_limit_s=args.time_limit, num_workers=args.workers,
+        adj,
+        hint=multi,
+        time_limit_s=args.time_limit,
+        num_workers=args.workers,
         deterministic=not args.portfolio,
     )
     t_cp = time.perf_counter() - t
@@ -94,8 +97,9 @@ def bench_cover(label, adj, s_min, args):
 
     def find(state):
         hint = multistart_max_clique(state.work, state.candidates, 64, state.degrees)
-        res = cpsat_max_clique(state.work, state.candidates, hint=hint,
-                               time_limit_s=args.time_limit, num_workers=args.workers)
+        res = cpsat_max_clique(
+            state.work, state.candidates, hint=hint, time_limit_s=args.time_limit, num_workers=args.workers
+        )
         steps.append((hint.size, res.clique.size, res.optimal))
         return res.clique
 
@@ -123,10 +127,15 @@ def main() -> None:
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--portfolio", action="store_true", help="deterministic = false")
-    ap.add_argument("--scenes", nargs="+", default=["village", "flipper3", "iiwa7"],
-                    choices=["village", "flipper3", "iiwa7"])
-    ap.add_argument("--cover", type=int, metavar="S_MIN",
-                    help="also compare whole truncated covers (cliques >= S_MIN)")
+    ap.add_argument(
+        "--scenes",
+        nargs="+",
+        default=["village", "flipper3", "iiwa7"],
+        choices=["village", "flipper3", "iiwa7"],
+    )
+    ap.add_argument(
+        "--cover", type=int, metavar="S_MIN", help="also compare whole truncated covers (cliques >= S_MIN)"
+    )
     args = ap.parse_args()
     from vcc_sampling import draw_free_points
 

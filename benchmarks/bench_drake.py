@@ -39,9 +39,11 @@ def main(argv=None) -> int:
         t = time.perf_counter()
         c.check_points(sel)
         rates.append(len(sel) / max(time.perf_counter() - t, 1e-9))
-    print(f"{args.scene.name}: {c.dimension} DOF, {c.num_threads} threads; free fraction "
-          f"{free.mean():.2f}; points/s: uniform {len(pts) / dt:,.0f}, free {rates[0]:,.0f}, "
-          f"colliding {rates[1]:,.0f}")
+    print(
+        f"{args.scene.name}: {c.dimension} DOF, {c.num_threads} threads; free fraction "
+        f"{free.mean():.2f}; points/s: uniform {len(pts) / dt:,.0f}, free {rates[0]:,.0f}, "
+        f"colliding {rates[1]:,.0f}"
+    )
 
     q = pts[free][: args.K]
     counted = {"n": 0}
@@ -61,8 +63,10 @@ def main(argv=None) -> int:
         dt = time.perf_counter() - t
         graphs[method] = g.toarray()
         checks = f", {counted['n']:,} point checks" if method != "drake" else ""
-        print(f"  graph K={len(q)} {method:>14}: {dt:7.2f} s, {g.nnz // 2:,} edges of "
-              f"{len(q) * (len(q) - 1) // 2:,}{checks}")
+        print(
+            f"  graph K={len(q)} {method:>14}: {dt:7.2f} s, {g.nnz // 2:,} edges of "
+            f"{len(q) * (len(q) - 1) // 2:,}{checks}"
+        )
     if len(graphs) > 1:
         a, *rest = graphs.values()
         print("  same graph:", all((a == b).all() for b in rest))

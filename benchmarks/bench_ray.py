@@ -61,10 +61,14 @@ def main() -> None:
 
     t0 = time.perf_counter()
     ray = connect_ray(args.address, num_cpus=2)
-    print(f"Ray {ray.__version__}: connected in {time.perf_counter() - t0:.1f} s; "
-          f"cluster CPUs {ray.cluster_resources().get('CPU')}")
-    print(f"Village, K = {args.samples} ({pairs} pairs); single-process graph "
-          f"(the checker's own, vectorised) {t_local:.3f} s")
+    print(
+        f"Ray {ray.__version__}: connected in {time.perf_counter() - t0:.1f} s; "
+        f"cluster CPUs {ray.cluster_resources().get('CPU')}"
+    )
+    print(
+        f"Village, K = {args.samples} ({pairs} pairs); single-process graph "
+        f"(the checker's own, vectorised) {t_local:.3f} s"
+    )
     rows = {}
     with executor_scope("ray", args.address):
         for workers in (1, 2):
@@ -74,8 +78,10 @@ def main() -> None:
             assert (graph != reference).nnz == 0, "the sharded graph differs from the local one"
             best, _ = _best(lambda w=workers: sharded_visibility_graph(ctx, points, workers=w), args.repeat)
             rows[workers] = best
-            print(f"{workers} Ray worker(s): {best:.3f} s per graph ({4 * workers} shards, "
-                  f"{best / (4 * workers):.3f} s per shard); first call {warm:.1f} s")
+            print(
+                f"{workers} Ray worker(s): {best:.3f} s per graph ({4 * workers} shards, "
+                f"{best / (4 * workers):.3f} s per shard); first call {warm:.1f} s"
+            )
     print(f"speed-up 1 -> 2 workers: {rows[1] / rows[2]:.2f}x")
 
     pool = RayPool(2, None, ())
@@ -86,8 +92,10 @@ def main() -> None:
         pool.submit(_noop).result()
         trips.append(time.perf_counter() - t0)
     pool.shutdown()
-    print(f"overhead per task (no-op round trip): median {1e3 * statistics.median(trips):.2f} ms, "
-          f"mean {1e3 * statistics.fmean(trips):.2f} ms over {args.tasks}")
+    print(
+        f"overhead per task (no-op round trip): median {1e3 * statistics.median(trips):.2f} ms, "
+        f"mean {1e3 * statistics.fmean(trips):.2f} ms over {args.tasks}"
+    )
     print(f"(for scale: {args.samples - 1} segments checked in one call here in {t_pairs:.4f} s)")
 
 

@@ -172,5 +172,6 @@ def main() -> None:
     for job in jobs:
         print(json.dumps(job()), flush=True)
 
+
 if __name__ == "__main__":
     main()

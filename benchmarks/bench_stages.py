@@ -59,7 +59,9 @@ def bench_greedy(repeats: int, seed: int):
             density = adj.sum() / (k * (k - 1))
             for restarts in (0, 64):
                 cover = greedy_clique_cover(adj, 10, restarts)
-                t = best_of(lambda: greedy_clique_cover(adj, 10, restarts), repeats)
+                t = best_of(
+                    lambda adj=adj, restarts=restarts: greedy_clique_cover(adj, 10, restarts), repeats
+                )
                 covered = sum(len(c) for c in cover)
                 print(
                     f"{radius:>5} {k:>6} {density:>8.3f} {restarts:>8} {len(cover):>8} "
@@ -76,6 +78,7 @@ def bench_village_quality(seeds: int, regions_file: str | None) -> None:
     scene = root / "scenes" / "village.toml"
     try:
         import networkx as nx
+
         from vcc_polytope.plugin import PolytopeVisibility
         from vcc_polytope.scene import load_scene
     except ImportError as exc:
@@ -98,9 +101,7 @@ def bench_village_quality(seeds: int, regions_file: str | None) -> None:
     )
     ratios = {0: [], 64: []}
     for s in range(seeds):
-        pts, _ = draw_free_points(
-            checker, np.random.default_rng(s), 500, 10**8, regions=regions
-        )
+        pts, _ = draw_free_points(checker, np.random.default_rng(s), 500, 10**8, regions=regions)
         adj = dense_adjacency(checker.visibility_graph(pts))
         opt = len(nx.max_weight_clique(nx.from_numpy_array(adj.astype(np.int8)), weight=None)[0])
         sizes = {r: len(multistart_max_clique(adj, None, r)) for r in ratios}

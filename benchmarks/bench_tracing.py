@@ -39,11 +39,14 @@ def main() -> int:
     tmp = Path(tempfile.mkdtemp(prefix="vcc-bench-tracing-"))
     plain = load_pipeline(args.pipeline, args.overrides, seed=args.seed)
     rrd = tmp / "trace.rrd"
-    traced = load_pipeline(args.pipeline, [*args.overrides, f"trace.rerun={json.dumps(str(rrd))}"], seed=args.seed)
+    traced = load_pipeline(
+        args.pipeline, [*args.overrides, f"trace.rerun={json.dumps(str(rrd))}"], seed=args.seed
+    )
     checker = load_checker(plain)
 
     t0 = time.perf_counter()
     import rerun  # noqa: F401  (the one-off import, timed apart from the runs)
+
     import_s = time.perf_counter() - t0
     print(f"import rerun: {import_s:.2f} s (once per process)")
 
@@ -65,9 +68,12 @@ def main() -> int:
                 print(f"error: the {kind} run {i} found different regions", file=sys.stderr)
                 return 1
             extra = f", trace {rrd.stat().st_size / 1e6:.1f} MB" if kind == "traced" else ""
-            print(f"run {i} {kind:6s}: {result.wall_time_s:6.2f} s (Run.execute {outside:6.2f} s, "
-                  f"CPU {cpu_s:6.2f} s), "
-                  f"{len(result.regions)} regions, {result.iterations} iterations{extra}", flush=True)
+            print(
+                f"run {i} {kind:6s}: {result.wall_time_s:6.2f} s (Run.execute {outside:6.2f} s, "
+                f"CPU {cpu_s:6.2f} s), "
+                f"{len(result.regions)} regions, {result.iterations} iterations{extra}",
+                flush=True,
+            )
 
     mp, mt = statistics.fmean(times["plain"]), statistics.fmean(times["traced"])
     best_p, best_t = min(times["plain"]), min(times["traced"])
@@ -76,8 +82,10 @@ def main() -> int:
     mc_p, mc_t = statistics.median(cpu["plain"]), statistics.median(cpu["traced"])
     md_p, md_t = statistics.median(times["plain"]), statistics.median(times["traced"])
     print(f"median: plain {md_p:.2f} s, traced {md_t:.2f} s: overhead {100 * (md_t / md_p - 1):+.1f}%")
-    print(f"median CPU time (all threads): plain {mc_p:.2f} s, traced {mc_t:.2f} s: "
-          f"overhead {100 * (mc_t / mc_p - 1):+.1f}%")
+    print(
+        f"median CPU time (all threads): plain {mc_p:.2f} s, traced {mc_t:.2f} s: "
+        f"overhead {100 * (mc_t / mc_p - 1):+.1f}%"
+    )
     if args.json:
         args.json.write_text(json.dumps({"import_s": import_s, "wall_time_s": times, "cpu_s": cpu}, indent=2))
     return 0

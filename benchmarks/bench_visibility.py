@@ -85,18 +85,18 @@ def bench_iris(checker: PolytopeChecker, rng, count: int) -> None:
     for order in ("distance", "vertex"):
         inflate_region(checker.padded_scene, centers[0], mats[0], order)  # warm up
         t = time.perf_counter()
-        regions = [inflate_region(checker.padded_scene, c, E, order)
-                   for c, E in zip(centers, mats)]
+        regions = [inflate_region(checker.padded_scene, c, E, order) for c, E in zip(centers, mats)]
         dt = (time.perf_counter() - t) / count
         faces = np.mean([A.shape[0] - 6 for A, _ in regions])
         volume = np.mean([np.all(probe @ A.T <= b, axis=1).mean() for A, b in regions])
-        print(f"  IRIS (order {order!r}): {dt * 1e3:.2f} ms per region ({count} regions, "
-              f"{faces:.1f} obstacle hyperplanes, mean volume {volume:.2e} of the domain)")
+        print(
+            f"  IRIS (order {order!r}): {dt * 1e3:.2f} ms per region ({count} regions, "
+            f"{faces:.1f} obstacle hyperplanes, mean volume {volume:.2e} of the domain)"
+        )
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--points", type=int, default=500)
     ap.add_argument("--boxes", type=int, default=300)
     ap.add_argument("--repeat", type=int, default=3)
@@ -106,8 +106,7 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
 
     checker = PolytopeChecker(random_boxes(rng, args.boxes))
-    compare("random boxes in [0, 10]^3", checker, free_samples(checker, rng, args.points),
-            args.repeat)
+    compare("random boxes in [0, 10]^3", checker, free_samples(checker, rng, args.points), args.repeat)
 
     village = PolytopeChecker(load_scene(args.village))
     compare("Village", village, free_samples(village, rng, args.points), args.repeat)

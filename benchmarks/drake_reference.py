@@ -112,13 +112,14 @@ def main(argv: list[str] | None = None) -> int:
     for seed in args.seeds:
         cfg = load_pipeline(args.pipeline, args.overrides, seed=seed)
         if cfg.stages["visibility"].backend != "drake":
-            raise SystemExit("the reference needs a pipeline with [visibility] backend = \"drake\"")
+            raise SystemExit('the reference needs a pipeline with [visibility] backend = "drake"')
         opts = cfg.scene_options
         if opts.lower is not None or opts.upper is not None:
             raise SystemExit("Drake's reference uses the model's joint limits; drop scene.lower/upper")
         checker = load_checker(cfg)
-        verify = VerifyOptions(samples=args.verify_samples, region_samples=args.region_samples,
-                               seed=10_000 + seed)
+        verify = VerifyOptions(
+            samples=args.verify_samples, region_samples=args.region_samples, seed=10_000 + seed
+        )
         for method in ("ours", "drake"):
             if args.only and method != args.only:
                 continue
@@ -129,37 +130,58 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 regions, wall = run_drake(cfg, checker, seed)
             m = measure(regions, checker, verify)
-            rows.append({"seed": seed, "method": method, "regions": len(regions),
-                         "wall_s": round(wall, 2), **m, **extra})
-            print(f"  {len(regions)} regions, {wall:.1f} s, coverage {m['coverage']:.3f}",
-                  file=sys.stderr, flush=True)
+            rows.append(
+                {
+                    "seed": seed,
+                    "method": method,
+                    "regions": len(regions),
+                    "wall_s": round(wall, 2),
+                    **m,
+                    **extra,
+                }
+            )
+            print(
+                f"  {len(regions)} regions, {wall:.1f} s, coverage {m['coverage']:.3f}",
+                file=sys.stderr,
+                flush=True,
+            )
 
     cfg0 = load_pipeline(args.pipeline, args.overrides)
-    print(f"\n{cfg0.name}: alpha {cfg0.coverage_threshold}, K "
-          f"{cfg0.stages['sampler'].params.num_samples}, s_min "
-          f"{cfg0.stages['clique_cover'].params.min_clique_size}, inflator "
-          f"{cfg0.stages['inflator'].backend}, clique cover (ours) "
-          f"{cfg0.stages['clique_cover'].backend}; measured on {args.verify_samples} free samples, "
-          f"{args.region_samples} per region")
-    head = f"{'seed':>4}  {'method':<6} {'regions':>7} {'wall s':>8} {'coverage':>9} {'95% CI':>15} {'coll. mean':>10} {'coll. max':>9}"
+    print(
+        f"\n{cfg0.name}: alpha {cfg0.coverage_threshold}, K "
+        f"{cfg0.stages['sampler'].params.num_samples}, s_min "
+        f"{cfg0.stages['clique_cover'].params.min_clique_size}, inflator "
+        f"{cfg0.stages['inflator'].backend}, clique cover (ours) "
+        f"{cfg0.stages['clique_cover'].backend}; measured on {args.verify_samples} free samples, "
+        f"{args.region_samples} per region"
+    )
+    head = (
+        f"{'seed':>4}  {'method':<6} {'regions':>7} {'wall s':>8} {'coverage':>9} {'95% CI':>15} "
+        f"{'coll. mean':>10} {'coll. max':>9}"
+    )
     print(head)
     print("-" * len(head))
     for r in rows:
         ci = f"[{r['coverage_ci'][0]:.3f},{r['coverage_ci'][1]:.3f}]"
-        print(f"{r['seed']:>4}  {r['method']:<6} {r['regions']:>7} {r['wall_s']:>8.1f} "
-              f"{r['coverage']:>9.3f} {ci:>15} {r['collision_mean']:>10.4f} {r['collision_max']:>9.4f}")
+        print(
+            f"{r['seed']:>4}  {r['method']:<6} {r['regions']:>7} {r['wall_s']:>8.1f} "
+            f"{r['coverage']:>9.3f} {ci:>15} {r['collision_mean']:>10.4f} {r['collision_max']:>9.4f}"
+        )
     for method in ("ours", "drake"):
         sel = [r for r in rows if r["method"] == method]
         if sel:
-            print(f"mean  {method:<6} {np.mean([r['regions'] for r in sel]):>7.1f} "
-                  f"{np.mean([r['wall_s'] for r in sel]):>8.1f} "
-                  f"{np.mean([r['coverage'] for r in sel]):>9.3f} {'':>15} "
-                  f"{np.mean([r['collision_mean'] for r in sel]):>10.4f} "
-                  f"{np.max([r['collision_max'] for r in sel]):>9.4f}")
+            print(
+                f"mean  {method:<6} {np.mean([r['regions'] for r in sel]):>7.1f} "
+                f"{np.mean([r['wall_s'] for r in sel]):>8.1f} "
+                f"{np.mean([r['coverage'] for r in sel]):>9.3f} {'':>15} "
+                f"{np.mean([r['collision_mean'] for r in sel]):>10.4f} "
+                f"{np.max([r['collision_max'] for r in sel]):>9.4f}"
+            )
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"pipeline": str(args.pipeline), "overrides": args.overrides,
-                                         "rows": rows}, indent=2))
+        args.json.write_text(
+            json.dumps({"pipeline": str(args.pipeline), "overrides": args.overrides, "rows": rows}, indent=2)
+        )
     return 0
 
 

@@ -49,7 +49,13 @@ _DEFAULT_CONFIDENCE = VerifyOptions().confidence
 PAPER = {
     "village": {"ios": (198.0, 13.6, 2.7e3), "vcc": (93.9, 7.5, 1.7e3), "alpha": 0.8, "K": 500, "s_min": 10},
     "flipper3": {"ios": (10.4, 1.9, 2.0e2), "vcc": (6.7, 0.5, 4.9e1), "alpha": 0.9, "K": 500, "s_min": 10},
-    "ur3-5dof": {"ios": (90.5, 18.8, 1.12e4), "vcc": (35.1, 1.6, 5.5e2), "alpha": 0.75, "K": 1000, "s_min": 10},
+    "ur3-5dof": {
+        "ios": (90.5, 18.8, 1.12e4),
+        "vcc": (35.1, 1.6, 5.5e2),
+        "alpha": 0.75,
+        "K": 1000,
+        "s_min": 10,
+    },
     "iiwa7": {"ios": (482.6, 83.8, 8.9e4), "vcc": (46.3, 4.5, 5.7e3), "alpha": 0.7, "K": 1500, "s_min": 20},
 }
 
@@ -66,19 +72,29 @@ AUTHORS_VILLAGE = ["visibility.padding=0.1", "inflator.padded_obstacles=false"]
 # independent coverage / collision check.
 ENVS = {
     "village": {
-        "vcc": AUTHORS_VILLAGE, "ios": AUTHORS_VILLAGE,
+        "vcc": AUTHORS_VILLAGE,
+        "ios": AUTHORS_VILLAGE,
         "verify": (10000, 300),
     },
     "flipper3": {"vcc": [], "ios": [], "verify": (5000, 100)},
     "ur3-5dof": {
-        "vcc": ["sampler.num_samples=200", "pipeline.coverage_threshold=0.4",
-                "pipeline.time_limit_s=1800", ZO_VCC],
+        "vcc": [
+            "sampler.num_samples=200",
+            "pipeline.coverage_threshold=0.4",
+            "pipeline.time_limit_s=1800",
+            ZO_VCC,
+        ],
         "ios": ["pipeline.coverage_threshold=0.4", "pipeline.time_limit_s=2400", ZO_IOS],
         "verify": (3000, 50),
     },
     "iiwa7": {
-        "vcc": ["sampler.num_samples=200", "clique_cover.min_clique_size=10",
-                "pipeline.coverage_threshold=0.3", "pipeline.time_limit_s=1800", ZO_VCC],
+        "vcc": [
+            "sampler.num_samples=200",
+            "clique_cover.min_clique_size=10",
+            "pipeline.coverage_threshold=0.3",
+            "pipeline.time_limit_s=1800",
+            ZO_VCC,
+        ],
         "ios": ["pipeline.coverage_threshold=0.3", "pipeline.time_limit_s=2400", ZO_IOS],
         "verify": (3000, 50),
     },
@@ -124,10 +140,18 @@ def run_one(env: str, method: str, seed: int, budget: str | None, checkers: dict
     samples, per_region = TINY_VERIFY if budget == "tiny" else ENVS[env]["verify"]
     options = VerifyOptions(samples=samples, region_samples=per_region, seed=7000 + list(ENVS).index(env))
     t0 = time.perf_counter()
-    report = verify_regions({f"r{i}": r for i, r in enumerate(result.regions)}, checker, options,
-                            collision_checker=_region_checker(cfg, checker))
+    report = verify_regions(
+        {f"r{i}": r for i, r in enumerate(result.regions)},
+        checker,
+        options,
+        collision_checker=_region_checker(cfg, checker),
+    )
     return {
-        "env": env, "method": method, "seed": seed, "budget": budget, "overrides": overrides,
+        "env": env,
+        "method": method,
+        "seed": seed,
+        "budget": budget,
+        "overrides": overrides,
         "regions": len(result.regions),
         "wall_time_s": result.wall_time_s,
         "iterations": result.iterations,
@@ -139,8 +163,10 @@ def run_one(env: str, method: str, seed: int, budget: str | None, checkers: dict
         "verify_s": time.perf_counter() - t0,
         "stage_time_s": result.stage_time_s,
         # (regions, coverage estimate, elapsed s) after every iteration (VCC) or every 25th (IOS)
-        "progress": [(rec.num_regions, rec.coverage.fraction, round(rec.elapsed_s, 1))
-                     for rec in result.records[:: 1 if method == "vcc" else 25]],
+        "progress": [
+            (rec.num_regions, rec.coverage.fraction, round(rec.elapsed_s, 1))
+            for rec in result.records[:: 1 if method == "vcc" else 25]
+        ],
         "warnings": len(result.warnings),
         "verify": asdict(options),
         "machine": f"{platform.machine()}, {os.cpu_count()} CPUs",
@@ -203,11 +229,14 @@ def header_lines(rows: list[dict], envs: list[str], command: str) -> list[str]:
         "on one independent set of free samples per environment "
         "(`vcc_pipeline.verify.verify_regions`).",
         "",
-        "Machines recorded in the rows: " + ("; ".join(f"`{m}`" for m in machines) or "none")
-        + (f" ({missing} rows record none)" if missing else "") + ".",
+        "Machines recorded in the rows: "
+        + ("; ".join(f"`{m}`" for m in machines) or "none")
+        + (f" ({missing} rows record none)" if missing else "")
+        + ".",
         "Independent checks (`VerifyOptions`) recorded in the rows: "
         + ("; ".join(f"`{c}`" for c in checks) or "none")
-        + (f" ({unchecked} rows record none)" if unchecked else "") + ".",
+        + (f" ({unchecked} rows record none)" if unchecked else "")
+        + ".",
         "",
         f"The settings, the reasons they differ from the paper, and a discussion of these "
         f"numbers: {DISCUSSION_DOC} (hand-written; it cites the rows it uses).",
@@ -219,8 +248,9 @@ def _method_cells(env: str, method: str, rs: list[dict]) -> str:
     """One row of the main table: a method's runs in one environment."""
     pr, ps, pt = PAPER[env][method]
     if not rs:
-        return (f"| {env} | {method.upper()} | 0 | not run | {pr} ± {ps} | not run | {pt:.2g} "
-                "| - | - | - | - |")
+        return (
+            f"| {env} | {method.upper()} | 0 | not run | {pr} ± {ps} | not run | {pt:.2g} | - | - | - | - |"
+        )
     reg = _ms([r["regions"] for r in rs])
     tim = _ms([r["wall_time_s"] for r in rs])
     est = _ms([r["coverage_estimate"] for r in rs if r["coverage_estimate"] is not None])
@@ -234,9 +264,11 @@ def _method_cells(env: str, method: str, rs: list[dict]) -> str:
     budgets = sorted({b for b in map(_budget, rs) if b})
     if budgets:
         settings += " (" + ", ".join(f"--{b}" for b in budgets) + ")"
-    return (f"| {env} | {method.upper()} | {len(rs)} | {_f(reg[0])} ± {_f(reg[1])} | {pr} ± {ps} "
-            f"| {_t(tim[0])} ± {_t(tim[1])} | {pt:.2g} | {_f(est[0], 3)} | {_f(mea[0], 3)} ± {_f(mea[1], 3)} "
-            f"| {stopped} | {settings} |")
+    return (
+        f"| {env} | {method.upper()} | {len(rs)} | {_f(reg[0])} ± {_f(reg[1])} | {pr} ± {ps} "
+        f"| {_t(tim[0])} ± {_t(tim[1])} | {pt:.2g} | {_f(est[0], 3)} | {_f(mea[0], 3)} ± {_f(mea[1], 3)} "
+        f"| {stopped} | {settings} |"
+    )
 
 
 def table_lines(rows: list[dict], envs: list[str]) -> list[str]:
@@ -252,20 +284,27 @@ def table_lines(rows: list[dict], envs: list[str]) -> list[str]:
         for method in ("vcc", "ios"):
             runs = [r for r in rows if r["env"] == env and r["method"] == method]
             lines.append(_method_cells(env, method, runs))
-    lines += ["", "Paper settings (alpha, K, s_min): " + "; ".join(
-        f"{e} {PAPER[e]['alpha']}, {PAPER[e]['K']}, {PAPER[e]['s_min']}" for e in envs) + ". "
+    lines += [
+        "",
+        "Paper settings (alpha, K, s_min): "
+        + "; ".join(f"{e} {PAPER[e]['alpha']}, {PAPER[e]['K']}, {PAPER[e]['s_min']}" for e in envs)
+        + ". "
         "Regions and times: mean ± sample standard deviation over the seeds. "
         "'coverage est.' is the run's own Monte-Carlo estimate at its end (mean), "
-        "'coverage measured' the independent check."]
+        "'coverage measured' the independent check.",
+    ]
     return lines
 
 
 def ratio_lines(rows: list[dict], envs: list[str]) -> list[str]:
     """IOS / VCC ratios of mean regions and time, ours beside the paper's; a lower bound
     (``>``) where IOS stopped early with more regions than VCC needed on every seed."""
-    out = ["## IOS / VCC ratios", "",
-           "| environment | regions (ours) | regions (paper) | time (ours) | time (paper) |",
-           "| --- | --- | --- | --- | --- |"]
+    out = [
+        "## IOS / VCC ratios",
+        "",
+        "| environment | regions (ours) | regions (paper) | time (ours) | time (paper) |",
+        "| --- | --- | --- | --- | --- |",
+    ]
     for env in envs:
         pv, pi = PAPER[env]["vcc"], PAPER[env]["ios"]
         paper_r, paper_t = f"{pi[0] / pv[0]:.2f}", f"{pi[2] / pv[2]:.2f}"
@@ -274,8 +313,13 @@ def ratio_lines(rows: list[dict], envs: list[str]) -> list[str]:
         if not by["vcc"] or not by["ios"]:
             out.append(f"| {env} | not run | {paper_r} | not run | {paper_t} |")
             continue
-        mean = {m: (statistics.mean(r["regions"] for r in by[m]),
-                    statistics.mean(r["wall_time_s"] for r in by[m])) for m in by}
+        mean = {
+            m: (
+                statistics.mean(r["regions"] for r in by[m]),
+                statistics.mean(r["wall_time_s"] for r in by[m]),
+            )
+            for m in by
+        }
         rr = mean["ios"][0] / mean["vcc"][0] if mean["vcc"][0] else float("nan")
         tr = mean["ios"][1] / mean["vcc"][1] if mean["vcc"][1] else float("nan")
         complete = all(r["terminated_by"] == "coverage" for r in rs)
@@ -291,29 +335,48 @@ def ratio_lines(rows: list[dict], envs: list[str]) -> list[str]:
 
 def runs_lines(rows: list[dict], envs: list[str]) -> list[str]:
     """Every run, one line each."""
-    out = ["## Runs", "",
-           "| environment | method | seed | regions | time s | iterations | stopped by | coverage est. "
-           "| measured (CI) | regions in collision (sampled) |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    for r in sorted((r for r in rows if r["env"] in envs),
-                    key=lambda r: (envs.index(r["env"]), r["method"], r["seed"])):
+    out = [
+        "## Runs",
+        "",
+        "| environment | method | seed | regions | time s | iterations | stopped by | coverage est. "
+        "| measured (CI) | regions in collision (sampled) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in sorted(
+        (r for r in rows if r["env"] in envs), key=lambda r: (envs.index(r["env"]), r["method"], r["seed"])
+    ):
         lo, hi = r["coverage_ci"]
         out.append(
             f"| {r['env']} | {r['method'].upper()} | {r['seed']} | {r['regions']} | {r['wall_time_s']:.1f} "
             f"| {r['iterations']} | {r['terminated_by']} | {_f(r['coverage_estimate'], 3)} "
-            f"| {r['coverage_measured']:.3f} ({lo:.3f}-{hi:.3f}) | {r['regions_in_collision']} |")
+            f"| {r['coverage_measured']:.3f} ({lo:.3f}-{hi:.3f}) | {r['regions_in_collision']} |"
+        )
     level = _recorded([r.get("verify") or {} for r in rows if r["env"] in envs], "confidence")
     recorded = ", ".join(map(str, level)) or (
-        f"not recorded (the default of `VerifyOptions.confidence`, {_DEFAULT_CONFIDENCE})")
-    out += ["", f"CI: Clopper-Pearson interval of the measured coverage, at the confidence the "
-            f"rows record: {recorded}."]
+        f"not recorded (the default of `VerifyOptions.confidence`, {_DEFAULT_CONFIDENCE})"
+    )
+    out += [
+        "",
+        f"CI: Clopper-Pearson interval of the measured coverage, at the confidence the "
+        f"rows record: {recorded}.",
+    ]
     return out
 
 
 def write_table(rows: list[dict], out: Path, envs: list[str], command: str) -> None:
     """Write the results file: only the rows' numbers (and the paper's, marked as such)."""
-    lines = [*header_lines(rows, envs, command), "", *table_lines(rows, envs), "",
-             *ratio_lines(rows, envs), "", *status_lines(rows, envs), "", *runs_lines(rows, envs), ""]
+    lines = [
+        *header_lines(rows, envs, command),
+        "",
+        *table_lines(rows, envs),
+        "",
+        *ratio_lines(rows, envs),
+        "",
+        *status_lines(rows, envs),
+        "",
+        *runs_lines(rows, envs),
+        "",
+    ]
     out.write_text("\n".join(lines))
 
 
@@ -324,9 +387,9 @@ class SeedOutcome:
     seed: int
     vcc: int
     ios: int
-    ios_stopped_by: str        # "coverage", or why IOS stopped early (its count is then a lower bound)
+    ios_stopped_by: str  # "coverage", or why IOS stopped early (its count is then a lower bound)
     ios_coverage: float | None
-    outcome: str               # "fewer" | "not fewer" | "undecided"
+    outcome: str  # "fewer" | "not fewer" | "undecided"
 
 
 @dataclass(frozen=True)
@@ -354,8 +417,15 @@ def seed_comparison(rs: list[dict]) -> Comparison:
             outcome = "fewer" if i > v else "undecided"
         seeds.append(SeedOutcome(seed, v, i, stop, ios[seed]["coverage_estimate"], outcome))
     outcomes = {s.outcome for s in seeds}
-    verdict = (None if not seeds else "undecided" if "undecided" in outcomes
-               else "not fewer" if "not fewer" in outcomes else "fewer")
+    verdict = (
+        None
+        if not seeds
+        else "undecided"
+        if "undecided" in outcomes
+        else "not fewer"
+        if "not fewer" in outcomes
+        else "fewer"
+    )
     return Comparison(verdict, tuple(seeds))
 
 
@@ -368,13 +438,17 @@ def comparison_text(c: Comparison) -> str:
         if s.ios_stopped_by == "coverage":
             parts.append(f"seed {s.seed}: VCC {s.vcc}, IOS {s.ios}")
         elif s.outcome == "fewer":
-            parts.append(f"seed {s.seed}: VCC {s.vcc}, IOS more than {s.ios} "
-                         f"(stopped at coverage {_f(s.ios_coverage, 3)})")
+            parts.append(
+                f"seed {s.seed}: VCC {s.vcc}, IOS more than {s.ios} "
+                f"(stopped at coverage {_f(s.ios_coverage, 3)})"
+            )
         else:
             parts.append(f"seed {s.seed}: undecided (IOS stopped with {s.ios})")
-    head = {"fewer": "VCC needs fewer regions than IOS on every seed compared",
-            "not fewer": "VCC does NOT need fewer regions than IOS on every seed",
-            "undecided": "Not decided on every seed"}[c.verdict]
+    head = {
+        "fewer": "VCC needs fewer regions than IOS on every seed compared",
+        "not fewer": "VCC does NOT need fewer regions than IOS on every seed",
+        "undecided": "Not decided on every seed",
+    }[c.verdict]
     return head + " (" + "; ".join(parts) + ")."
 
 
@@ -398,13 +472,15 @@ def env_status(rows: list[dict], env: str) -> EnvStatus | None:
     if not rs:
         return None
     seeds = {m: sorted(r["seed"] for r in rs if r["method"] == m) for m in ("vcc", "ios")}
-    stopped = tuple((r["method"], r["seed"], r["terminated_by"]) for r in rs
-                    if r["terminated_by"] != "coverage")
+    stopped = tuple(
+        (r["method"], r["seed"], r["terminated_by"]) for r in rs if r["terminated_by"] != "coverage"
+    )
     means = None
     if seeds["vcc"] and seeds["ios"] and not stopped:
         means = {m: statistics.mean(r["regions"] for r in rs if r["method"] == m) for m in seeds}
-    return EnvStatus(env, seeds, stopped, tuple(sorted({b for b in map(_budget, rs) if b})),
-                     means, seed_comparison(rs))
+    return EnvStatus(
+        env, seeds, stopped, tuple(sorted({b for b in map(_budget, rs) if b})), means, seed_comparison(rs)
+    )
 
 
 def status_lines(rows: list[dict], envs: list[str]) -> list[str]:
@@ -416,16 +492,20 @@ def status_lines(rows: list[dict], envs: list[str]) -> list[str]:
         if s is None:
             out.append(f"- **{env}**: not run.")
             continue
-        text = (f"- **{env}**: VCC seeds {s.seeds['vcc'] or 'none'}, IOS seeds {s.seeds['ios'] or 'none'}; "
-                + ("every run reached its coverage target" if not s.stopped
-                   else "stopped before the coverage target: "
-                   + ", ".join(f"{m.upper()} seed {seed} ({why})" for m, seed, why in s.stopped)))
+        text = (
+            f"- **{env}**: VCC seeds {s.seeds['vcc'] or 'none'}, IOS seeds {s.seeds['ios'] or 'none'}; "
+            + (
+                "every run reached its coverage target"
+                if not s.stopped
+                else "stopped before the coverage target: "
+                + ", ".join(f"{m.upper()} seed {seed} ({why})" for m, seed, why in s.stopped)
+            )
+        )
         if s.budgets:
             text += "; " + ", ".join(f"--{b}" for b in s.budgets) + " (a smoke run, not a result)"
         text += ". " + comparison_text(s.comparison)
         if s.mean_regions:
-            text += (f" Mean regions: VCC {s.mean_regions['vcc']:.1f}, "
-                     f"IOS {s.mean_regions['ios']:.1f}.")
+            text += f" Mean regions: VCC {s.mean_regions['vcc']:.1f}, IOS {s.mean_regions['ios']:.1f}."
         out.append(text)
     return out
 
@@ -441,10 +521,15 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
     ap.add_argument("--json", type=Path, help="write all rows (loaded and new) to this file")
     ap.add_argument("--load", type=Path, nargs="*", default=[], help="rows saved by --json before")
-    ap.add_argument("--table-envs", nargs="+", choices=list(ENVS),
-                    help="environments in the table (default: all four, in order)")
-    ap.add_argument("--no-run", action="store_true",
-                    help="run nothing: write the table from the --load rows only")
+    ap.add_argument(
+        "--table-envs",
+        nargs="+",
+        choices=list(ENVS),
+        help="environments in the table (default: all four, in order)",
+    )
+    ap.add_argument(
+        "--no-run", action="store_true", help="run nothing: write the table from the --load rows only"
+    )
     args = ap.parse_args(argv)
 
     rows: list[dict] = []
@@ -462,9 +547,12 @@ def main(argv: list[str] | None = None) -> None:
                 row = run_one(env, method, seed, budget, checkers)
                 row["command"] = cmd
                 rows.append(row)
-                print(f"{env:9s} {method.upper()} seed {seed}: {row['regions']} regions, "
-                      f"{row['wall_time_s']:.1f} s, coverage est {row['coverage_estimate']:.3f} "
-                      f"measured {row['coverage_measured']:.3f} ({row['terminated_by']})", flush=True)
+                print(
+                    f"{env:9s} {method.upper()} seed {seed}: {row['regions']} regions, "
+                    f"{row['wall_time_s']:.1f} s, coverage est {row['coverage_estimate']:.3f} "
+                    f"measured {row['coverage_measured']:.3f} ({row['terminated_by']})",
+                    flush=True,
+                )
                 if args.json:
                     args.json.write_text(json.dumps(rows, indent=1))
     if args.json:

@@ -27,18 +27,22 @@ def _study(tmp_path: Path, text: str, name: str = "study.toml") -> Path:
 
 def test_two_variants_two_seeds_and_resume(tmp_path, capsys):
     pytest.importorskip("rerun")
-    from vcc_rerun.reading import read_recording, recording_ids
     import rerun as rr
 
+    from vcc_rerun.reading import read_recording, recording_ids
+
     base = os.path.relpath(ROOMS2D, tmp_path / "studies")
-    study = _study(tmp_path / "studies", f"""
+    study = _study(
+        tmp_path / "studies",
+        f"""
         base = "{base}"
         seeds = [0, 1]
         [set]
         "pipeline.max_iterations" = 3
         [grid]
         "sampler.num_samples" = [100, 200]
-    """)
+    """,
+    )
     out = tmp_path / "out"
     assert vcc(["ablate", str(study), "--out", str(out), "--workers", "2"]) == 0
     err = capsys.readouterr().err
@@ -51,11 +55,18 @@ def test_two_variants_two_seeds_and_resume(tmp_path, capsys):
     assert {r["s_min"] for r in rows} == {"5"} and {r["runs"] for r in rows} == {"2"}
     md = (out / "results.md").read_text()
     assert len([line for line in md.splitlines() if line.startswith("| num_samples=")]) == 2
-    assert "| variant | sampler.num_samples | alpha | K | s_min | regions | runtime (s) | coverage | runs |" in md
+    assert (
+        "| variant | sampler.num_samples | alpha | K | s_min | regions | runtime (s) | coverage | runs |"
+        in md
+    )
 
     runs = sorted(p.name for p in (out / "runs").iterdir())
-    assert runs == ["num_samples=100-seed0", "num_samples=100-seed1",
-                    "num_samples=200-seed0", "num_samples=200-seed1"]
+    assert runs == [
+        "num_samples=100-seed0",
+        "num_samples=100-seed1",
+        "num_samples=200-seed0",
+        "num_samples=200-seed1",
+    ]
     regions = {}
     for name in runs:
         summary = json.loads((out / "runs" / name / "summary.json").read_text())
@@ -119,20 +130,26 @@ def test_study_validation(tmp_path, registry, capsys):
     assert "variant backend=nope" in str(e) and "greedy" in str(e)
     e = error('base = "pipeline.toml"\n[set]\n"pipeline.seed" = 3\n')
     assert "seeds = [...]" in str(e)
-    e = error('base = "pipeline.toml"\n[set]\n"sampler.num_samples" = 1\n"clique_cover.min_clique_size" = 4\n')
+    e = error(
+        'base = "pipeline.toml"\n[set]\n"sampler.num_samples" = 1\n"clique_cover.min_clique_size" = 4\n'
+    )
     assert "smaller than s_min" in str(e)
     # through the CLI: exit status 2 and the message on stderr
     bad = _study(tmp_path, 'base = "pipeline.toml"\nbogus = 1\n', name="bad.toml")
     assert vcc(["ablate", str(bad), "--out", str(tmp_path / "o")]) == 2
     assert capsys.readouterr().err.strip() == (
-        f"vcc: error: {bad}: bogus: unknown key (allowed: name, base, seeds, set, grid, tracer)")
+        f"vcc: error: {bad}: bogus: unknown key (allowed: name, base, seeds, set, grid, tracer)"
+    )
 
 
 def test_study_keys_and_paths(tmp_path, registry):
     write(tmp_path / "p" / "scene.toml", SCENE_2D)
     write(tmp_path / "p" / "pipeline.toml", PIPELINE_2D)
     write(tmp_path / "s" / "other-scene.toml", SCENE_2D)
-    study = load_study(_study(tmp_path / "s", """
+    study = load_study(
+        _study(
+            tmp_path / "s",
+            """
         name = "paths"
         base = "../p/pipeline.toml"
         [set.scene]
@@ -140,7 +157,10 @@ def test_study_keys_and_paths(tmp_path, registry):
         [grid]
         "clique_cover.min_clique_size" = [4, 6]
         "sampler.num_samples" = [50, 60, 70]
-    """), registry=registry)
+    """,
+        ),
+        registry=registry,
+    )
     assert study.name == "paths" and study.seeds == (3,)  # the base pipeline's seed
     assert len(study.variants) == 6
     assert study.variants[0].name == "min_clique_size=4,num_samples=50"
@@ -148,8 +168,10 @@ def test_study_keys_and_paths(tmp_path, registry):
     scene = str((tmp_path / "s" / "other-scene.toml").resolve())
     assert all(v.overrides["scene.file"] == scene for v in study.variants)
     tasks = plan_runs(study)
-    assert [t.run_id for t in tasks][:2] == ["min_clique_size=4,num_samples=50-seed3",
-                                              "min_clique_size=4,num_samples=60-seed3"]
+    assert [t.run_id for t in tasks][:2] == [
+        "min_clique_size=4,num_samples=50-seed3",
+        "min_clique_size=4,num_samples=60-seed3",
+    ]
 
 
 @pytest.mark.skipif(importlib.util.find_spec("ray") is not None, reason="ray is installed")

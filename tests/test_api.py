@@ -16,10 +16,18 @@ from vcc_pipeline.runner import RunResult
 
 
 def test_overrides_as_a_dict_or_as_set_strings(tiny2d):
-    a = api.load(tiny2d, {"sampler.num_samples": 50, "clique_cover.min_clique_size": np.int64(3),
-                          "pipeline.trim_last_iteration": False})
-    b = api.load(tiny2d, ["sampler.num_samples=50", "clique_cover.min_clique_size=3",
-                          "pipeline.trim_last_iteration=false"])
+    a = api.load(
+        tiny2d,
+        {
+            "sampler.num_samples": 50,
+            "clique_cover.min_clique_size": np.int64(3),
+            "pipeline.trim_last_iteration": False,
+        },
+    )
+    b = api.load(
+        tiny2d,
+        ["sampler.num_samples=50", "clique_cover.min_clique_size=3", "pipeline.trim_last_iteration=false"],
+    )
     assert a.config.resolved() == b.config.resolved()
     assert a.config.stages["sampler"].params.num_samples == 50
     assert a.config.stages["clique_cover"].params.min_clique_size == 3
@@ -31,8 +39,15 @@ def test_dict_values_keep_their_types(tiny2d, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "elsewhere").mkdir()
     (tmp_path / "elsewhere" / "s.toml").write_text((tiny2d.parent / "scene.toml").read_text())
-    p = api.load(tiny2d, {"scene.file": Path("elsewhere/s.toml"), "pipeline.name": 'a "quoted" name',
-                          "coverage.confidence": 0.9, "pipeline.time_limit_s": np.float64(5)})
+    p = api.load(
+        tiny2d,
+        {
+            "scene.file": Path("elsewhere/s.toml"),
+            "pipeline.name": 'a "quoted" name',
+            "coverage.confidence": 0.9,
+            "pipeline.time_limit_s": np.float64(5),
+        },
+    )
     assert p.config.scene_file == (tmp_path / "elsewhere" / "s.toml").resolve()  # as --set: cwd
     assert p.config.name == 'a "quoted" name'
     assert p.config.stages["coverage"].params.confidence == 0.9
@@ -137,8 +152,16 @@ def test_api_is_public_and_documented():
     assert set(api.__all__) == {"Pipeline", "PathCheck", "load", "load_regions"}
     for name in ("load", "load_regions"):
         assert getattr(api, name).__doc__
-    for name in ("run", "verify", "check_points", "check_segments", "check_path", "describe",
-                 "scene", "checker"):
+    for name in (
+        "run",
+        "verify",
+        "check_points",
+        "check_segments",
+        "check_path",
+        "describe",
+        "scene",
+        "checker",
+    ):
         assert getattr(api.Pipeline, name).__doc__, name
     assert os.path.basename(api.__file__) == "api.py"
 
@@ -147,7 +170,9 @@ def test_package_attribute_loads_the_api_lazily():
     import subprocess
     import sys
 
-    code = ("import sys, vcc_pipeline; before = 'vcc_pipeline.api' in sys.modules; "
-            "f = vcc_pipeline.api.load; print(before, f.__module__)")
+    code = (
+        "import sys, vcc_pipeline; before = 'vcc_pipeline.api' in sys.modules; "
+        "f = vcc_pipeline.api.load; print(before, f.__module__)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "vcc_pipeline.api"]

@@ -35,7 +35,7 @@ def checkers(request):
 
 def _pairs(out):
     names = sorted(out)
-    return [(a, b) for i, a in enumerate(names) for b in names[i + 1:]]
+    return [(a, b) for i, a in enumerate(names) for b in names[i + 1 :]]
 
 
 def test_same_configuration_space(checkers):

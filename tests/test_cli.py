@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from vcc_pipeline import Backend, StageError, hookimpl
+from vcc_pipeline import StageError
 from vcc_pipeline.cli import main
 
 from .conftest import PIPELINE_2D, write
@@ -19,8 +19,14 @@ def test_plugins_json_lists_every_stage(capsys):
     assert main(["plugins", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
     keys = {(r["stage"], r["name"]) for r in rows}
-    for want in [("sampler", "uniform"), ("visibility", "polytope"), ("clique_cover", "greedy"),
-                 ("ellipsoid", "mvee"), ("inflator", "iris"), ("coverage", "monte-carlo")]:
+    for want in [
+        ("sampler", "uniform"),
+        ("visibility", "polytope"),
+        ("clique_cover", "greedy"),
+        ("ellipsoid", "mvee"),
+        ("inflator", "iris"),
+        ("coverage", "monte-carlo"),
+    ]:
         assert want in keys
     for r in rows:
         assert {"stage", "name", "origin", "params"} <= r.keys()
@@ -40,15 +46,31 @@ def test_validate_ok(tiny2d, capsys):
 @pytest.mark.parametrize(
     "old, new, needle, allowed",
     [
-        ('backend = "greedy"', 'backend = "nope"', "clique_cover.backend = 'nope'",
-         ["cpsat", "greedy", "singletons"]),
-        ("coverage_threshold = 0.85", "coverage_threshold = 2", "pipeline.coverage_threshold = 2.0",
-         ["0 < value <= 1"]),
+        (
+            'backend = "greedy"',
+            'backend = "nope"',
+            "clique_cover.backend = 'nope'",
+            ["cpsat", "greedy", "singletons"],
+        ),
+        (
+            "coverage_threshold = 0.85",
+            "coverage_threshold = 2",
+            "pipeline.coverage_threshold = 2.0",
+            ["0 < value <= 1"],
+        ),
         ("num_samples = 120", "num_samples = 2", "sampler.num_samples = 2", [">= 4"]),
-        ('file = "scene.toml"', 'file = "missing.toml"',
-         "scene.file = '{dir}/missing.toml': scene file not found", []),
-        ("max_iterations = 20", "max_iterationz = 20", "pipeline.max_iterationz: unknown key",
-         ["coverage_threshold", "max_iterations", "seed", "time_limit_s"]),
+        (
+            'file = "scene.toml"',
+            'file = "missing.toml"',
+            "scene.file = '{dir}/missing.toml': scene file not found",
+            [],
+        ),
+        (
+            "max_iterations = 20",
+            "max_iterationz = 20",
+            "pipeline.max_iterationz: unknown key",
+            ["coverage_threshold", "max_iterations", "seed", "time_limit_s"],
+        ),
     ],
 )
 def test_bad_input_exits_2(tmp_path, tiny2d, capsys, old, new, needle, allowed):
@@ -68,13 +90,17 @@ def test_bad_input_exits_2(tmp_path, tiny2d, capsys, old, new, needle, allowed):
 @pytest.mark.parametrize(
     "scene, needle",
     [
-        ("[domain]\nlower = [1.0, 0.0]\nupper = [0.0, 1.0]\n",
-         "domain.upper[0] = 0.0: domain upper bound must exceed the lower bound 1.0 on axis 0 "
-         "(allowed: a number > 1.0)"),
-        ("[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\n"
-         "[[obstacles]]\nlower = [0.1, 0.1, 0.1]\nupper = [0.2, 0.2, 0.2]\n",
-         "obstacles[0].lower = [0.1, 0.1, 0.1]: expected 2 numbers (the domain's dimension), got 3 "
-         "(allowed: an array of 2 numbers)"),
+        (
+            "[domain]\nlower = [1.0, 0.0]\nupper = [0.0, 1.0]\n",
+            "domain.upper[0] = 0.0: domain upper bound must exceed the lower bound 1.0 on axis 0 "
+            "(allowed: a number > 1.0)",
+        ),
+        (
+            "[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\n"
+            "[[obstacles]]\nlower = [0.1, 0.1, 0.1]\nupper = [0.2, 0.2, 0.2]\n",
+            "obstacles[0].lower = [0.1, 0.1, 0.1]: expected 2 numbers (the domain's dimension), got 3 "
+            "(allowed: an array of 2 numbers)",
+        ),
         ("[domain\n", "not valid TOML: Expected ']' at the end of a table declaration (at line 1, column 8)"),
     ],
 )

@@ -191,9 +191,7 @@ def test_cover_backend_on_sparse_graph_and_points():
     cover = GreedyCliqueCover(GreedyCliqueCoverParams(min_clique_size=5)).cover(
         make_ctx(), graph, np.zeros((300, 2))
     )
-    assert [c.tolist() for c in cover] == [
-        c.tolist() for c in greedy_clique_cover(adj, 5, restarts=64)
-    ]
+    assert [c.tolist() for c in cover] == [c.tolist() for c in greedy_clique_cover(adj, 5, restarts=64)]
     assert cover and all(len(c) >= 5 for c in cover)
     assert_valid_cover(adj, cover, 5)
     sizes = [len(c) for c in cover]
@@ -201,9 +199,7 @@ def test_cover_backend_on_sparse_graph_and_points():
     # Same cover from the dense matrix and from the upper triangle only.
     upper = sp.csr_array(np.triu(adj))
     for g in (adj, upper):
-        again = GreedyCliqueCover(GreedyCliqueCoverParams(min_clique_size=5)).cover(
-            make_ctx(), g, None
-        )
+        again = GreedyCliqueCover(GreedyCliqueCoverParams(min_clique_size=5)).cover(make_ctx(), g, None)
         assert [c.tolist() for c in again] == [c.tolist() for c in cover]
 
 

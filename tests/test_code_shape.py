@@ -17,9 +17,13 @@ def _long_functions(root: Path) -> list[str]:
             if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 continue
             first = node.body[0]
-            doc = (first.end_lineno - first.lineno + 1
-                   if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant)
-                   and isinstance(first.value.value, str) else 0)
+            doc = (
+                first.end_lineno - first.lineno + 1
+                if isinstance(first, ast.Expr)
+                and isinstance(first.value, ast.Constant)
+                and isinstance(first.value.value, str)
+                else 0
+            )
             length = node.end_lineno - node.lineno + 1 - doc
             if length > LIMIT:
                 found.append(f"{path}:{node.lineno} {node.name} ({length} lines)")

@@ -118,7 +118,10 @@ def test_time_limit_honoured_with_gap_warning():
     adj = gnp(400, 0.7, 0)  # a hard instance: not proven in a fraction of a second
     ctx = make_ctx()
     params = CpsatCliqueCoverParams(
-        min_clique_size=2, max_cliques=1, time_limit_s=0.3, deterministic=False,
+        min_clique_size=2,
+        max_cliques=1,
+        time_limit_s=0.3,
+        deterministic=False,
         greedy_restarts=4,
     )
     backend = CpsatCliqueCover(params)
@@ -134,9 +137,7 @@ def test_time_limit_honoured_with_gap_warning():
 
 def test_deterministic_limit_is_repeatable():
     adj = gnp(300, 0.6, 1)
-    params = CpsatCliqueCoverParams(
-        min_clique_size=2, max_cliques=2, time_limit_s=0.2, num_workers=2
-    )
+    params = CpsatCliqueCoverParams(min_clique_size=2, max_cliques=2, time_limit_s=0.2, num_workers=2)
     a = cpsat_clique_cover(adj, params, seed=5)
     b = cpsat_clique_cover(adj, params, seed=5)
     assert [c.tolist() for c in a] == [c.tolist() for c in b]
@@ -209,7 +210,9 @@ def test_plugin_declares_the_cover_backends_and_toml_params():
     p = parse_params(
         specs["cpsat"].params,
         {"min_clique_size": 5, "mode": "overlap", "max_cliques": 3, "time_limit_s": 2},
-        file=None, section="clique_cover", base_dir=".",
+        file=None,
+        section="clique_cover",
+        base_dir=".",
     )
     assert (p.min_clique_size, p.mode, p.max_cliques, p.time_limit_s) == (5, "overlap", 3, 2.0)
     d = specs["cpsat"].params()

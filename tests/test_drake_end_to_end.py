@@ -16,13 +16,20 @@ from vcc_pipeline.results import load_regions_yaml  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 
 SMALL = [
-    "--set", "sampler.num_samples=80",
-    "--set", "clique_cover.min_clique_size=6",
-    "--set", "coverage.num_samples=800",
-    "--set", "pipeline.coverage_threshold=0.5",
-    "--set", "pipeline.max_iterations=8",
-    "--set", "visibility.num_threads=2",
-    "--set", "inflator.num_workers=1",
+    "--set",
+    "sampler.num_samples=80",
+    "--set",
+    "clique_cover.min_clique_size=6",
+    "--set",
+    "coverage.num_samples=800",
+    "--set",
+    "pipeline.coverage_threshold=0.5",
+    "--set",
+    "pipeline.max_iterations=8",
+    "--set",
+    "visibility.num_threads=2",
+    "--set",
+    "inflator.num_workers=1",
 ]
 
 
@@ -33,8 +40,13 @@ def _run(pipeline, out, *extra):
 
 @pytest.mark.parametrize("inflator", ["iris-np", "iris-zo"])
 def test_flipper3_small_reaches_alpha(tmp_path, inflator):
-    s = _run(ROOT / "pipelines" / "flipper3.toml", tmp_path / "out", *SMALL,
-             "--set", f"inflator.backend={inflator}")
+    s = _run(
+        ROOT / "pipelines" / "flipper3.toml",
+        tmp_path / "out",
+        *SMALL,
+        "--set",
+        f"inflator.backend={inflator}",
+    )
     assert s["terminated_by"] == "coverage", s
     assert s["coverage"] >= 0.5 and s["num_regions"] >= 1 and s["dimension"] == 3
     regions = load_regions_yaml(tmp_path / "out" / "regions.yaml")

@@ -10,9 +10,6 @@ import pytest
 
 pytest.importorskip("pydrake")
 
-from vcc_pipeline import Ellipsoid  # noqa: E402
-from vcc_pipeline.config import load_pipeline  # noqa: E402
-from vcc_pipeline.context import RunContext  # noqa: E402
 from vcc_drake.checker import DrakeChecker  # noqa: E402
 from vcc_drake.inflators import (  # noqa: E402
     IrisNp2Inflator,
@@ -22,6 +19,9 @@ from vcc_drake.inflators import (  # noqa: E402
     IrisZoInflator,
     IrisZoParams,
 )
+from vcc_pipeline import Ellipsoid  # noqa: E402
+from vcc_pipeline.config import load_pipeline  # noqa: E402
+from vcc_pipeline.context import RunContext  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 FLIPPER = ROOT / "scenes" / "flipper3.urdf"

@@ -15,7 +15,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _module():
-    spec = importlib.util.spec_from_file_location("drake_reference", ROOT / "benchmarks" / "drake_reference.py")
+    spec = importlib.util.spec_from_file_location(
+        "drake_reference", ROOT / "benchmarks" / "drake_reference.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -23,14 +25,34 @@ def _module():
 
 def test_reference_benchmark_runs(tmp_path, capsys):
     out = tmp_path / "ref.json"
-    rc = _module().main([
-        "--pipeline", str(ROOT / "pipelines" / "flipper3.toml"), "--seeds", "0",
-        "--set", "sampler.num_samples=50", "--set", "clique_cover.min_clique_size=5",
-        "--set", "coverage.num_samples=300", "--set", "pipeline.coverage_threshold=0.3",
-        "--set", "pipeline.max_iterations=2", "--set", "visibility.num_threads=2",
-        "--set", "inflator.num_workers=1",
-        "--verify-samples", "300", "--region-samples", "50", "--json", str(out),
-    ])
+    rc = _module().main(
+        [
+            "--pipeline",
+            str(ROOT / "pipelines" / "flipper3.toml"),
+            "--seeds",
+            "0",
+            "--set",
+            "sampler.num_samples=50",
+            "--set",
+            "clique_cover.min_clique_size=5",
+            "--set",
+            "coverage.num_samples=300",
+            "--set",
+            "pipeline.coverage_threshold=0.3",
+            "--set",
+            "pipeline.max_iterations=2",
+            "--set",
+            "visibility.num_threads=2",
+            "--set",
+            "inflator.num_workers=1",
+            "--verify-samples",
+            "300",
+            "--region-samples",
+            "50",
+            "--json",
+            str(out),
+        ]
+    )
     assert rc == 0
     rows = json.loads(out.read_text())["rows"]
     assert [r["method"] for r in rows] == ["ours", "drake"]

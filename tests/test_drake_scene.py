@@ -29,12 +29,18 @@ LINK = """
   </link>"""
 
 
-def _urdf(tmp_path, joint_type="revolute", limits=True, geom='<box size="0.2 0.05 0.05"/>',
-          name="robot.urdf", root_weld=False):
+def _urdf(
+    tmp_path,
+    joint_type="revolute",
+    limits=True,
+    geom='<box size="0.2 0.05 0.05"/>',
+    name="robot.urdf",
+    root_weld=False,
+):
     lim = '<limit lower="-1" upper="1" effort="1" velocity="1"/>' if limits else ""
     text = f"""<?xml version="1.0"?>
 <robot name="r">
-  {'<link name="world"/><joint name="w" type="fixed"><parent link="world"/><child link="base"/></joint>' if root_weld else ''}
+  {'<link name="world"/><joint name="w" type="fixed"><parent link="world"/><child link="base"/></joint>' if root_weld else ""}
   {LINK.format(name="base", x=0, geom='<box size="0.05 0.05 0.05"/>')}
   {LINK.format(name="l1", x=0.2, geom=geom)}
   <joint name="j1" type="{joint_type}"><parent link="base"/><child link="l1"/>
@@ -76,8 +82,9 @@ def test_unknown_names_are_config_errors():
 
 
 def test_weld_joint_removes_a_dof():
-    c = DrakeChecker(FLIPPER, RobotSceneOptions(weld_joints=("flipper_hinge",),
-                                                weld_positions=(1.5,)), num_threads=1)
+    c = DrakeChecker(
+        FLIPPER, RobotSceneOptions(weld_joints=("flipper_hinge",), weld_positions=(1.5,)), num_threads=1
+    )
     assert c.dof_names == ["arm_shoulder", "arm_elbow"]
 
 
@@ -86,8 +93,7 @@ def test_extra_box_is_an_obstacle():
     q[0, 2] = 1.5  # flipper out of the arm's way
     base = DrakeChecker(FLIPPER, num_threads=1)
     assert base.check_points(q).all()
-    boxed = DrakeChecker(FLIPPER, RobotSceneOptions(boxes=((-0.3, 0.0, 0.0, 0.1, 0.1, 0.1),)),
-                         num_threads=1)
+    boxed = DrakeChecker(FLIPPER, RobotSceneOptions(boxes=((-0.3, 0.0, 0.0, 0.1, 0.1, 0.1),)), num_threads=1)
     assert not boxed.check_points(q).any()
 
 
@@ -114,8 +120,11 @@ def test_bad_models(tmp_path):
     with pytest.raises(SceneError, match="nothere.stl"):
         DrakeChecker(mesh, num_threads=1)
     # A continuous joint is fine once its limits are overridden.
-    c = DrakeChecker(_urdf(tmp_path, "continuous", limits=False),
-                     RobotSceneOptions(lower=(-3.0,), upper=(3.0,)), num_threads=1)
+    c = DrakeChecker(
+        _urdf(tmp_path, "continuous", limits=False),
+        RobotSceneOptions(lower=(-3.0,), upper=(3.0,)),
+        num_threads=1,
+    )
     assert c.dimension == 1
 
 
@@ -170,7 +179,9 @@ def test_pipeline_loads_checker():
     assert isinstance(c, DrakeChecker) and c.edge_step == 0.05
 
 
-@pytest.mark.parametrize("scene,dof", [("iiwa7_shelves.urdf", 7), ("ur3_shelf.urdf", 5), ("arm3_shelf.urdf", 3)])
+@pytest.mark.parametrize(
+    "scene,dof", [("iiwa7_shelves.urdf", 7), ("ur3_shelf.urdf", 5), ("arm3_shelf.urdf", 3)]
+)
 def test_robot_scenes_load(scene, dof):
     pytest.importorskip("pybullet_data") if scene.startswith("iiwa") else None
     c = DrakeChecker(ROOT / "scenes" / scene, num_threads=1)

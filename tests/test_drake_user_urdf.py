@@ -15,8 +15,10 @@ from vcc_pipeline.cli import main  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 FLIPPER = ROOT / "pipelines" / "flipper3.toml"
 
-INERTIA = ('<inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" '
-           'iyz="0" izz="0.01"/></inertial>')
+INERTIA = (
+    '<inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" '
+    'iyz="0" izz="0.01"/></inertial>'
+)
 
 
 def two_link_arm(j1="revolute", j1_limits=True, link2_geometry=None, extra="", child2="link2"):
@@ -52,13 +54,20 @@ def two_link_arm(j1="revolute", j1_limits=True, link2_geometry=None, extra="", c
 
 
 SMALL = [
-    "--set", "sampler.num_samples=60",
-    "--set", "clique_cover.min_clique_size=5",
-    "--set", "coverage.num_samples=400",
-    "--set", "pipeline.coverage_threshold=0.4",
-    "--set", "pipeline.max_iterations=3",
-    "--set", "visibility.num_threads=2",
-    "--set", "inflator.num_workers=1",
+    "--set",
+    "sampler.num_samples=60",
+    "--set",
+    "clique_cover.min_clique_size=5",
+    "--set",
+    "coverage.num_samples=400",
+    "--set",
+    "pipeline.coverage_threshold=0.4",
+    "--set",
+    "pipeline.max_iterations=3",
+    "--set",
+    "visibility.num_threads=2",
+    "--set",
+    "inflator.num_workers=1",
 ]
 
 
@@ -69,8 +78,9 @@ def _write(path: Path, text: str) -> Path:
 
 @pytest.mark.parametrize("continuous", [False, True])
 def test_users_urdf_runs_by_changing_scene_file(tmp_path, continuous, capsys):
-    urdf = _write(tmp_path / "users_arm.urdf",
-                  two_link_arm("continuous" if continuous else "revolute", not continuous))
+    urdf = _write(
+        tmp_path / "users_arm.urdf", two_link_arm("continuous" if continuous else "revolute", not continuous)
+    )
     limits = ["--set", "scene.lower=[-2.5, -2.6]", "--set", "scene.upper=[2.5, 2.6]"] if continuous else []
     out = tmp_path / "out"
     rc = main(["run", str(FLIPPER), "--set", f"scene.file={urdf}", *limits, *SMALL, "--out", str(out)])
@@ -85,15 +95,19 @@ def _bad_inputs(tmp_path: Path) -> dict[str, tuple[list[str], str]]:
     cases: dict[str, tuple[list[str], str]] = {}
     cases["missing model file"] = ([f"scene.file={tmp_path / 'nowhere.urdf'}"], "not found")
     garbage = _write(tmp_path / "garbage.obj", "this is not a mesh\x00\x01\n")
-    bad_mesh = _write(tmp_path / "bad_mesh.urdf",
-                      two_link_arm(link2_geometry=f'<mesh filename="{garbage.name}"/>'))
+    bad_mesh = _write(
+        tmp_path / "bad_mesh.urdf", two_link_arm(link2_geometry=f'<mesh filename="{garbage.name}"/>')
+    )
     cases["unreadable mesh"] = ([f"scene.file={bad_mesh}"], "bad_mesh.urdf")
     stl = _write(tmp_path / "broken.stl", "solid nothing\nendsolid\n")
     bad_stl = _write(tmp_path / "bad_stl.urdf", two_link_arm(link2_geometry=f'<mesh filename="{stl.name}"/>'))
-    cases["unconvertible stl"] = ([f"scene.file={bad_stl}", f"scene.mesh_cache={tmp_path / 'cache'}"],
-                                  "broken.stl")
-    missing_mesh = _write(tmp_path / "missing_mesh.urdf",
-                          two_link_arm(link2_geometry='<mesh filename="gone.obj"/>'))
+    cases["unconvertible stl"] = (
+        [f"scene.file={bad_stl}", f"scene.mesh_cache={tmp_path / 'cache'}"],
+        "broken.stl",
+    )
+    missing_mesh = _write(
+        tmp_path / "missing_mesh.urdf", two_link_arm(link2_geometry='<mesh filename="gone.obj"/>')
+    )
     cases["missing mesh"] = ([f"scene.file={missing_mesh}"], "gone.obj")
     fixed = two_link_arm().replace('type="revolute"', 'type="fixed"')
     cases["no movable joint"] = ([f"scene.file={_write(tmp_path / 'fixed.urdf', fixed)}"], "no movable joint")
@@ -115,11 +129,14 @@ NEEDLES = {
     "missing model file": [f"{FLIPPER}: scene.file = '{{tmp}}/nowhere.urdf': scene file not found"],
     "unreadable mesh": ["{tmp}/bad_mesh.urdf: ", "{tmp}/garbage.obj"],
     "unconvertible stl": ["{tmp}/broken.stl: "],
-    "missing mesh": ["{tmp}/missing_mesh.urdf: link 'link2': mesh file not found: gone.obj "
-                     "(looked at {tmp}/gone.obj)"],
+    "missing mesh": [
+        "{tmp}/missing_mesh.urdf: link 'link2': mesh file not found: gone.obj (looked at {tmp}/gone.obj)"
+    ],
     "no movable joint": ["{tmp}/fixed.urdf: the model has no movable joint"],
-    "unbounded joint limits": ["{tmp}/cont.urdf: joint limits are unbounded for shoulder",
-                               "[scene] lower / upper"],
+    "unbounded joint limits": [
+        "{tmp}/cont.urdf: joint limits are unbounded for shoulder",
+        "[scene] lower / upper",
+    ],
     "joint to a link that does not exist": ["{tmp}/nolink.urdf: ", "'link_that_is_not_there'", "'elbow'"],
     "base_link that does not exist": ["scene.base_link = 'nope'", "(allowed: base, link1, link2, obstacle)"],
     "weld a joint that does not exist": ["scene.weld_joints = 'nope'", "(allowed: shoulder, elbow)"],

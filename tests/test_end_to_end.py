@@ -27,12 +27,28 @@ def test_tiny2d_reaches_alpha_with_free_regions(tiny2d, tmp_path):
     assert summary["terminated_by"] == "coverage"
     assert summary["coverage"] >= summary["coverage_threshold"] == 0.85
     assert summary["num_regions"] >= 2
-    for key in ["num_regions", "coverage", "coverage_lower_bound", "coverage_threshold",
-                "iterations", "terminated_by", "wall_time_s", "stage_time_s", "seed",
-                "dimension", "pipeline"]:
+    for key in [
+        "num_regions",
+        "coverage",
+        "coverage_lower_bound",
+        "coverage_threshold",
+        "iterations",
+        "terminated_by",
+        "wall_time_s",
+        "stage_time_s",
+        "seed",
+        "dimension",
+        "pipeline",
+    ]:
         assert key in summary
-    assert set(summary["stage_time_s"]) == {"sampler", "visibility", "clique_cover",
-                                           "ellipsoid", "inflator", "coverage"}
+    assert set(summary["stage_time_s"]) == {
+        "sampler",
+        "visibility",
+        "clique_cover",
+        "ellipsoid",
+        "inflator",
+        "coverage",
+    }
     assert summary["dimension"] == 2
     assert summary["pipeline"]["clique_cover"]["min_clique_size"] == 4
 
@@ -81,43 +97,58 @@ def test_regions_load_in_drake(tiny2d, tmp_path):
 
 
 def test_iteration_limit(tiny2d, tmp_path):
-    _, summary = _run(tiny2d, tmp_path, "--set", "pipeline.max_iterations=1",
-                      "--set", "pipeline.coverage_threshold=1.0")
+    _, summary = _run(
+        tiny2d, tmp_path, "--set", "pipeline.max_iterations=1", "--set", "pipeline.coverage_threshold=1.0"
+    )
     assert summary["terminated_by"] == "iteration_limit"
     assert summary["iterations"] == 1
 
 
 def test_time_limit(tiny2d, tmp_path):
-    _, summary = _run(tiny2d, tmp_path, "--set", "pipeline.time_limit_s=0.001",
-                      "--set", "pipeline.coverage_threshold=1.0")
+    _, summary = _run(
+        tiny2d, tmp_path, "--set", "pipeline.time_limit_s=0.001", "--set", "pipeline.coverage_threshold=1.0"
+    )
     assert summary["terminated_by"] == "time_limit"
     assert summary["iterations"] <= 1
 
 
 def test_user_scene_in_3d_and_4d(tmp_path):
     """A user's own scene runs by changing only [scene] file."""
-    scene3 = write(tmp_path / "s3.toml", """
+    scene3 = write(
+        tmp_path / "s3.toml",
+        """
         [domain]
         lower = [0.0, 0.0, 0.0]
         upper = [2.0, 2.0, 2.0]
         [[obstacles]]
         lower = [0.5, 0.5, 0.0]
         upper = [1.5, 1.5, 1.0]
-        """)
-    scene4 = write(tmp_path / "s4.toml", """
+        """,
+    )
+    scene4 = write(
+        tmp_path / "s4.toml",
+        """
         [domain]
         lower = [0.0, 0.0, 0.0, 0.0]
         upper = [1.0, 1.0, 1.0, 1.0]
         [[obstacles]]
         lower = [0.4, 0.4, 0.4, 0.4]
         upper = [0.6, 0.6, 0.6, 0.6]
-        """)
+        """,
+    )
     from pathlib import Path
 
     village = Path(__file__).resolve().parents[1] / "pipelines" / "village.toml"
     for scene, n in [(scene3, 3), (scene4, 4)]:
-        cfg = load_pipeline(village, [f"scene.file={scene}", "pipeline.coverage_threshold=0.6",
-                                      "sampler.num_samples=200", "coverage.num_samples=1000"])
+        cfg = load_pipeline(
+            village,
+            [
+                f"scene.file={scene}",
+                "pipeline.coverage_threshold=0.6",
+                "sampler.num_samples=200",
+                "coverage.num_samples=1000",
+            ],
+        )
         result = Run(cfg).execute()
         assert result.terminated_by == "coverage", result
         assert result.coverage.fraction >= 0.6
@@ -131,9 +162,14 @@ def test_last_iteration_trimmed_to_the_regions_alpha_needs(tiny2d, tmp_path):
     from vcc_pipeline.context import RunContext
 
     def run(trim):
-        cfg = load_pipeline(tiny2d, [f"pipeline.trim_last_iteration={str(trim).lower()}",
-                                     "sampler.num_samples=200",
-                                     "clique_cover.min_clique_size=3"])
+        cfg = load_pipeline(
+            tiny2d,
+            [
+                f"pipeline.trim_last_iteration={str(trim).lower()}",
+                "sampler.num_samples=200",
+                "clique_cover.min_clique_size=3",
+            ],
+        )
         return Run(cfg).execute()
 
     full, trimmed = run(False), run(True)
@@ -163,8 +199,9 @@ def test_padding_only_in_the_checks_when_obstacles_are_not_padded(tiny2d, tmp_pa
     from vcc_polytope.checker import PolytopeChecker
 
     def regions(padded):
-        cfg = load_pipeline(tiny2d, ["visibility.padding=0.1",
-                                     f"inflator.padded_obstacles={str(padded).lower()}"])
+        cfg = load_pipeline(
+            tiny2d, ["visibility.padding=0.1", f"inflator.padded_obstacles={str(padded).lower()}"]
+        )
         return cfg, Run(cfg).execute().regions
 
     cfg, safe = regions(True)

@@ -52,8 +52,9 @@ def test_adjacency_rule_matches_drake():
 
 def test_scene_options():
     base = FclChecker(FLIPPER, num_threads=1)
-    welded = FclChecker(FLIPPER, RobotSceneOptions(weld_joints=("arm_elbow",), weld_positions=(0.3,)),
-                        num_threads=1)
+    welded = FclChecker(
+        FLIPPER, RobotSceneOptions(weld_joints=("arm_elbow",), weld_positions=(0.3,)), num_threads=1
+    )
     assert welded.dof_names == ["arm_shoulder", "flipper_hinge"]
     q = np.array([[0.1, 0.3, -0.2]])
     assert welded.check_points(q[:, [0, 2]])[0] == base.check_points(q)[0]
@@ -61,8 +62,7 @@ def test_scene_options():
     rng = np.random.default_rng(5)
     cand = rng.uniform(base.lower, base.upper, size=(50, 3))
     z = cand[base.check_points(cand)][:1]
-    g = next(i for i, x in enumerate(base.model.geometries)
-             if base.model.link_names[x.link] == "arm_link2")
+    g = next(i for i, x in enumerate(base.model.geometries) if base.model.link_names[x.link] == "arm_link2")
     centre = base.model.geometry_poses(z)[0, g, :3, 3]
     boxed = FclChecker(FLIPPER, RobotSceneOptions(boxes=((*centre, 0.02, 0.02, 0.02),)), num_threads=1)
     assert base.check_points(z)[0] and not boxed.check_points(z)[0]
@@ -103,12 +103,32 @@ def test_parallel_visibility_graph_equals_serial(monkeypatch):
 
 def test_flipper3_end_to_end_fcl_oracle_zo(tmp_path):
     out = tmp_path / "out"
-    rc = main(["run", str(ROOT / "pipelines" / "flipper3.toml"), "--out", str(out),
-               "--set", "visibility.backend=fcl", "--set", "inflator.backend=oracle-zo",
-               "--set", "sampler.num_samples=100", "--set", "clique_cover.min_clique_size=6",
-               "--set", "coverage.num_samples=800", "--set", "pipeline.coverage_threshold=0.5",
-               "--set", "pipeline.max_iterations=8", "--set", "visibility.num_threads=1",
-               "--set", "inflator.num_workers=1"])
+    rc = main(
+        [
+            "run",
+            str(ROOT / "pipelines" / "flipper3.toml"),
+            "--out",
+            str(out),
+            "--set",
+            "visibility.backend=fcl",
+            "--set",
+            "inflator.backend=oracle-zo",
+            "--set",
+            "sampler.num_samples=100",
+            "--set",
+            "clique_cover.min_clique_size=6",
+            "--set",
+            "coverage.num_samples=800",
+            "--set",
+            "pipeline.coverage_threshold=0.5",
+            "--set",
+            "pipeline.max_iterations=8",
+            "--set",
+            "visibility.num_threads=1",
+            "--set",
+            "inflator.num_workers=1",
+        ]
+    )
     s = json.loads((out / "summary.json").read_text())
     assert rc == 0 and s["terminated_by"] == "coverage", s
     assert s["pipeline"]["visibility"]["backend"] == "fcl"

@@ -20,9 +20,9 @@ OUTER = np.array([[-3.0, 0.0], [3.0, 0.0], [0.0, 3.0 * np.sqrt(3.0)]])
 
 
 def _cross(o, a, b):
-    return (a[..., 0] - o[..., 0]) * (b[..., 1] - o[..., 1]) - (
-        a[..., 1] - o[..., 1]
-    ) * (b[..., 0] - o[..., 0])
+    return (a[..., 0] - o[..., 0]) * (b[..., 1] - o[..., 1]) - (a[..., 1] - o[..., 1]) * (
+        b[..., 0] - o[..., 0]
+    )
 
 
 def triangle_with_hole(n=100, eps=0.1, seed=2):
@@ -43,9 +43,7 @@ def triangle_with_hole(n=100, eps=0.1, seed=2):
     for i in range(3):  # a segment crosses the (convex) hole iff it crosses an edge
         a = np.broadcast_to(hole[i], p.shape)
         b = np.broadcast_to(hole[(i + 1) % 3], p.shape)
-        blocked |= (_cross(a, b, p) * _cross(a, b, q) < 0) & (
-            _cross(p, q, a) * _cross(p, q, b) < 0
-        )
+        blocked |= (_cross(a, b, p) * _cross(a, b, q) < 0) & (_cross(p, q, a) * _cross(p, q, b) < 0)
     adj = ~blocked
     np.fill_diagonal(adj, False)
     return pts, adj, hole
@@ -75,9 +73,7 @@ def test_plain_maximum_clique_encloses_the_hole_hole_aware_does_not():
 def test_hole_aware_cover_has_no_witnesses():
     pts, adj, hole = triangle_with_hole(n=80, eps=0.15, seed=1)
     for mode in ("partition", "overlap"):
-        cover = greedy_clique_cover(
-            adj, 5, 16, points=pts, hole_aware=True, mode=mode, max_cliques=4
-        )
+        cover = greedy_clique_cover(adj, 5, 16, points=pts, hole_aware=True, mode=mode, max_cliques=4)
         assert cover
         for c in cover:
             assert not hull_witnesses(pts, adj, c)

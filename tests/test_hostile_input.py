@@ -26,8 +26,9 @@ SCENE = (ROOT / "scenes" / "rooms2d.toml").read_text()
 URDF = (ROOT / "scenes" / "flipper3.urdf").read_text()
 FLIPPER = (ROOT / "pipelines" / "flipper3.toml").read_text()
 
-SETTINGS = settings(max_examples=60, deadline=None,
-                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+SETTINGS = settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large]
+)
 
 
 def _mutations(text: str):
@@ -49,8 +50,7 @@ def _mutations(text: str):
         return text[:i] + s + text[i:]
 
     edit = st.tuples(st.sampled_from(["delete", "duplicate", "replace", "insert"]), pos, pos, junk)
-    return st.lists(edit, min_size=1, max_size=4).map(
-        lambda edits: _fold(text, edits, apply))
+    return st.lists(edit, min_size=1, max_size=4).map(lambda edits: _fold(text, edits, apply))
 
 
 def _fold(text, edits, apply):
@@ -60,7 +60,7 @@ def _fold(text, edits, apply):
 
 
 def _numbers():
-    return st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**6, 10**6))
+    return st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-(10**6), 10**6))
 
 
 def _values():
@@ -153,8 +153,7 @@ def test_random_pipeline_values(data):
 def test_random_polytope_scenes(data):
     n = data.draw(st.integers(1, 4))
     vec = st.lists(_numbers(), min_size=max(0, n - 1), max_size=n + 1)
-    lines = ["[domain]", f"lower = {_toml_value(data.draw(vec))}",
-             f"upper = {_toml_value(data.draw(vec))}"]
+    lines = ["[domain]", f"lower = {_toml_value(data.draw(vec))}", f"upper = {_toml_value(data.draw(vec))}"]
     for _ in range(data.draw(st.integers(0, 4))):
         lines.append("[[obstacles]]")
         if data.draw(st.booleans()):
@@ -181,14 +180,25 @@ def test_messages_name_the_problem():
     assert "(allowed: an array of 2 numbers)" in err
 
 
-@pytest.mark.parametrize("old, new, where, allowed", [
-    ('backend = "greedy"', 'backend = "nope"', "clique_cover.backend = 'nope'",
-     ["greedy", "cpsat", "singletons"]),
-    ("[pipeline]", "[pipeline]\nbogus = 1", "pipeline.bogus: unknown key",
-     ["coverage_threshold", "max_iterations", "seed", "time_limit_s"]),
-    ("[sampler]", "[sampler]\nnum_sample = 3", "sampler.num_sample: unknown key", ["num_samples"]),
-    ("[pipeline]", "[pipelin]", "pipelin", ["pipeline", "sampler", "scene"]),
-])
+@pytest.mark.parametrize(
+    "old, new, where, allowed",
+    [
+        (
+            'backend = "greedy"',
+            'backend = "nope"',
+            "clique_cover.backend = 'nope'",
+            ["greedy", "cpsat", "singletons"],
+        ),
+        (
+            "[pipeline]",
+            "[pipeline]\nbogus = 1",
+            "pipeline.bogus: unknown key",
+            ["coverage_threshold", "max_iterations", "seed", "time_limit_s"],
+        ),
+        ("[sampler]", "[sampler]\nnum_sample = 3", "sampler.num_sample: unknown key", ["num_samples"]),
+        ("[pipeline]", "[pipelin]", "pipelin", ["pipeline", "sampler", "scene"]),
+    ],
+)
 def test_pipeline_messages_name_key_and_allowed_values(old, new, where, allowed):
     assert old in PIPELINE
     err, root = _error(PIPELINE.replace(old, new, 1), SCENE)
@@ -197,15 +207,28 @@ def test_pipeline_messages_name_key_and_allowed_values(old, new, where, allowed)
     assert all(a in listed for a in allowed), err
 
 
-@pytest.mark.parametrize("scene, where, allowed", [
-    ("[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\nbogus = 1\n", "domain.bogus: unknown key",
-     "lower, upper"),
-    ("[domain]\nlower = [0.0, 0.0]\nupper = [4.0, 4.0]\n[[obstacles]]\nlower = [1.0, 1.0]\n",
-     "obstacles[0].upper: required key is missing", "an array of 2 numbers"),
-    ("[domain]\nlower = [1.0, 0.0]\nupper = [0.0, 1.0]\n", "domain.upper[0] = 0.0:", "a number > 1.0"),
-    ("[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\n[[obstacles]]\nlower = [0.1, 0.1, 0.1]\n"
-     "upper = [0.2, 0.2, 0.2]\n", "obstacles[0].lower = [0.1, 0.1, 0.1]:", "an array of 2 numbers"),
-])
+@pytest.mark.parametrize(
+    "scene, where, allowed",
+    [
+        (
+            "[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\nbogus = 1\n",
+            "domain.bogus: unknown key",
+            "lower, upper",
+        ),
+        (
+            "[domain]\nlower = [0.0, 0.0]\nupper = [4.0, 4.0]\n[[obstacles]]\nlower = [1.0, 1.0]\n",
+            "obstacles[0].upper: required key is missing",
+            "an array of 2 numbers",
+        ),
+        ("[domain]\nlower = [1.0, 0.0]\nupper = [0.0, 1.0]\n", "domain.upper[0] = 0.0:", "a number > 1.0"),
+        (
+            "[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\n[[obstacles]]\nlower = [0.1, 0.1, 0.1]\n"
+            "upper = [0.2, 0.2, 0.2]\n",
+            "obstacles[0].lower = [0.1, 0.1, 0.1]:",
+            "an array of 2 numbers",
+        ),
+    ],
+)
 def test_scene_messages_name_key_and_allowed_values(scene, where, allowed):
     err, root = _error(PIPELINE, scene)
     assert f"{root / 'scenes' / 'rooms2d.toml'}: {where}" in err, err

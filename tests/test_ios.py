@@ -11,15 +11,15 @@ import pytest
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, HalfspaceIntersection
 
+from vcc_cliques.singletons import SingletonCliqueCover, SingletonCliqueCoverParams
+from vcc_ellipsoids.sphere import SphereEllipsoid, SphereEllipsoidParams
 from vcc_pipeline.config import load_pipeline
 from vcc_pipeline.geometry import Ellipsoid, Region
 from vcc_pipeline.runner import Run
 from vcc_pipeline.scenes import load_checker
-from vcc_cliques.singletons import SingletonCliqueCover, SingletonCliqueCoverParams
-from vcc_ellipsoids.sphere import SphereEllipsoid, SphereEllipsoidParams
 from vcc_polytope.checker import PolytopeChecker
 from vcc_polytope.iris import IrisInflator, IrisParams, inflate_region, iris, mvie
-from vcc_polytope.scene import load_scene, scene_from_dict
+from vcc_polytope.scene import scene_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -55,8 +55,13 @@ def _checker():
 
 def _area(A, b):
     norms = np.linalg.norm(A, axis=1)
-    res = linprog([0, 0, -1], A_ub=np.hstack([A, norms[:, None]]), b_ub=b,
-                  bounds=[(None, None)] * 2 + [(0, None)], method="highs")
+    res = linprog(
+        [0, 0, -1],
+        A_ub=np.hstack([A, norms[:, None]]),
+        b_ub=b,
+        bounds=[(None, None)] * 2 + [(0, None)],
+        method="highs",
+    )
     hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), res.x[:2])
     return ConvexHull(hs.intersections).volume
 
@@ -65,8 +70,13 @@ def _interior_depth(A1, b1, A2, b2) -> float:
     A = np.vstack([A1, A2])
     b = np.concatenate([b1, b2])
     norms = np.linalg.norm(A, axis=1)
-    res = linprog([0, 0, -1], A_ub=np.hstack([A, norms[:, None]]), b_ub=b,
-                  bounds=[(None, None)] * 2 + [(None, 1.0)], method="highs")
+    res = linprog(
+        [0, 0, -1],
+        A_ub=np.hstack([A, norms[:, None]]),
+        b_ub=b,
+        bounds=[(None, None)] * 2 + [(None, 1.0)],
+        method="highs",
+    )
     return float(res.x[-1]) if res.status == 0 else -1.0
 
 
@@ -93,7 +103,8 @@ def test_sphere_ball_around_centroid_and_recentred():
     checker = _checker()
     pts = np.array([[1.0, 1.0], [1.0, 9.0], [5.0, 9.0], [0.5, 0.5]])
     ells = SphereEllipsoid(SphereEllipsoidParams(radius=0.2)).fit(
-        Ctx(checker), pts, [np.array([3]), np.array([0, 1])])
+        Ctx(checker), pts, [np.array([3]), np.array([0, 1])]
+    )
     assert np.allclose(ells[0].center, [0.5, 0.5])
     assert np.allclose(ells[0].matrix, np.eye(2) / 0.04)
     assert np.allclose(ells[1].center, [1.0, 5.0])  # centroid, free
@@ -203,7 +214,9 @@ def test_separate_from_cuts_off_overlapping_regions():
     pytest.importorskip("pydrake")
     from vcc_drake.inflators import separate_from
 
-    box = lambda lo, hi: (np.vstack([np.eye(2), -np.eye(2)]), np.concatenate([hi, -np.asarray(lo)]))
+    def box(lo, hi):
+        return np.vstack([np.eye(2), -np.eye(2)]), np.concatenate([hi, -np.asarray(lo)])
+
     A, b = box([0.0, 0.0], [10.0, 10.0])
     old = [box([4.0, 4.0], [6.0, 6.0]), box([8.0, 0.0], [9.0, 1.0])]
     c = np.array([2.0, 5.0])

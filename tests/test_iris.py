@@ -48,8 +48,13 @@ def interior_depth(A1, b1, A2, b2) -> float:
     n = A.shape[1]
     c = np.zeros(n + 1)
     c[-1] = -1.0
-    res = linprog(c, A_ub=np.hstack([A, norms[:, None]]), b_ub=b,
-                  bounds=[(None, None)] * n + [(None, 1.0)], method="highs")
+    res = linprog(
+        c,
+        A_ub=np.hstack([A, norms[:, None]]),
+        b_ub=b,
+        bounds=[(None, None)] * n + [(None, 1.0)],
+        method="highs",
+    )
     assert res.status == 0, res.message
     return float(res.x[-1])
 
@@ -91,15 +96,23 @@ def run_and_check(checker, rng, count, scale, lp_scene=None, order="distance"):
         np.testing.assert_allclose(np.linalg.norm(r.A, axis=1), 1.0)
         assert_region_free(r, lp_scene or checker.padded_scene)
         # Inside the domain.
-        assert interior_depth(r.A, r.b, np.vstack([np.eye(r.dimension), -np.eye(r.dimension)]),
-                              np.concatenate([checker.upper, -checker.lower])) > 0
+        assert (
+            interior_depth(
+                r.A,
+                r.b,
+                np.vstack([np.eye(r.dimension), -np.eye(r.dimension)]),
+                np.concatenate([checker.upper, -checker.lower]),
+            )
+            > 0
+        )
     return regions
 
 
 # -- exact cases ------------------------------------------------------------------------
 def test_tangent_hyperplane_at_the_closest_point():
-    scene = scene_from_dict({"domain": {"lower": [-5, -5], "upper": [5, 5]},
-                             "obstacles": [{"lower": [2, 1], "upper": [3, 2]}]})
+    scene = scene_from_dict(
+        {"domain": {"lower": [-5, -5], "upper": [5, 5]}, "obstacles": [{"lower": [2, 1], "upper": [3, 2]}]}
+    )
     A, b = inflate_region(scene, np.zeros(2), np.eye(2))
     # Closest point (2, 1): normal (2, 1)/sqrt(5), offset sqrt(5); then the domain box.
     np.testing.assert_allclose(A[0], np.array([2, 1]) / np.sqrt(5))
@@ -109,8 +122,9 @@ def test_tangent_hyperplane_at_the_closest_point():
 
 
 def test_the_metric_steers_the_hyperplane():
-    scene = scene_from_dict({"domain": {"lower": [-5, -5], "upper": [5, 5]},
-                             "obstacles": [{"lower": [1, 1], "upper": [4, 4]}]})
+    scene = scene_from_dict(
+        {"domain": {"lower": [-5, -5], "upper": [5, 5]}, "obstacles": [{"lower": [1, 1], "upper": [4, 4]}]}
+    )
     # Round metric: the corner (1, 1) is nearest, normal (1, 1).
     A, _ = inflate_region(scene, np.zeros(2), np.eye(2))
     np.testing.assert_allclose(A[0], np.array([1, 1]) / np.sqrt(2))
@@ -120,16 +134,20 @@ def test_the_metric_steers_the_hyperplane():
     np.testing.assert_allclose(A[0], np.array([0.01, 1.0]) / np.hypot(0.01, 1.0))
     assert b[0] == pytest.approx(A[0] @ [1.0, 1.0])
     # A box straddling the x-axis' far side: the nearest point is on its left face.
-    scene = scene_from_dict({"domain": {"lower": [-5, -5], "upper": [5, 5]},
-                             "obstacles": [{"lower": [2, -1], "upper": [3, 4]}]})
+    scene = scene_from_dict(
+        {"domain": {"lower": [-5, -5], "upper": [5, 5]}, "obstacles": [{"lower": [2, -1], "upper": [3, 4]}]}
+    )
     A, b = inflate_region(scene, np.zeros(2), np.diag([0.01, 1.0]))
     np.testing.assert_allclose(A[0], [1.0, 0.0], atol=1e-12)
     assert b[0] == pytest.approx(2.0)
 
 
 def test_excluded_obstacles_add_no_hyperplane():
-    obs = [{"lower": [1, -1], "upper": [2, 1]}, {"lower": [3, -1], "upper": [4, 1]},
-           {"lower": [3, -3], "upper": [3.5, -2]}]
+    obs = [
+        {"lower": [1, -1], "upper": [2, 1]},
+        {"lower": [3, -1], "upper": [4, 1]},
+        {"lower": [3, -3], "upper": [3.5, -2]},
+    ]
     scene = scene_from_dict({"domain": {"lower": [-5, -5], "upper": [5, 5]}, "obstacles": obs})
     A, b = inflate_region(scene, np.zeros(2), np.eye(2))
     # x <= 1 excludes both boxes behind it: one hyperplane plus the domain.
@@ -140,10 +158,11 @@ def test_excluded_obstacles_add_no_hyperplane():
 def test_distance_order_lets_a_near_face_exclude_obstacles_behind_it():
     # A tall block whose face is near the seed but whose vertices are far, and a bush
     # behind it whose nearest vertex is nearer than the block's.
-    obs = [{"lower": [1, -0.5, 0], "upper": [2, 0.5, 10]},
-           {"lower": [2.2, -0.2, 0], "upper": [2.6, 0.2, 0.8]}]
-    scene = scene_from_dict({"domain": {"lower": [-5, -5, 0], "upper": [5, 5, 10]},
-                             "obstacles": obs})
+    obs = [
+        {"lower": [1, -0.5, 0], "upper": [2, 0.5, 10]},
+        {"lower": [2.2, -0.2, 0], "upper": [2.6, 0.2, 0.8]},
+    ]
+    scene = scene_from_dict({"domain": {"lower": [-5, -5, 0], "upper": [5, 5, 10]}, "obstacles": obs})
     c = np.array([0.0, 0.0, 5.0])
     A, b = inflate_region(scene, c, np.eye(3), "distance")
     assert A.shape[0] == 1 + 6
@@ -167,9 +186,11 @@ def test_iris_params():
 
 def test_center_in_collision_is_skipped_with_a_warning():
     checker = PolytopeChecker(load_scene(ROOT / "scenes" / "rooms2d.toml"))
-    ells = [Ellipsoid(np.array([5.0, 1.0]), np.eye(2)),       # inside a wall
-            Ellipsoid(np.array([2.0, 1.0]), np.eye(2)),       # free
-            Ellipsoid(np.array([4.85, 4.0]), np.eye(2))]      # on a wall's face
+    ells = [
+        Ellipsoid(np.array([5.0, 1.0]), np.eye(2)),  # inside a wall
+        Ellipsoid(np.array([2.0, 1.0]), np.eye(2)),  # free
+        Ellipsoid(np.array([4.85, 4.0]), np.eye(2)),
+    ]  # on a wall's face
     ctx = FakeContext(checker)
     regions = IrisInflator().inflate(ctx, ells, np.zeros((0, 2)), [])
     assert len(regions) == 1 and regions[0].seed.tolist() == [2.0, 1.0]
@@ -183,8 +204,9 @@ def test_requires_the_polytope_checker():
         upper = np.ones(2)
 
     with pytest.raises(StageError, match="ConvexObstacles"):
-        IrisInflator().inflate(FakeContext(Other()), [Ellipsoid(np.ones(2) / 2, np.eye(2))],
-                               np.zeros((0, 2)), [])
+        IrisInflator().inflate(
+            FakeContext(Other()), [Ellipsoid(np.ones(2) / 2, np.eye(2))], np.zeros((0, 2)), []
+        )
 
 
 def test_no_ellipsoids_no_regions():
@@ -223,13 +245,15 @@ def test_random_2d_polytopes():
 def test_village_subset_regions():
     village = load_scene(ROOT / "scenes" / "village.toml")
     # The village's south-west corner: obstacles are clipped or dropped.
-    sub = scene_from_dict({
-        "domain": {"lower": [-0.5, -0.5, 0.0], "upper": [12.5, 12.5, 10.0]},
-        "obstacles": [
-            {"lower": s.lower.tolist(), "upper": s.upper.tolist(), "name": s.name}
-            for s in village.sources
-        ],
-    })
+    sub = scene_from_dict(
+        {
+            "domain": {"lower": [-0.5, -0.5, 0.0], "upper": [12.5, 12.5, 10.0]},
+            "obstacles": [
+                {"lower": s.lower.tolist(), "upper": s.upper.tolist(), "name": s.name}
+                for s in village.sources
+            ],
+        }
+    )
     assert 30 < sub.num_obstacles < village.num_obstacles
     checker = PolytopeChecker(sub)
     run_and_check(checker, np.random.default_rng(2), 12, scale=6.0)
@@ -251,13 +275,15 @@ def test_full_village_regions_against_the_checker():
 @pytest.mark.parametrize("order", ["distance", "vertex"])
 def test_4d_regions(order):
     four = load_scene(ROOT / "scenes" / "boxes4d.toml")
-    simplex = {"A": [[1.0, 1.0, 1.0, 1.0], [-1, 0, 0, 0], [0, -1, 0, 0], [0, 0, -1, 0],
-                     [0, 0, 0, -1]], "b": [0.3, 0, 0, 0, 0]}
+    simplex = {
+        "A": [[1.0, 1.0, 1.0, 1.0], [-1, 0, 0, 0], [0, -1, 0, 0], [0, 0, -1, 0], [0, 0, 0, -1]],
+        "b": [0.3, 0, 0, 0, 0],
+    }
     obs = [{"lower": s.lower.tolist(), "upper": s.upper.tolist()} for s in four.sources]
-    scene = scene_from_dict({"domain": {"lower": [0.0] * 4, "upper": [1.0] * 4},
-                             "obstacles": obs + [simplex]})
-    run_and_check(PolytopeChecker(scene), np.random.default_rng(4), 15, scale=0.5,
-                  order=order)
+    scene = scene_from_dict(
+        {"domain": {"lower": [0.0] * 4, "upper": [1.0] * 4}, "obstacles": obs + [simplex]}
+    )
+    run_and_check(PolytopeChecker(scene), np.random.default_rng(4), 15, scale=0.5, order=order)
 
 
 def test_padding_keeps_regions_away_from_obstacles():

@@ -147,8 +147,7 @@ DEGENERATE = {
     "collinear 3-D": np.outer(np.linspace(0, 1, 7), [1.0, 2.0, 3.0]) + 1.0,
     "collinear with duplicates": np.repeat(np.outer(np.linspace(0, 1, 4), [0, 0, 1.0]), 3, 0),
     "triangle in 3-D": np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]),
-    "coplanar 3-D": np.c_[np.random.default_rng(0).random((25, 2)), np.zeros(25)]
-    @ rotation(3, 1).T,
+    "coplanar 3-D": np.c_[np.random.default_rng(0).random((25, 2)), np.zeros(25)] @ rotation(3, 1).T,
     "coplanar 3-D with 1e-13 noise": np.c_[
         np.random.default_rng(0).random((25, 2)), 1e-13 * np.random.default_rng(1).random(25)
     ],
@@ -233,9 +232,7 @@ def test_colliding_centre_moves_to_nearest_clique_point_in_metric():
         make_ctx(checker), points, [clique]
     )[0]
     assert not checker.check_points(keep.center)[0]
-    moved = MinVolumeEllipsoid(MinVolumeEllipsoidParams()).fit(
-        make_ctx(checker), points, [clique]
-    )[0]
+    moved = MinVolumeEllipsoid(MinVolumeEllipsoidParams()).fit(make_ctx(checker), points, [clique])[0]
     np.testing.assert_array_equal(moved.matrix, keep.matrix)  # E kept
     assert checker.check_points(moved.center)[0]
     dist = quad(points, keep.center, keep.matrix)
@@ -246,9 +243,7 @@ def test_colliding_centre_moves_to_nearest_clique_point_in_metric():
 def test_free_centre_is_kept():
     pts = np.array([[1.0, 1.0], [2.0, 1.0], [1.0, 2.0], [2.0, 2.0]])
     checker = BallChecker(n=2, center=(-5.0, -5.0), radius=1.0)
-    (ell,) = MinVolumeEllipsoid(MinVolumeEllipsoidParams()).fit(
-        make_ctx(checker), pts, [np.arange(4)]
-    )
+    (ell,) = MinVolumeEllipsoid(MinVolumeEllipsoidParams()).fit(make_ctx(checker), pts, [np.arange(4)])
     np.testing.assert_allclose(ell.center, [1.5, 1.5], atol=1e-7)
 
 

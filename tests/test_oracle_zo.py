@@ -18,8 +18,13 @@ from vcc_polytope.scene import load_scene
 def _area(A, b):
     """Exact area of the 2-D polytope {A x <= b} (0 when it has no interior)."""
     norms = np.linalg.norm(A, axis=1)
-    res = linprog([0, 0, -1], A_ub=np.hstack([A, norms[:, None]]), b_ub=b,
-                  bounds=[(None, None)] * 2 + [(0, None)], method="highs")
+    res = linprog(
+        [0, 0, -1],
+        A_ub=np.hstack([A, norms[:, None]]),
+        b_ub=b,
+        bounds=[(None, None)] * 2 + [(0, None)],
+        method="highs",
+    )
     if res.status != 0 or res.x[2] <= 1e-9:
         return 0.0
     hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), res.x[:2])
@@ -38,8 +43,23 @@ def _collision_fraction(region, scene):
 
 def test_regions_collision_free_to_epsilon(tiny2d):
     out = tiny2d.parent / "out"
-    assert main(["run", str(tiny2d), "--out", str(out), "--set", "inflator.backend=oracle-zo",
-                 "--set", "inflator.epsilon=0.02", "--set", "inflator.delta=0.05"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                str(tiny2d),
+                "--out",
+                str(out),
+                "--set",
+                "inflator.backend=oracle-zo",
+                "--set",
+                "inflator.epsilon=0.02",
+                "--set",
+                "inflator.delta=0.05",
+            ]
+        )
+        == 0
+    )
     s = json.loads((out / "summary.json").read_text())
     assert s["terminated_by"] == "coverage" and s["num_regions"] >= 2
     scene = load_scene(tiny2d.parent / "scene.toml")
@@ -57,11 +77,13 @@ def test_grow_region_containment_and_determinism():
     c = clique.mean(axis=0)
     E = np.eye(2) * 20.0
     p = OracleZoParams(epsilon=0.01, delta=0.05, num_particles=500)
-    A, b, info = grow_region(checker.check_points, checker.lower, checker.upper, c, E, clique, p,
-                             np.random.default_rng(1))
+    A, b, info = grow_region(
+        checker.check_points, checker.lower, checker.upper, c, E, clique, p, np.random.default_rng(1)
+    )
     assert info["passed"] and np.all(clique @ A.T <= b + 1e-9) and np.all(A @ c < b)
-    A2, b2, _ = grow_region(checker.check_points, checker.lower, checker.upper, c, E, clique, p,
-                            np.random.default_rng(1))
+    A2, b2, _ = grow_region(
+        checker.check_points, checker.lower, checker.upper, c, E, clique, p, np.random.default_rng(1)
+    )
     np.testing.assert_array_equal(A, A2)
     np.testing.assert_array_equal(b, b2)
     del rng
@@ -82,8 +104,23 @@ def test_workers_give_the_same_regions(tiny2d):
     outs = []
     for w in (1, 2):
         out = tiny2d.parent / f"out{w}"
-        assert main(["run", str(tiny2d), "--out", str(out), "--set", "inflator.backend=oracle-zo",
-                     "--set", f"inflator.num_workers={w}", "--set", "pipeline.max_iterations=1"]) == 0
+        assert (
+            main(
+                [
+                    "run",
+                    str(tiny2d),
+                    "--out",
+                    str(out),
+                    "--set",
+                    "inflator.backend=oracle-zo",
+                    "--set",
+                    f"inflator.num_workers={w}",
+                    "--set",
+                    "pipeline.max_iterations=1",
+                ]
+            )
+            == 0
+        )
         outs.append(load_regions_yaml(out / "regions.yaml"))
     assert len(outs[0]) == len(outs[1]) >= 1
     for x, y in zip(outs[0].values(), outs[1].values()):

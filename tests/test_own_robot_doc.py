@@ -20,8 +20,16 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGE = ROOT / "docs" / "own-robot.md"
-PANDA = (Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share" / "example-robot-data"
-         / "robots" / "panda_description" / "urdf" / "panda.urdf")
+PANDA = (
+    Path(sysconfig.get_paths()["purelib"])
+    / "cmeel.prefix"
+    / "share"
+    / "example-robot-data"
+    / "robots"
+    / "panda_description"
+    / "urdf"
+    / "panda.urdf"
+)
 BLOCK = re.compile(r"^```(\w+)\n(.*?)^```$", re.S | re.M)
 
 
@@ -48,12 +56,19 @@ def test_the_page_has_the_walk_through_blocks():
     langs = [lang for lang, _ in blocks]
     assert langs[:3] == ["sh", "toml", "sh"] and "python" in langs
     code = "\n".join(c for _, c in blocks)
-    for needle in ("pip install example-robot-data", "vcc validate panda-shelf.toml",
-                   "api.load(", "pipe.run(out=", "vcc verify", "GcsTrajectoryOptimization",
-                   "pipe.check_path(", "boxes = ["):
+    for needle in (
+        "pip install example-robot-data",
+        "vcc validate panda-shelf.toml",
+        "api.load(",
+        "pipe.run(out=",
+        "vcc verify",
+        "GcsTrajectoryOptimization",
+        "pipe.check_path(",
+        "boxes = [",
+    ):
         assert needle in code, needle
     toml = dict(blocks)["toml"]
-    assert "panda_finger_joint1" in toml                    # the file as shipped, by its URI
+    assert "panda_finger_joint1" in toml  # the file as shipped, by its URI
     assert 'file = "package://example-robot-data/robots/panda_description/urdf/panda.urdf"' in toml
 
 
@@ -63,10 +78,20 @@ def test_code_blocks_parser():
 
 
 def _run_sh(code: str, cwd: Path) -> str:
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
-           "PIP_DISABLE_PIP_VERSION_CHECK": "1", "PIP_NO_INPUT": "1"}  # installed: no network
-    proc = subprocess.run(["bash", "-euo", "pipefail", "-c", code], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=900)
+    env = {
+        **os.environ,
+        "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}",
+        "PIP_DISABLE_PIP_VERSION_CHECK": "1",
+        "PIP_NO_INPUT": "1",
+    }  # installed: no network
+    proc = subprocess.run(
+        ["bash", "-euo", "pipefail", "-c", code],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert proc.returncode == 0, f"{code}\nstdout:\n{proc.stdout}\nstderr:\n{proc.stderr}"
     return proc.stdout
 

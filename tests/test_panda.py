@@ -19,8 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PIPELINE = ROOT / "pipelines" / "panda.toml"
 _SHARE, _ = find_package("example-robot-data", ROOT / "x.urdf")
 if _SHARE is None:
-    pytest.skip("example-robot-data is not installed (pip install -e '.[robots]')",
-                allow_module_level=True)
+    pytest.skip("example-robot-data is not installed (pip install -e '.[robots]')", allow_module_level=True)
 PANDA = _SHARE / "robots" / "panda_description" / "urdf" / "panda.urdf"
 ARM = [f"panda_joint{i}" for i in range(1, 8)]
 
@@ -35,13 +34,26 @@ def test_urdf_is_as_shipped():
     assert ".stl" in text
 
 
-@pytest.mark.parametrize("backend,inflator", [("drake", "iris-zo"), ("fcl", "oracle-zo"),
-                                              ("pybullet", "oracle-zo")])
+@pytest.mark.parametrize(
+    "backend,inflator", [("drake", "iris-zo"), ("fcl", "oracle-zo"), ("pybullet", "oracle-zo")]
+)
 def test_panda_runs(tmp_path, backend, inflator, capsys):
     out = tmp_path / "out"
-    rc = main(["run", str(PIPELINE), *_set_file(), "--set", f"visibility.backend={backend}",
-               "--set", f"inflator.backend={inflator}", "--set", "visibility.num_threads=2",
-               "--out", str(out)])
+    rc = main(
+        [
+            "run",
+            str(PIPELINE),
+            *_set_file(),
+            "--set",
+            f"visibility.backend={backend}",
+            "--set",
+            f"inflator.backend={inflator}",
+            "--set",
+            "visibility.num_threads=2",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0, capsys.readouterr().err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["dimension"] == 7 and summary["num_regions"] >= 1
@@ -49,9 +61,18 @@ def test_panda_runs(tmp_path, backend, inflator, capsys):
 
 
 def test_checkers_agree_on_the_panda():
-    cfgs = {b: load_pipeline(PIPELINE, [f"scene.file={PANDA}", f"visibility.backend={b}",
-                                        "visibility.num_threads=1", "inflator.backend=oracle-zo"])
-            for b in ("drake", "fcl", "pybullet")}
+    cfgs = {
+        b: load_pipeline(
+            PIPELINE,
+            [
+                f"scene.file={PANDA}",
+                f"visibility.backend={b}",
+                "visibility.num_threads=1",
+                "inflator.backend=oracle-zo",
+            ],
+        )
+        for b in ("drake", "fcl", "pybullet")
+    }
     checkers = {b: load(c).checker for b, c in cfgs.items()}
     assert all(c.dof_names == ARM for c in checkers.values())
     c = checkers["drake"]

@@ -43,8 +43,10 @@ def test_tutorial_code_is_the_example_verbatim():
     text = DOC.read_text()
     blocks = re.findall(r"^`([^`\n]+)`:\n\n```\w*\n(.*?)```\n", text, re.M | re.S)
     assert {name for name, _ in blocks} >= {
-        "src/vcc_qmc_sampler/sampler.py", "src/vcc_qmc_sampler/plugin.py",
-        "pyproject.toml", "tests/test_qmc_sampler.py",
+        "src/vcc_qmc_sampler/sampler.py",
+        "src/vcc_qmc_sampler/plugin.py",
+        "pyproject.toml",
+        "tests/test_qmc_sampler.py",
     }
     for name, body in blocks:
         assert body == (EXAMPLE / name).read_text(), f"docs/plugins.md differs from {name}"
@@ -56,16 +58,26 @@ def example_site(tmp_path_factory) -> Path:
     """The example plugin pip-installed into its own folder (added with PYTHONPATH)."""
     target = tmp_path_factory.mktemp("site")
     subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
-         "--no-build-isolation", "--target", str(target), str(EXAMPLE)],
-        check=True, capture_output=True,
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "--target",
+            str(target),
+            str(EXAMPLE),
+        ],
+        check=True,
+        capture_output=True,
     )
     return target
 
 
 def _env(*paths: Path, **extra: str) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("VCC_DISABLE_PLUGIN_AUTOLOAD", "VCC_PLUGINS")}
+    env = {k: v for k, v in os.environ.items() if k not in ("VCC_DISABLE_PLUGIN_AUTOLOAD", "VCC_PLUGINS")}
     env["PYTHONPATH"] = os.pathsep.join(str(p) for p in paths)
     env.update(extra)
     return env
@@ -84,15 +96,25 @@ def test_installed_example_is_listed_and_runs(example_site, tiny2d, tmp_path):
     assert [p["name"] for p in row["params"]] == ["num_samples", "sequence", "max_draws_factor"]
 
     out = tmp_path / "out"
-    proc = _vcc("run", tiny2d, "--out", out, "--set", "sampler.backend=qmc",
-                "--set", "sampler.sequence=halton", env=env)
+    proc = _vcc(
+        "run",
+        tiny2d,
+        "--out",
+        out,
+        "--set",
+        "sampler.backend=qmc",
+        "--set",
+        "sampler.sequence=halton",
+        env=env,
+    )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["backends"]["sampler"]["origin"].startswith("vcc-qmc-sampler")
     assert summary["terminated_by"] == "coverage"
 
-    proc = _vcc("validate", tiny2d, "--set", "sampler.backend=qmc", "--set",
-                "sampler.sequence=random", env=env)
+    proc = _vcc(
+        "validate", tiny2d, "--set", "sampler.backend=qmc", "--set", "sampler.sequence=random", env=env
+    )
     assert proc.returncode == 2
     assert "sampler.sequence = 'random'" in proc.stderr and "'halton'" in proc.stderr
 
@@ -100,7 +122,10 @@ def test_installed_example_is_listed_and_runs(example_site, tiny2d, tmp_path):
 def test_example_own_tests_pass_with_the_fixtures(example_site):
     proc = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(EXAMPLE / "tests")],
-        capture_output=True, text=True, env=_env(example_site), cwd=EXAMPLE,
+        capture_output=True,
+        text=True,
+        env=_env(example_site),
+        cwd=EXAMPLE,
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "2 passed" in proc.stdout
@@ -113,8 +138,9 @@ def test_autoload_disabled_keeps_builtins_only(example_site, tiny2d):
     proc = _vcc("validate", tiny2d, "--set", "sampler.backend=qmc", env=env)
     assert proc.returncode == 2
     assert proc.stderr.startswith(f"vcc: error: {tiny2d}: sampler.backend = 'qmc': "), proc.stderr
-    assert ("VCC_DISABLE_PLUGIN_AUTOLOAD is set, so these plugins were not loaded: "
-            "qmc from vcc-qmc-sampler") in proc.stderr
+    assert (
+        "VCC_DISABLE_PLUGIN_AUTOLOAD is set, so these plugins were not loaded: qmc from vcc-qmc-sampler"
+    ) in proc.stderr
     assert "(allowed: uniform " in proc.stderr
     env["VCC_PLUGINS"] = "vcc_qmc_sampler.plugin"
     proc = _vcc("validate", tiny2d, "--set", "sampler.backend=qmc", env=env)
@@ -148,8 +174,9 @@ def _fake_distribution(root: Path, name: str, module: str, source: str) -> Path:
 
 
 def test_broken_plugin_is_reported_and_skipped(tmp_path, tiny2d):
-    site = _fake_distribution(tmp_path / "site", "broken-plugin", "broken_mod",
-                              "raise ImportError('needs libfoo')\n")
+    site = _fake_distribution(
+        tmp_path / "site", "broken-plugin", "broken_mod", "raise ImportError('needs libfoo')\n"
+    )
     env = _env(site)
     proc = _vcc("plugins", env=env)
     assert proc.returncode == 0
@@ -163,7 +190,11 @@ def test_broken_plugin_is_reported_and_skipped(tmp_path, tiny2d):
 
 
 def test_duplicate_backend_names_both_distributions(tmp_path):
-    site = _fake_distribution(tmp_path / "site", "copycat", "copycat_mod", """
+    site = _fake_distribution(
+        tmp_path / "site",
+        "copycat",
+        "copycat_mod",
+        """
         from vcc_pipeline import Backend, hookimpl
 
         class S:
@@ -176,7 +207,8 @@ def test_duplicate_backend_names_both_distributions(tmp_path):
         @hookimpl
         def vcc_register_backends():
             return [Backend("sampler", "uniform", S)]
-        """)
+        """,
+    )
     proc = _vcc("plugins", env=_env(site))
     assert proc.returncode == 2
     assert "backend sampler.'uniform' is declared twice" in proc.stderr

@@ -21,8 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def make(obstacles, lower, upper, padding=0.0):
-    scene = scene_from_dict({"domain": {"lower": list(lower), "upper": list(upper)},
-                             "obstacles": obstacles})
+    scene = scene_from_dict({"domain": {"lower": list(lower), "upper": list(upper)}, "obstacles": obstacles})
     return PolytopeChecker(scene, padding=padding)
 
 
@@ -42,28 +41,27 @@ def seg(checker, a, b):
 
 SQUARE = make([box((0, 0), (1, 1))], (-5, -5), (5, 5))
 CUBE = make([box((0, 0, 0), (1, 1, 1))], (-5, -5, -5), (5, 5, 5))
-TRIANGLE = make([{"A": [[0.0, -1.0], [-2.0, 1.0], [2.0, 1.0]], "b": [-6.5, 3.5, 13.5]}],
-                (0, 0), (10, 10))
+TRIANGLE = make([{"A": [[0.0, -1.0], [-2.0, 1.0], [2.0, 1.0]], "b": [-6.5, 3.5, 13.5]}], (0, 0), (10, 10))
 
 
 # -- segments: hand-made cases --------------------------------------------------------
 @pytest.mark.parametrize(
     "a, b, free",
     [
-        ((-1, 0.5), (-0.5, 0.5), True),        # misses
-        ((-1, 0.5), (2, 0.5), False),          # crosses
-        ((0.2, 0.2), (0.8, 0.7), False),       # fully inside
-        ((-1, 0.5), (0, 0.5), False),          # ends on a face
-        ((0, 0.5), (1, 0.5), False),           # both endpoints on the boundary
-        ((0, -1), (0, 2), False),              # runs along a face (on it)
-        ((-1e-6, -1), (-1e-6, 2), True),       # parallel to a face, just outside
-        ((-1, 1), (1, -1), False),             # through the vertex (0, 0) only
+        ((-1, 0.5), (-0.5, 0.5), True),  # misses
+        ((-1, 0.5), (2, 0.5), False),  # crosses
+        ((0.2, 0.2), (0.8, 0.7), False),  # fully inside
+        ((-1, 0.5), (0, 0.5), False),  # ends on a face
+        ((0, 0.5), (1, 0.5), False),  # both endpoints on the boundary
+        ((0, -1), (0, 2), False),  # runs along a face (on it)
+        ((-1e-6, -1), (-1e-6, 2), True),  # parallel to a face, just outside
+        ((-1, 1), (1, -1), False),  # through the vertex (0, 0) only
         ((-1, 1 - 1e-6), (1 - 1e-6, -1), True),  # just past the vertex
         ((-1, 1 + 1e-6), (1 + 1e-6, -1), False),  # cuts the corner
-        ((1, 1), (1, 1), False),               # a point on a corner
-        ((-2, 3), (3, -2), False),             # through the interior diagonal-wise
-        ((1.5, -1), (1.5, 3), True),           # parallel, well outside
-        ((-1, 1), (2, 1), False),              # along the top face's line
+        ((1, 1), (1, 1), False),  # a point on a corner
+        ((-2, 3), (3, -2), False),  # through the interior diagonal-wise
+        ((1.5, -1), (1.5, 3), True),  # parallel, well outside
+        ((-1, 1), (2, 1), False),  # along the top face's line
         ((-1, 1 + 1e-7), (2, 1 + 1e-7), True),  # just above it
     ],
 )
@@ -75,17 +73,17 @@ def test_square_segments(a, b, free):
 @pytest.mark.parametrize(
     "a, b, free",
     [
-        ((-1, 1, 0.5), (1, -1, 0.5), False),          # grazes the edge x = y = 0
+        ((-1, 1, 0.5), (1, -1, 0.5), False),  # grazes the edge x = y = 0
         ((-1, 1 + 2e-6, 0.5), (1, -1 + 2e-6, 0.5), False),  # cuts the edge: inside
-        ((-1, 1 - 2e-6, 0.5), (1, -1 - 2e-6, 0.5), True),   # passes the edge outside
-        ((-1, -1, 0.5), (1, 1, 0.5), False),          # through the interior
-        ((0, 2, 1), (2, 0, 1), False),                # touches the vertex (1, 1, 1)
-        ((0, 2, 0), (2, 0, 2), False),                # touches the vertex (1, 1, 1) only
-        ((0, 2 + 1e-7, 0), (2, 1e-7, 2), True),       # misses it by 1e-7
-        ((0.5, 0.5, -1), (0.5, 0.5, 0), False),       # ends on the bottom face
-        ((1, -1, 2), (1, 2, 2), True),                # in the plane x = 1 but above
-        ((1, -1, 1), (1, 2, 1), False),               # along the top-right edge line
-        ((0.2, 0.3, 0.4), (0.6, 0.7, 0.8), False),    # inside
+        ((-1, 1 - 2e-6, 0.5), (1, -1 - 2e-6, 0.5), True),  # passes the edge outside
+        ((-1, -1, 0.5), (1, 1, 0.5), False),  # through the interior
+        ((0, 2, 1), (2, 0, 1), False),  # touches the vertex (1, 1, 1)
+        ((0, 2, 0), (2, 0, 2), False),  # touches the vertex (1, 1, 1) only
+        ((0, 2 + 1e-7, 0), (2, 1e-7, 2), True),  # misses it by 1e-7
+        ((0.5, 0.5, -1), (0.5, 0.5, 0), False),  # ends on the bottom face
+        ((1, -1, 2), (1, 2, 2), True),  # in the plane x = 1 but above
+        ((1, -1, 1), (1, 2, 1), False),  # along the top-right edge line
+        ((0.2, 0.3, 0.4), (0.6, 0.7, 0.8), False),  # inside
     ],
 )
 def test_cube_segments(a, b, free):
@@ -95,13 +93,13 @@ def test_cube_segments(a, b, free):
 
 def test_h_polytope_segments():
     # The triangle with corners (1.5, 6.5), (3.5, 6.5), (2.5, 8.5).
-    assert not seg(TRIANGLE, (2.5, 8.5), (2.5, 9.5))      # starts at the apex
-    assert not seg(TRIANGLE, (1.5, 9.5), (3.5, 7.5))      # through the apex
+    assert not seg(TRIANGLE, (2.5, 8.5), (2.5, 9.5))  # starts at the apex
+    assert not seg(TRIANGLE, (1.5, 9.5), (3.5, 7.5))  # through the apex
     assert seg(TRIANGLE, (1.5, 9.5 + 1e-6), (3.5, 7.5 + 1e-6))
-    assert not seg(TRIANGLE, (1.0, 5.5), (3.0, 9.5))      # along the left edge's line
+    assert not seg(TRIANGLE, (1.0, 5.5), (3.0, 9.5))  # along the left edge's line
     assert seg(TRIANGLE, (1.0 - 1e-6, 5.5), (3.0 - 1e-6, 9.5))
-    assert not seg(TRIANGLE, (0.5, 6.5), (5.0, 6.5))      # along the bottom edge
-    assert not seg(TRIANGLE, (2.0, 7.0), (3.0, 7.0))      # inside
+    assert not seg(TRIANGLE, (0.5, 6.5), (5.0, 6.5))  # along the bottom edge
+    assert not seg(TRIANGLE, (2.0, 7.0), (3.0, 7.0))  # inside
     assert seg(TRIANGLE, (0.5, 8.0), (1.5, 9.0))
 
 
@@ -109,7 +107,7 @@ def test_padding_grows_obstacles_for_segments_and_points():
     padded = make([box((0, 0), (1, 1))], (-5, -5), (5, 5), padding=0.1)
     assert padded.padding == 0.1 and padded.scene.padding == 0.0
     assert not seg(padded, (-0.05, -1), (-0.05, 2))
-    assert not seg(padded, (-0.1, -1), (-0.1, 2))   # on the padded face
+    assert not seg(padded, (-0.1, -1), (-0.1, 2))  # on the padded face
     assert seg(padded, (-0.11, -1), (-0.11, 2))
     assert not padded.check_points(np.array([[-0.09, -0.09]]))[0]  # faces pushed out
     assert padded.check_points(np.array([[-0.2, 0.5]]))[0]
@@ -125,17 +123,18 @@ def test_negative_padding_is_refused():
 
 # -- points ---------------------------------------------------------------------------
 def test_points():
-    pts = np.array([
-        [0.5, 0.5],    # inside
-        [0.0, 0.3],    # on a face
-        [1.0, 1.0],    # on a corner
-        [-1e-6, 0.5],  # just outside
-        [3.0, 3.0],    # free
-        [5.0, -5.0],   # domain corner: free
-        [5.1, 0.0],    # outside the domain: not free
-    ])
-    np.testing.assert_array_equal(SQUARE.check_points(pts),
-                                  [False, False, False, True, True, True, False])
+    pts = np.array(
+        [
+            [0.5, 0.5],  # inside
+            [0.0, 0.3],  # on a face
+            [1.0, 1.0],  # on a corner
+            [-1e-6, 0.5],  # just outside
+            [3.0, 3.0],  # free
+            [5.0, -5.0],  # domain corner: free
+            [5.1, 0.0],  # outside the domain: not free
+        ]
+    )
+    np.testing.assert_array_equal(SQUARE.check_points(pts), [False, False, False, True, True, True, False])
     assert [list(x) for x in SQUARE.obstacles_at(pts[:2])] == [[0], [0]]
     apex = np.array([[2.5, 8.5], [2.5, 8.5 + 1e-6], [2.0, 7.0]])
     np.testing.assert_array_equal(TRIANGLE.check_points(apex), [False, True, False])
@@ -176,9 +175,16 @@ def check_graph(checker, pts):
     return fast
 
 
-@pytest.mark.parametrize("n, boxes, polys, padding", [
-    (2, 12, 3, 0.0), (3, 40, 4, 0.0), (3, 30, 2, 0.2), (4, 20, 3, 0.0), (3, 0, 6, 0.0),
-])
+@pytest.mark.parametrize(
+    "n, boxes, polys, padding",
+    [
+        (2, 12, 3, 0.0),
+        (3, 40, 4, 0.0),
+        (3, 30, 2, 0.2),
+        (4, 20, 3, 0.0),
+        (3, 0, 6, 0.0),
+    ],
+)
 def test_fast_graph_equals_pairwise(n, boxes, polys, padding):
     rng = np.random.default_rng(n * 100 + boxes + polys)
     checker = random_scene(rng, n, boxes, polys, padding)
@@ -193,8 +199,9 @@ def test_fast_graph_equals_pairwise(n, boxes, polys, padding):
 def test_fast_graph_equals_pairwise_on_touching_lattice():
     """Lattice points and integer boxes: many segments touch faces, edges, corners."""
     obs = [box((1, 1, 0), (2, 2, 3)), box((3, 0, 1), (4, 4, 2)), box((0, 3, 2), (2, 4, 2))]
-    obs.append({"A": [[1.0, 1.0, 1.0], [-1, 0, 0], [0, -1, 0], [0, 0, -1]],
-                "b": [1.0, -0.0, -0.0, -0.0]})  # the corner simplex at the origin
+    obs.append(
+        {"A": [[1.0, 1.0, 1.0], [-1, 0, 0], [0, -1, 0], [0, 0, -1]], "b": [1.0, -0.0, -0.0, -0.0]}
+    )  # the corner simplex at the origin
     checker = make(obs, (0, 0, 0), (4, 4, 3))
     g = np.mgrid[0:5, 0:5, 0:4].reshape(3, -1).T.astype(float)
     check_graph(checker, g)

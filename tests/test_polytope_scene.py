@@ -10,7 +10,8 @@ import pytest
 
 from vcc_pipeline.errors import InputError, SceneError
 from vcc_polytope.scene import load_scene, scene_from_dict, scene_to_toml
-from vcc_polytope.village import generate_village, main as village_main, village_toml
+from vcc_polytope.village import generate_village, village_toml
+from vcc_polytope.village import main as village_main
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "scenes"
@@ -23,10 +24,12 @@ def scene_file(tmp_path: Path, text: str, name: str = "scene.toml") -> Path:
 
 
 def box_scene(*boxes, lower=(0.0, 0.0), upper=(10.0, 10.0)):
-    return scene_from_dict({
-        "domain": {"lower": list(lower), "upper": list(upper)},
-        "obstacles": [{"lower": list(lo), "upper": list(hi)} for lo, hi in boxes],
-    })
+    return scene_from_dict(
+        {
+            "domain": {"lower": list(lower), "upper": list(upper)},
+            "obstacles": [{"lower": list(lo), "upper": list(hi)} for lo, hi in boxes],
+        }
+    )
 
 
 # -- committed scenes -------------------------------------------------------------------
@@ -68,7 +71,7 @@ def test_village_structure():
         by_building.setdefault(o["name"].split("-")[0], []).append(o)
     assert len(by_building) == 9
     cells = set()
-    for b, boxes in by_building.items():
+    for boxes in by_building.values():
         walk = set()
         for o in boxes:
             lo, hi = np.array(o["lower"]), np.array(o["upper"])
@@ -76,13 +79,15 @@ def test_village_structure():
             size = hi[:2] - lo[:2]
             assert min(size) == 1.0 and 1.0 <= max(size) <= 6.0  # one straight run
             assert np.array_equal(lo[:2], np.round(lo[:2]))  # on the cell grid
-            walk |= {(int(x), int(y)) for x in range(int(lo[0]), int(hi[0]))
-                     for y in range(int(lo[1]), int(hi[1]))}
+            walk |= {
+                (int(x), int(y)) for x in range(int(lo[0]), int(hi[0])) for y in range(int(lo[1]), int(hi[1]))
+            }
         starts = [c for c in walk if (c[0] + 1) % 5 == 0 and (c[1] + 1) % 5 == 0]
         assert starts and 2 <= len(walk) <= 6  # 5 moves visit at most 6 cells
         # the walk is connected: every cell but the start has a 4-neighbour in the walk
-        assert all(any((x + dx, y + dy) in walk for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1)))
-                   for x, y in walk)
+        assert all(
+            any((x + dx, y + dy) in walk for dx, dy in ((1, 0), (-1, 0), (0, 1), (0, -1))) for x, y in walk
+        )
         cells |= walk
     for o in obs:
         lo, hi = np.array(o["lower"]), np.array(o["upper"])
@@ -96,7 +101,7 @@ def test_village_structure():
             assert lo[2] == 0.0 and 0.5 <= hi[2] <= 8.0 - 1.0
         elif o["name"].endswith("-foliage"):
             np.testing.assert_allclose(hi - lo, [1.0, 1.0, 1.0])
-            assert 0.5 <= lo[2] and hi[2] <= 8.0
+            assert lo[2] >= 0.5 and hi[2] <= 8.0
         else:
             assert o["name"].startswith("bush")
             w = (hi[0] - lo[0]) / 2
@@ -136,10 +141,10 @@ def test_village_cli_writes_a_loadable_scene(tmp_path):
 # -- clipping, vertices, dropping -------------------------------------------------------
 def test_boxes_are_clipped_and_outside_ones_dropped():
     s = box_scene(
-        ((-1.0, 2.0), (1.0, 3.0)),    # sticks out on the left: clipped
-        ((11.0, 1.0), (12.0, 2.0)),   # outside
-        ((-2.0, 5.0), (0.0, 6.0)),    # touches the domain only on its boundary
-        ((4.0, 4.0), (4.0, 6.0)),     # flat box: kept
+        ((-1.0, 2.0), (1.0, 3.0)),  # sticks out on the left: clipped
+        ((11.0, 1.0), (12.0, 2.0)),  # outside
+        ((-2.0, 5.0), (0.0, 6.0)),  # touches the domain only on its boundary
+        ((4.0, 4.0), (4.0, 6.0)),  # flat box: kept
     )
     assert s.num_obstacles == 2 and s.num_dropped == 2
     assert {d.index for d in s.dropped} == {1, 2}
@@ -162,20 +167,25 @@ def test_polytope_vertices_and_clipping():
     assert got == [(1.5, 6.5), (2.5, 8.5), (3.5, 6.5)]
     np.testing.assert_allclose(np.linalg.norm(o.A, axis=1), 1.0)
     # A half-plane x + y >= 15 is clipped to the domain's corner triangle.
-    s = scene_from_dict({"domain": {"lower": [0, 0], "upper": [10, 10]},
-                         "obstacles": [{"A": [[-1.0, -1.0]], "b": [-15.0]}]})
+    s = scene_from_dict(
+        {"domain": {"lower": [0, 0], "upper": [10, 10]}, "obstacles": [{"A": [[-1.0, -1.0]], "b": [-15.0]}]}
+    )
     got = sorted(map(tuple, np.round(s.obstacles[0].vertices, 9)))
     assert got == [(5.0, 10.0), (10.0, 5.0), (10.0, 10.0)]
-    assert np.all(s.obstacles[0].vertices @ s.obstacles[0].A.T
-                  <= s.obstacles[0].b + 1e-9)
+    assert np.all(s.obstacles[0].vertices @ s.obstacles[0].A.T <= s.obstacles[0].b + 1e-9)
 
 
 def test_empty_and_outside_polytopes_are_dropped():
-    s = scene_from_dict({"domain": {"lower": [0, 0], "upper": [10, 10]}, "obstacles": [
-        {"A": [[1.0, 0.0], [-1.0, 0.0]], "b": [1.0, -2.0]},               # empty
-        {"A": [[-1.0, 0.0], [1.0, 0.0], [0, 1], [0, -1]], "b": [-12, 13, 1, 0]},  # outside
-        {"A": [[1.0, 0.0], [-1.0, 0.0], [0, 1], [0, -1]], "b": [0, 1, 1, 0]},  # touches x=0
-    ]})
+    s = scene_from_dict(
+        {
+            "domain": {"lower": [0, 0], "upper": [10, 10]},
+            "obstacles": [
+                {"A": [[1.0, 0.0], [-1.0, 0.0]], "b": [1.0, -2.0]},  # empty
+                {"A": [[-1.0, 0.0], [1.0, 0.0], [0, 1], [0, -1]], "b": [-12, 13, 1, 0]},  # outside
+                {"A": [[1.0, 0.0], [-1.0, 0.0], [0, 1], [0, -1]], "b": [0, 1, 1, 0]},  # touches x=0
+            ],
+        }
+    )
     assert s.num_obstacles == 0 and s.num_dropped == 3
     reasons = [d.reason for d in s.dropped]
     assert "empty" in reasons[0] and "outside" in reasons[1] and "boundary" in reasons[2]
@@ -189,10 +199,16 @@ def test_flat_polytope_is_an_error():
 
 def test_padding_grows_every_obstacle():
     tri = {"A": [[0.0, -1.0], [-2.0, 1.0], [2.0, 1.0]], "b": [-6.5, 3.5, 13.5]}
-    s = scene_from_dict({"domain": {"lower": [0, 0], "upper": [10, 10]}, "obstacles": [
-        {"lower": [2.0, 2.0], "upper": [3.0, 3.0]}, tri,
-        {"lower": [10.1, 1.0], "upper": [11.0, 2.0]},   # outside, enters when padded
-    ]})
+    s = scene_from_dict(
+        {
+            "domain": {"lower": [0, 0], "upper": [10, 10]},
+            "obstacles": [
+                {"lower": [2.0, 2.0], "upper": [3.0, 3.0]},
+                tri,
+                {"lower": [10.1, 1.0], "upper": [11.0, 2.0]},  # outside, enters when padded
+            ],
+        }
+    )
     assert s.num_obstacles == 2
     p = s.padded(0.25)
     assert p.padding == 0.25 and p.num_obstacles == 3
@@ -204,8 +220,10 @@ def test_padding_grows_every_obstacle():
 
 
 def test_scene_to_toml_round_trip(tmp_path):
-    obs = [{"name": 'a "box"', "lower": [0.5, -0.0], "upper": [1.0, 2.0]},
-           {"A": [[1.0, 1.0], [-1.0, 0.0], [0.0, -1.0]], "b": [3.0, -0.5, -0.5]}]
+    obs = [
+        {"name": 'a "box"', "lower": [0.5, -0.0], "upper": [1.0, 2.0]},
+        {"A": [[1.0, 1.0], [-1.0, 0.0], [0.0, -1.0]], "b": [3.0, -0.5, -0.5]},
+    ]
     text = scene_to_toml([0, 0], [4, 4], obs, header="two obstacles\nline two")
     assert text.startswith("# two obstacles\n# line two\n")
     s = load_scene(scene_file(tmp_path, text))
@@ -232,60 +250,81 @@ OB = "[[obstacles]]\n"
 GOOD_BOX = OB + "lower = [1.0, 1.0]\nupper = [2.0, 2.0]\n"
 
 BAD = {
-    "unknown top-level key": ("colour = 'red'\n" + DOMAIN, ["colour", "unknown key",
-                                                            "domain, obstacles"]),
+    "unknown top-level key": ("colour = 'red'\n" + DOMAIN, ["colour", "unknown key", "domain, obstacles"]),
     "no domain": (GOOD_BOX, ["domain", "missing"]),
     "domain not a table": ("domain = 3\n", ["domain = 3", "expected a table"]),
     "domain lower missing": ("[domain]\nupper = [1.0, 1.0]\n", ["domain.lower", "missing"]),
-    "domain wrong type": ("[domain]\nlower = [0.0, 'a']\nupper = [1.0, 1.0]\n",
-                          ["domain.lower[1]", "'a'", "expected a number"]),
-    "domain bool": ("[domain]\nlower = [0.0, true]\nupper = [1.0, 1.0]\n",
-                    ["domain.lower[1]", "expected a number"]),
-    "domain not an array": ("[domain]\nlower = 0.0\nupper = [1.0, 1.0]\n",
-                            ["domain.lower", "expected an array"]),
-    "domain 1-D": ("[domain]\nlower = [0.0]\nupper = [1.0]\n",
-                   ["domain.lower", "at least 2"]),
-    "domain dims differ": ("[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0, 1.0]\n",
-                           ["domain.upper", "expected 2 numbers"]),
-    "domain inf": ("[domain]\nlower = [0.0, 0.0]\nupper = [1.0, inf]\n",
-                   ["domain.upper[1]", "finite"]),
-    "domain nan": ("[domain]\nlower = [nan, 0.0]\nupper = [1.0, 1.0]\n",
-                   ["domain.lower[0]", "finite"]),
-    "domain lower >= upper": ("[domain]\nlower = [0.0, 5.0]\nupper = [1.0, 5.0]\n",
-                              ["domain.upper[1]", "must exceed", "5.0"]),
-    "obstacles not an array": (DOMAIN + "[obstacles]\nlower = [1.0, 1.0]\n",
-                               ["obstacles", "expected an array of tables"]),
-    "unknown obstacle key": (GOOD_BOX.replace("lower", "colour = 1\nlower"),
-                             ["obstacles[0].colour", "unknown key", "lower, upper, A, b"]),
+    "domain wrong type": (
+        "[domain]\nlower = [0.0, 'a']\nupper = [1.0, 1.0]\n",
+        ["domain.lower[1]", "'a'", "expected a number"],
+    ),
+    "domain bool": (
+        "[domain]\nlower = [0.0, true]\nupper = [1.0, 1.0]\n",
+        ["domain.lower[1]", "expected a number"],
+    ),
+    "domain not an array": (
+        "[domain]\nlower = 0.0\nupper = [1.0, 1.0]\n",
+        ["domain.lower", "expected an array"],
+    ),
+    "domain 1-D": ("[domain]\nlower = [0.0]\nupper = [1.0]\n", ["domain.lower", "at least 2"]),
+    "domain dims differ": (
+        "[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0, 1.0]\n",
+        ["domain.upper", "expected 2 numbers"],
+    ),
+    "domain inf": ("[domain]\nlower = [0.0, 0.0]\nupper = [1.0, inf]\n", ["domain.upper[1]", "finite"]),
+    "domain nan": ("[domain]\nlower = [nan, 0.0]\nupper = [1.0, 1.0]\n", ["domain.lower[0]", "finite"]),
+    "domain lower >= upper": (
+        "[domain]\nlower = [0.0, 5.0]\nupper = [1.0, 5.0]\n",
+        ["domain.upper[1]", "must exceed", "5.0"],
+    ),
+    "obstacles not an array": (
+        DOMAIN + "[obstacles]\nlower = [1.0, 1.0]\n",
+        ["obstacles", "expected an array of tables"],
+    ),
+    "unknown obstacle key": (
+        GOOD_BOX.replace("lower", "colour = 1\nlower"),
+        ["obstacles[0].colour", "unknown key", "lower, upper, A, b"],
+    ),
     "box upper missing": (OB + "lower = [1.0, 1.0]\n", ["obstacles[0].upper", "missing"]),
-    "box wrong dimension": (GOOD_BOX + OB + "lower = [1.0, 1.0, 1.0]\nupper = [2.0, 2.0]\n",
-                            ["obstacles[1].lower", "expected 2 numbers", "got 3"]),
-    "box lower > upper": (OB + "lower = [1.0, 3.0]\nupper = [2.0, 2.0]\n",
-                          ["obstacles[0].upper[1]", "below", "3.0"]),
-    "box non-finite": (OB + "lower = [1.0, -inf]\nupper = [2.0, 2.0]\n",
-                       ["obstacles[0].lower[1]", "finite"]),
-    "box string": (OB + "lower = '1.0'\nupper = [2.0, 2.0]\n",
-                   ["obstacles[0].lower", "expected an array"]),
-    "both box and A/b": (OB + "lower = [1.0, 1.0]\nupper = [2.0, 2.0]\nA = [[1.0, 0.0]]\n"
-                         "b = [1.0]\n", ["obstacles[0]", "both box keys", "H-polytope keys"]),
+    "box wrong dimension": (
+        GOOD_BOX + OB + "lower = [1.0, 1.0, 1.0]\nupper = [2.0, 2.0]\n",
+        ["obstacles[1].lower", "expected 2 numbers", "got 3"],
+    ),
+    "box lower > upper": (
+        OB + "lower = [1.0, 3.0]\nupper = [2.0, 2.0]\n",
+        ["obstacles[0].upper[1]", "below", "3.0"],
+    ),
+    "box non-finite": (OB + "lower = [1.0, -inf]\nupper = [2.0, 2.0]\n", ["obstacles[0].lower[1]", "finite"]),
+    "box string": (OB + "lower = '1.0'\nupper = [2.0, 2.0]\n", ["obstacles[0].lower", "expected an array"]),
+    "both box and A/b": (
+        OB + "lower = [1.0, 1.0]\nupper = [2.0, 2.0]\nA = [[1.0, 0.0]]\nb = [1.0]\n",
+        ["obstacles[0]", "both box keys", "H-polytope keys"],
+    ),
     "neither": (OB + "name = 'x'\n", ["obstacles[0]", "neither"]),
     "name not a string": (GOOD_BOX + "name = 3\n", ["obstacles[0].name", "expected a string"]),
     "A missing b": (OB + "A = [[1.0, 0.0]]\n", ["obstacles[0].b", "missing"]),
     "A empty": (OB + "A = []\nb = []\n", ["obstacles[0].A", "non-empty"]),
     "A not rows": (OB + "A = [1.0, 0.0]\nb = [1.0]\n", ["obstacles[0].A[0]", "row"]),
-    "A wrong width": (OB + "A = [[1.0, 0.0], [1.0, 0.0, 2.0]]\nb = [1.0, 2.0]\n",
-                      ["obstacles[0].A[1]", "expected 2 numbers", "got 3"]),
+    "A wrong width": (
+        OB + "A = [[1.0, 0.0], [1.0, 0.0, 2.0]]\nb = [1.0, 2.0]\n",
+        ["obstacles[0].A[1]", "expected 2 numbers", "got 3"],
+    ),
     "A non-finite": (OB + "A = [[1.0, nan]]\nb = [1.0]\n", ["obstacles[0].A[0][1]", "finite"]),
-    "A zero row": (OB + "A = [[1.0, 0.0], [0.0, 0.0]]\nb = [1.0, 1.0]\n",
-                   ["obstacles[0].A[1]", "zero"]),
-    "b wrong length": (OB + "A = [[1.0, 0.0], [0.0, 1.0]]\nb = [1.0]\n",
-                       ["obstacles[0].b", "expected 2 numbers", "got 1"]),
+    "A zero row": (OB + "A = [[1.0, 0.0], [0.0, 0.0]]\nb = [1.0, 1.0]\n", ["obstacles[0].A[1]", "zero"]),
+    "b wrong length": (
+        OB + "A = [[1.0, 0.0], [0.0, 1.0]]\nb = [1.0]\n",
+        ["obstacles[0].b", "expected 2 numbers", "got 1"],
+    ),
     "b not an array": (OB + "A = [[1.0, 0.0]]\nb = 1.0\n", ["obstacles[0].b", "expected 1"]),
     "b wrong type": (OB + "A = [[1.0, 0.0]]\nb = ['x']\n", ["obstacles[0].b[0]", "number"]),
-    "flat H-polytope": (OB + "A = [[1.0, 0.0], [-1.0, 0.0]]\nb = [3.0, -3.0]\n",
-                        ["obstacles[0]", "empty interior", "box", "thickness"]),
-    "unknown domain key": ("[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\nmid = 1\n",
-                           ["domain.mid", "unknown key", "lower, upper"]),
+    "flat H-polytope": (
+        OB + "A = [[1.0, 0.0], [-1.0, 0.0]]\nb = [3.0, -3.0]\n",
+        ["obstacles[0]", "empty interior", "box", "thickness"],
+    ),
+    "unknown domain key": (
+        "[domain]\nlower = [0.0, 0.0]\nupper = [1.0, 1.0]\nmid = 1\n",
+        ["domain.mid", "unknown key", "lower, upper"],
+    ),
 }
 
 

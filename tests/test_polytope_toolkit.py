@@ -52,14 +52,15 @@ def test_chebyshev_center_within_a_box():
     assert radius == pytest.approx(1.0)
     assert center[0] <= 0.0 + 1e-9 and center[1] == pytest.approx(0.0)
     # the half-plane cuts a thinner box than the ball of the box: x <= -2 leaves [-3, -2]
-    center, radius = P.chebyshev_center(np.array([[1.0, 0.0]]), np.array([-2.0]),
-                                        box=(np.array([-3.0, -1.0]), np.array([3.0, 1.0])))
+    center, radius = P.chebyshev_center(
+        np.array([[1.0, 0.0]]), np.array([-2.0]), box=(np.array([-3.0, -1.0]), np.array([3.0, 1.0]))
+    )
     assert radius == pytest.approx(0.5) and center[0] == pytest.approx(-2.5)
 
 
 def test_chebyshev_center_of_empty_flat_and_capped():
     A, b = box([0, 0], [1, 1])
-    empty_b = np.r_[-1.0, 1.0, 0.0, 0.0]       # x <= -1 and x >= 0
+    empty_b = np.r_[-1.0, 1.0, 0.0, 0.0]  # x <= -1 and x >= 0
     assert P.chebyshev_center(A, empty_b) is None
     # without the sign constraint the LP finds the least violating point: radius -1/2
     center, radius = P.chebyshev_center(A, empty_b, radius_bounds=(None, None))
@@ -67,8 +68,7 @@ def test_chebyshev_center_of_empty_flat_and_capped():
     flat = P.chebyshev_center(A, np.r_[0.0, 1.0, 0.0, 0.0])  # 0 <= x <= 0
     assert flat is not None and flat[1] == pytest.approx(0.0, abs=1e-12)
     # a cap on the radius keeps the LP bounded for an unbounded set
-    center, radius = P.chebyshev_center(np.array([[1.0, 0.0]]), np.array([0.0]),
-                                        radius_bounds=(None, 1.0))
+    center, radius = P.chebyshev_center(np.array([[1.0, 0.0]]), np.array([0.0]), radius_bounds=(None, 1.0))
     assert radius == pytest.approx(1.0) and center[0] <= -1.0 + 1e-9
 
 
@@ -110,9 +110,9 @@ def test_region_contains_uses_the_toolkit():
 def test_is_bounded():
     assert P.is_bounded(box([0, 0], [1, 1])[0])
     assert P.is_bounded(simplex(4)[0])
-    assert not P.is_bounded(np.array([[1.0, 0.0], [-1.0, 0.0]]))   # a strip
+    assert not P.is_bounded(np.array([[1.0, 0.0], [-1.0, 0.0]]))  # a strip
     assert not P.is_bounded(np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]))  # a cone
-    assert not P.is_bounded(-simplex(3)[0][:3])                   # the positive orthant
+    assert not P.is_bounded(-simplex(3)[0][:3])  # the positive orthant
 
 
 # -- least distance ---------------------------------------------------------------------
@@ -185,8 +185,10 @@ def test_hit_and_run_is_deterministic_with_a_seed():
     other = P.uniform_samples(A, b, 300, np.random.default_rng(8))
     assert np.array_equal(one, two) and not np.array_equal(one, other)
     start = np.full(3, 0.1)
-    assert np.array_equal(P.hit_and_run(A, b, start, 5, np.random.default_rng(7), chains=9),
-                          P.hit_and_run(A, b, start, 5, np.random.default_rng(7), chains=9))
+    assert np.array_equal(
+        P.hit_and_run(A, b, start, 5, np.random.default_rng(7), chains=9),
+        P.hit_and_run(A, b, start, 5, np.random.default_rng(7), chains=9),
+    )
 
 
 def test_hit_and_run_refuses_bad_polytopes():

@@ -74,14 +74,18 @@ def test_progress_is_throttled_but_the_end_always_arrives(tiny2d, monkeypatch):
     ctx.listen(events)
     ctx.progress("visibility", 10, 100, "pairs")
     now[0] += 0.05
-    ctx.progress("visibility", 20, 100, "pairs")      # within 0.2 s: dropped
-    ctx.progress("sampler", 5, 50, "free")             # another stage: its own clock
+    ctx.progress("visibility", 20, 100, "pairs")  # within 0.2 s: dropped
+    ctx.progress("sampler", 5, 50, "free")  # another stage: its own clock
     now[0] += 0.2
     ctx.progress("visibility", 30, 100, "pairs")
-    ctx.progress("visibility", 100, 100, "pairs")      # the end: never dropped
+    ctx.progress("visibility", 100, 100, "pairs")  # the end: never dropped
     got = [(e.stage, e.done, e.total, e.unit) for _, e in events.progress]
-    assert got == [("visibility", 10, 100, "pairs"), ("sampler", 5, 50, "free"),
-                   ("visibility", 30, 100, "pairs"), ("visibility", 100, 100, "pairs")]
+    assert got == [
+        ("visibility", 10, 100, "pairs"),
+        ("sampler", 5, 50, "free"),
+        ("visibility", 30, 100, "pairs"),
+        ("visibility", 100, 100, "pairs"),
+    ]
     assert events.progress[-1][1].text() == "100/100 pairs"
     assert StageProgress("sampler", 1234, None, "draws", 0).text() == "1,234 draws"
 
@@ -134,14 +138,15 @@ def test_a_run_shows_sampler_graph_and_inflator_progress(tiny2d):
     stream = _Tty()
     Run(load_pipeline(tiny2d), [ProgressDisplay(stream)]).execute()
     text = stream.getvalue()
-    assert "| sampler 120/120 free (" in text            # K = 120 of the fixture
-    assert "| visibility 7,140/7,140 pairs" in text      # 120 * 119 / 2
+    assert "| sampler 120/120 free (" in text  # K = 120 of the fixture
+    assert "| visibility 7,140/7,140 pairs" in text  # 120 * 119 / 2
     assert "| coverage 1,500/1,500 free (" in text
 
 
 def test_oracle_zo_reports_cliques(tiny2d):
-    config = load_pipeline(tiny2d, ["inflator.backend=oracle-zo", "inflator.num_workers=1",
-                                    "pipeline.max_iterations=1"])
+    config = load_pipeline(
+        tiny2d, ["inflator.backend=oracle-zo", "inflator.num_workers=1", "pipeline.max_iterations=1"]
+    )
     stream, events = _Tty(), _Events()
 
     class Listen:
@@ -167,7 +172,7 @@ def test_warnings_are_printed_short_as_they_happen(tiny2d):
     line = [part for part in text.split("\r") if "warning" in part][0]
     assert line.startswith("\x1b[2Kvcc: warning: iteration 3, inflator: clique 4: the region misses")
     assert line.endswith("...\n") and len(line) < 200
-    assert text.endswith("s")   # the status line is drawn again below it
+    assert text.endswith("s")  # the status line is drawn again below it
     assert ctx.warnings[0].message.endswith("x" * 300)  # the record keeps the full text
 
 
@@ -186,8 +191,16 @@ def test_vcc_run_prints_warnings_short_then_in_full(tiny2d, tmp_path, capsys):
     from vcc_pipeline.cli import main
 
     # one draw per sample: ~10 % of them hit an obstacle, so the sampler warns
-    args = ["run", str(tiny2d), "--out", str(tmp_path / "o"), "--set", "sampler.max_draws_factor=1",
-            "--set", "pipeline.max_iterations=1"]
+    args = [
+        "run",
+        str(tiny2d),
+        "--out",
+        str(tmp_path / "o"),
+        "--set",
+        "sampler.max_draws_factor=1",
+        "--set",
+        "pipeline.max_iterations=1",
+    ]
     assert main(args) == 0
     captured = capsys.readouterr()
     err = captured.err
@@ -201,8 +214,9 @@ def test_vcc_run_prints_warnings_short_then_in_full(tiny2d, tmp_path, capsys):
     head = f"vcc: {len(warnings)} warnings in this run:\n"
     assert head in err and err.index("vcc: warning:") < err.index(head)
     full = err.split(head, 1)[1].splitlines()
-    assert full == [f"  iteration {w['iteration'] + 1}, {w['stage']} ({w['backend']}): {w['message']}"
-                    for w in warnings]
+    assert full == [
+        f"  iteration {w['iteration'] + 1}, {w['stage']} ({w['backend']}): {w['message']}" for w in warnings
+    ]
     assert "the uncovered free space is too small to hit by uniform sampling" in full[0]
     assert f"; {len(warnings)} warnings; " in captured.out
 
@@ -225,15 +239,16 @@ def test_robot_graphs_report_pairs(backend, k):
 
     from vcc_pipeline import api
 
-    pipe = api.load(Path(__file__).resolve().parents[1] / "pipelines" / "flipper3.toml",
-                    {"visibility.backend": backend, "visibility.num_threads": 2,
-                     "inflator.backend": "oracle-zo"})
+    pipe = api.load(
+        Path(__file__).resolve().parents[1] / "pipelines" / "flipper3.toml",
+        {"visibility.backend": backend, "visibility.num_threads": 2, "inflator.backend": "oracle-zo"},
+    )
     rng = np.random.default_rng(5)
     box = rng.uniform(pipe.checker.lower, pipe.checker.upper, size=(4 * k, pipe.checker.dimension))
     pts = box[pipe.check_points(box)][:k]
     seen = []
     graph = visibility_graph_reporting(pipe.checker, pts, lambda d, t: seen.append((d, t)))
-    assert len(seen) >= 3, seen                      # reports inside the graph, not only at the end
+    assert len(seen) >= 3, seen  # reports inside the graph, not only at the end
     assert seen[-1][0] == seen[-1][1] and all(t == seen[-1][1] for _, t in seen)
     assert [d for d, _ in seen] == sorted(d for d, _ in seen)
     assert (graph != pipe.checker.visibility_graph(pts)).nnz == 0

@@ -18,8 +18,10 @@ FLIPPER = ROOT / "scenes" / "flipper3.urdf"
 
 
 def test_plugins_json_stays_json_and_pybullet_is_lazy():
-    code = ("import sys, vcc_pybullet.plugin, vcc_fcl.plugin, vcc_oracle.plugin; "
-            "print('pybullet' in sys.modules, 'fcl' in sys.modules)")
+    code = (
+        "import sys, vcc_pybullet.plugin, vcc_fcl.plugin, vcc_oracle.plugin; "
+        "print('pybullet' in sys.modules, 'fcl' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False False"
     vcc = Path(sys.executable).with_name("vcc")
@@ -65,11 +67,31 @@ def test_segments_and_graph():
 
 def test_flipper3_end_to_end_pybullet_oracle_zo(tmp_path):
     out = tmp_path / "out"
-    rc = main(["run", str(ROOT / "pipelines" / "flipper3.toml"), "--out", str(out),
-               "--set", "visibility.backend=pybullet", "--set", "inflator.backend=oracle-zo",
-               "--set", "sampler.num_samples=100", "--set", "clique_cover.min_clique_size=6",
-               "--set", "coverage.num_samples=800", "--set", "pipeline.coverage_threshold=0.5",
-               "--set", "pipeline.max_iterations=8", "--set", "visibility.num_threads=1",
-               "--set", "inflator.num_workers=1"])
+    rc = main(
+        [
+            "run",
+            str(ROOT / "pipelines" / "flipper3.toml"),
+            "--out",
+            str(out),
+            "--set",
+            "visibility.backend=pybullet",
+            "--set",
+            "inflator.backend=oracle-zo",
+            "--set",
+            "sampler.num_samples=100",
+            "--set",
+            "clique_cover.min_clique_size=6",
+            "--set",
+            "coverage.num_samples=800",
+            "--set",
+            "pipeline.coverage_threshold=0.5",
+            "--set",
+            "pipeline.max_iterations=8",
+            "--set",
+            "visibility.num_threads=1",
+            "--set",
+            "inflator.num_workers=1",
+        ]
+    )
     s = json.loads((out / "summary.json").read_text())
     assert rc == 0 and s["terminated_by"] == "coverage", s

@@ -100,14 +100,36 @@ def cluster():
     port = _free_port()
     env = {k: v for k, v in os.environ.items() if not k.startswith("RAY_")}
     # a token of this cluster's own; and node addresses on the loopback interface
-    env.update(RAY_AUTH_TOKEN=secrets.token_hex(32), RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER="0",
-               RAY_USAGE_STATS_ENABLED="0", OMP_NUM_THREADS="1")
+    env.update(
+        RAY_AUTH_TOKEN=secrets.token_hex(32),
+        RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER="0",
+        RAY_USAGE_STATS_ENABLED="0",
+        OMP_NUM_THREADS="1",
+    )
     t0 = time.monotonic()
     start = subprocess.Popen(
-        [str(BIN / "ray"), "start", "--head", "--node-ip-address", "127.0.0.1", "--num-cpus", "2",
-         "--temp-dir", str(tmp), "--port", str(port), "--include-dashboard", "false",
-         "--disable-usage-stats"],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        [
+            str(BIN / "ray"),
+            "start",
+            "--head",
+            "--node-ip-address",
+            "127.0.0.1",
+            "--num-cpus",
+            "2",
+            "--temp-dir",
+            str(tmp),
+            "--port",
+            str(port),
+            "--include-dashboard",
+            "false",
+            "--disable-usage-stats",
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
     try:
         log, _ = start.communicate(timeout=180)
     except subprocess.TimeoutExpired:
@@ -144,14 +166,30 @@ def local_regions(study_dir) -> dict[str, str]:
 
 
 def _regions(out: Path) -> dict[str, str]:
-    return {p.name: (p / "regions.yaml").read_text() for p in sorted((out / "runs").iterdir())
-            if not p.name.startswith(".")}
+    return {
+        p.name: (p / "regions.yaml").read_text()
+        for p in sorted((out / "runs").iterdir())
+        if not p.name.startswith(".")
+    }
 
 
 def _ablate(cluster: Cluster, study_dir: Path, out: Path, *extra: str, env=None) -> subprocess.Popen:
-    return subprocess.Popen([str(BIN / "vcc"), "ablate", str(study_dir / "study.toml"), "--out", str(out),
-                             "--executor", "ray", *extra], env=env or cluster.env, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    return subprocess.Popen(
+        [
+            str(BIN / "vcc"),
+            "ablate",
+            str(study_dir / "study.toml"),
+            "--out",
+            str(out),
+            "--executor",
+            "ray",
+            *extra,
+        ],
+        env=env or cluster.env,
+        text=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
 
 
 def test_study_on_the_cluster_equals_the_local_executor(cluster, study_dir, local_regions):
@@ -220,21 +258,45 @@ def test_an_unreachable_cluster_is_one_error_and_loses_nothing(study_dir, local_
     before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
     address = f"127.0.0.1:{_free_port()}"
     t0 = time.monotonic()
-    assert vcc(["ablate", str(study_dir / "study.toml"), "--out", str(out), "--executor", "ray",
-                "--address", address]) == 1
+    assert (
+        vcc(
+            [
+                "ablate",
+                str(study_dir / "study.toml"),
+                "--out",
+                str(out),
+                "--executor",
+                "ray",
+                "--address",
+                address,
+            ]
+        )
+        == 1
+    )
     assert time.monotonic() - t0 < 30
     err = capsys.readouterr().err
     failed = [line for line in err.splitlines() if "failed" in line]
-    assert failed == [f"vcc ablate: failed: cannot reach the Ray cluster at {address} (Connection "
-                      "refused); start it with `ray start --head` (docs/cluster.md) or check "
-                      "--address / RAY_ADDRESS"], err
+    assert failed == [
+        f"vcc ablate: failed: cannot reach the Ray cluster at {address} (Connection "
+        "refused); start it with `ray start --head` (docs/cluster.md) or check "
+        "--address / RAY_ADDRESS"
+    ], err
     assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
 
 
 #: a run whose inflator grows its cliques in 2 workers of the run's executor
-BIG_RUN = ["--set", "inflator.backend=oracle-zo", "--set", "inflator.num_workers=2",
-           "--set", "inflator.epsilon=0.05", "--set", "inflator.mixing_steps=10",
-           "--set", "pipeline.coverage_threshold=0.9"]
+BIG_RUN = [
+    "--set",
+    "inflator.backend=oracle-zo",
+    "--set",
+    "inflator.num_workers=2",
+    "--set",
+    "inflator.epsilon=0.05",
+    "--set",
+    "inflator.mixing_steps=10",
+    "--set",
+    "pipeline.coverage_threshold=0.9",
+]
 
 
 def test_a_big_run_across_the_cluster_equals_the_local_run(cluster, study_dir, capsys):
@@ -245,9 +307,23 @@ def test_a_big_run_across_the_cluster_equals_the_local_run(cluster, study_dir, c
     assert vcc(["run", str(pipe), "--out", str(local), *BIG_RUN]) == 0
     out = study_dir / "big-ray"
     proc = subprocess.Popen(
-        [str(BIN / "vcc"), "run", str(pipe), "--out", str(out), *BIG_RUN, "--set", "pipeline.executor=ray",
-         "--set", f"pipeline.address={cluster.address}"],
-        env=cluster.env, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        [
+            str(BIN / "vcc"),
+            "run",
+            str(pipe),
+            "--out",
+            str(out),
+            *BIG_RUN,
+            "--set",
+            "pipeline.executor=ray",
+            "--set",
+            f"pipeline.address={cluster.address}",
+        ],
+        env=cluster.env,
+        text=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     titles = set()
     while proc.poll() is None:  # what the cluster's workers run
         titles |= {cmd.split()[0] for cmd in cluster.processes().values() if cmd.startswith("ray::_")}
@@ -281,7 +357,18 @@ def test_a_task_returns_its_files_and_keeps_none(study_dir, tmp_path, monkeypatc
 
 
 def test_address_needs_the_ray_executor(study_dir, capsys):
-    assert vcc(["ablate", str(study_dir / "study.toml"), "--out", str(study_dir / "x"),
-                "--address", "127.0.0.1:6379"]) == 2
+    assert (
+        vcc(
+            [
+                "ablate",
+                str(study_dir / "study.toml"),
+                "--out",
+                str(study_dir / "x"),
+                "--address",
+                "127.0.0.1:6379",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "--address" in err and "needs --executor ray" in err and "(allowed: --executor ray" in err, err

@@ -19,8 +19,12 @@ ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "regions_before"
 
 _SMALL = ["pipeline.max_iterations=2", "pipeline.time_limit_s=600"]
-_ROBOT = ["pipeline.max_iterations=1", "pipeline.time_limit_s=600",
-          "coverage.num_samples=300", "inflator.num_workers=1"]
+_ROBOT = [
+    "pipeline.max_iterations=1",
+    "pipeline.time_limit_s=600",
+    "coverage.num_samples=300",
+    "inflator.num_workers=1",
+]
 
 #: pipeline -> overrides that keep it to seconds (same overrides when recorded).
 OVERRIDES: dict[str, list[str]] = {
@@ -30,11 +34,11 @@ OVERRIDES: dict[str, list[str]] = {
     "flipper3": _ROBOT + ["sampler.num_samples=80"],
     "ios-flipper3": _ROBOT + ["pipeline.max_iterations=3"],
     "arm3": _ROBOT + ["sampler.num_samples=80"],
-    "ur3-5dof": _ROBOT + ["sampler.num_samples=60", "clique_cover.min_clique_size=6",
-                          "visibility.edge_step=0.2"],
+    "ur3-5dof": _ROBOT
+    + ["sampler.num_samples=60", "clique_cover.min_clique_size=6", "visibility.edge_step=0.2"],
     "ios-ur3-5dof": _ROBOT + ["pipeline.max_iterations=2", "inflator.iteration_limit=2"],
-    "iiwa7": _ROBOT + ["sampler.num_samples=50", "clique_cover.min_clique_size=6",
-                       "visibility.edge_step=0.3"],
+    "iiwa7": _ROBOT
+    + ["sampler.num_samples=50", "clique_cover.min_clique_size=6", "visibility.edge_step=0.3"],
     "ios-iiwa7": _ROBOT + ["pipeline.max_iterations=2", "inflator.iteration_limit=2"],
 }
 

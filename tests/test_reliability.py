@@ -7,7 +7,6 @@ import os
 import signal
 import subprocess
 import sys
-import textwrap
 import time
 import types
 from dataclasses import dataclass
@@ -15,12 +14,11 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-
-from vcc_pipeline.capabilities import ConvexObstacles
 import pytest
 import yaml
 
 from vcc_pipeline import Backend, Region, StageError, hookimpl, param
+from vcc_pipeline.capabilities import ConvexObstacles
 from vcc_pipeline.config import load_pipeline
 from vcc_pipeline.registry import load_registry
 from vcc_pipeline.runner import Run
@@ -28,15 +26,31 @@ from vcc_pipeline.runner import Run
 ROOT = Path(__file__).resolve().parents[1]
 VCC = Path(sys.executable).parent / "vcc"
 VILLAGE = (ROOT / "pipelines" / "village.toml", ["--set", "pipeline.coverage_threshold=0.75"])
-FLIPPER = (ROOT / "pipelines" / "flipper3.toml", [
-    "--set", "sampler.num_samples=80", "--set", "clique_cover.min_clique_size=5",
-    "--set", "pipeline.coverage_threshold=0.97", "--set", "coverage.num_samples=2000",
-    "--set", "inflator.num_workers=2"])
+FLIPPER = (
+    ROOT / "pipelines" / "flipper3.toml",
+    [
+        "--set",
+        "sampler.num_samples=80",
+        "--set",
+        "clique_cover.min_clique_size=5",
+        "--set",
+        "pipeline.coverage_threshold=0.97",
+        "--set",
+        "coverage.num_samples=2000",
+        "--set",
+        "inflator.num_workers=2",
+    ],
+)
 
 
 def _start(pipeline, extra, out, env=None):
-    return subprocess.Popen([str(VCC), "run", str(pipeline), *extra, "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    return subprocess.Popen(
+        [str(VCC), "run", str(pipeline), *extra, "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
 
 
 def _finished_iterations(out: Path) -> int:
@@ -64,8 +78,11 @@ def _assert_gone(pids: list[int], timeout: float = 10.0) -> None:
     alive = pids
     while alive and time.monotonic() < deadline:
         time.sleep(0.2)
-        alive = [p for p in alive if Path(f"/proc/{p}").exists()
-                 and "zombie" not in Path(f"/proc/{p}/status").read_text().lower()]
+        alive = [
+            p
+            for p in alive
+            if Path(f"/proc/{p}").exists() and "zombie" not in Path(f"/proc/{p}/status").read_text().lower()
+        ]
     assert not alive, f"orphaned processes still running: {alive}"
 
 
@@ -73,8 +90,9 @@ def _assert_gone(pids: list[int], timeout: float = 10.0) -> None:
 def test_kill9_then_resume_equals_uninterrupted(case, tmp_path):
     pipeline, extra = case
     ref = tmp_path / "ref"
-    done = subprocess.run([str(VCC), "run", str(pipeline), *extra, "--out", str(ref)],
-                          capture_output=True, text=True)
+    done = subprocess.run(
+        [str(VCC), "run", str(pipeline), *extra, "--out", str(ref)], capture_output=True, text=True
+    )
     assert done.returncode == 0, done.stderr
     reference = json.loads((ref / "summary.json").read_text())
     assert reference["iterations"] >= 2, "the case must take several iterations"
@@ -88,7 +106,7 @@ def test_kill9_then_resume_equals_uninterrupted(case, tmp_path):
     proc.wait()
     _assert_gone(children)  # worker processes do not outlive the killed run
     assert not (out / "summary.json").exists()
-    yaml.safe_load((out / "regions.yaml").read_text())          # whole files, never half
+    yaml.safe_load((out / "regions.yaml").read_text())  # whole files, never half
     json.loads((out / "checkpoint.json").read_text())
     assert not list(out.glob(".*.tmp"))
 
@@ -170,14 +188,29 @@ def test_resume_refuses_a_changed_pipeline(tiny2d, tmp_path, capsys):
     from vcc_pipeline.cli import main
 
     out = tmp_path / "out"
-    assert main(["run", str(tiny2d), "--out", str(out), "--set", "pipeline.max_iterations=1",
-                 "--set", "pipeline.coverage_threshold=1.0"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                str(tiny2d),
+                "--out",
+                str(out),
+                "--set",
+                "pipeline.max_iterations=1",
+                "--set",
+                "pipeline.coverage_threshold=1.0",
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
     assert main(["run", "--resume", str(out), "--set", "clique_cover.min_clique_size=9"]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"vcc: error: {out / 'checkpoint.json'}: clique_cover.min_clique_size: "), err
-    assert ("(allowed: pipeline.max_iterations, pipeline.time_limit_s, pipeline.executor, "
-            "pipeline.address, trace may change)") in err
+    assert (
+        "(allowed: pipeline.max_iterations, pipeline.time_limit_s, pipeline.executor, "
+        "pipeline.address, trace may change)"
+    ) in err
     assert main(["run", "--resume", str(tmp_path / "nothing")]) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"vcc: error: {tmp_path / 'nothing' / 'checkpoint.json'}: no checkpoint here"), err
@@ -189,7 +222,9 @@ def test_resume_refuses_a_changed_pipeline(tiny2d, tmp_path, capsys):
 # -- faults in stages, injected through plugins -------------------------------------------
 @dataclass(frozen=True)
 class FaultParams:
-    fault: Literal["raise_first", "non_finite", "miss_seed", "unbounded", "transient"] = param("non_finite", "")
+    fault: Literal["raise_first", "non_finite", "miss_seed", "unbounded", "transient"] = param(
+        "non_finite", ""
+    )
 
 
 class FaultyInflator:
@@ -242,30 +277,42 @@ def _fault_registry():
 
     @hookimpl
     def vcc_register_backends():
-        return [Backend("inflator", "faulty", FaultyInflator, FaultParams,
-                        requires=(ConvexObstacles,)),
-                Backend("sampler", "bad", BadSampler, BadSamplerParams)]
+        return [
+            Backend("inflator", "faulty", FaultyInflator, FaultParams, requires=(ConvexObstacles,)),
+            Backend("sampler", "bad", BadSampler, BadSamplerParams),
+        ]
 
     mod.vcc_register_backends = vcc_register_backends
     return load_registry([(mod, "fault-injector 0.0")])
 
 
-@pytest.mark.parametrize("fault, needle", [
-    ("raise_first", "clique 0 skipped: backend 'faulty' (fault-injector 0.0) raised RuntimeError: solver failed"),
-    ("non_finite", "region 0 dropped: the region from backend 'faulty' (fault-injector 0.0) has non-finite A or b"),
-    ("miss_seed", "does not contain its seed"),
-    ("unbounded", "is unbounded"),
-    ("transient", "retrying clique by clique"),
-])
+@pytest.mark.parametrize(
+    "fault, needle",
+    [
+        (
+            "raise_first",
+            "clique 0 skipped: backend 'faulty' (fault-injector 0.0) raised RuntimeError: solver failed",
+        ),
+        (
+            "non_finite",
+            "region 0 dropped: the region from backend 'faulty' (fault-injector 0.0) has non-finite A or b",
+        ),
+        ("miss_seed", "does not contain its seed"),
+        ("unbounded", "is unbounded"),
+        ("transient", "retrying clique by clique"),
+    ],
+)
 def test_stage_faults_are_recorded_and_the_run_goes_on(tiny2d, fault, needle):
-    cfg = load_pipeline(tiny2d, ["inflator.backend=faulty", f"inflator.fault={fault}"],
-                        registry=_fault_registry())
+    cfg = load_pipeline(
+        tiny2d, ["inflator.backend=faulty", f"inflator.fault={fault}"], registry=_fault_registry()
+    )
     result = Run(cfg).execute()
     assert result.terminated_by == "coverage"
     messages = [w.message for w in result.warnings]
     assert any(needle in m for m in messages), messages
-    assert all(w.stage == "inflator" and w.backend == "faulty" for w in result.warnings
-               if "faulty" in w.message)
+    assert all(
+        w.stage == "inflator" and w.backend == "faulty" for w in result.warnings if "faulty" in w.message
+    )
     for r in result.regions:
         assert np.all(np.isfinite(r.A)) and np.all(r.A @ r.seed <= r.b + 1e-9)
 

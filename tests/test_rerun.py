@@ -50,8 +50,11 @@ def test_trace_of_a_2d_run(tiny2d, tmp_path):
     assert rec.scalars("metrics/coverage_lower_bound")[1][-1] == summary["coverage_lower_bound"]
     assert rec.scalars("metrics/regions")[1] == [0] + [r["num_regions"] for r in summary["iteration_records"]]
     assert set(rec.scalars("metrics/coverage_threshold")[1]) == {0.85}
-    trimmed = [(i + 1, r["num_trimmed_regions"])
-               for i, r in enumerate(summary["iteration_records"]) if r["num_trimmed_regions"]]
+    trimmed = [
+        (i + 1, r["num_trimmed_regions"])
+        for i, r in enumerate(summary["iteration_records"])
+        if r["num_trimmed_regions"]
+    ]
     assert trimmed  # this run's last iteration is trimmed (pipeline.trim_last_iteration)
     assert list(zip(*rec.scalars("metrics/trimmed_regions"))) == trimmed
     for stage, seconds in summary["iteration_records"][-1]["stage_time_s"].items():
@@ -102,9 +105,15 @@ def test_warnings_go_to_the_text_log(tiny2d, tmp_path):
 
 
 def test_path_template_and_edges_off(tiny2d, tmp_path):
-    cfg = load_pipeline(tiny2d, [f"trace.rerun={json.dumps(str(tmp_path / '{name}-{run_id}.rrd'))}",
-                                 "trace.rerun_max_edges=0", "trace.rerun_regions=false",
-                                 "pipeline.max_iterations=1"])
+    cfg = load_pipeline(
+        tiny2d,
+        [
+            f"trace.rerun={json.dumps(str(tmp_path / '{name}-{run_id}.rrd'))}",
+            "trace.rerun_max_edges=0",
+            "trace.rerun_regions=false",
+            "pipeline.max_iterations=1",
+        ],
+    )
     Run(cfg, run_id="abc").execute()
     rec = read_recording(tmp_path / "tiny2d-abc.rrd")
     assert rec.recording_id == "abc"
@@ -117,15 +126,18 @@ def test_projection_of_a_4d_scene(tmp_path):
     scene.write_text((ROOT / "scenes" / "boxes4d.toml").read_text())
     pipeline = write(tmp_path / "p.toml", PIPELINE_2D.replace('name = "tiny2d"', 'name = "four"'))
     out = tmp_path / "out"
-    _, result, summary, rec = _traced_run(pipeline, out, ["trace.rerun_axes=[0, 2, 3]",
-                                                         "pipeline.max_iterations=1"])
+    _, result, summary, rec = _traced_run(
+        pipeline, out, ["trace.rerun_axes=[0, 2, 3]", "pipeline.max_iterations=1"]
+    )
     assert summary["dimension"] == 4
     pts = np.asarray(rec.rows["cspace/samples"][0]["Points3D:positions"])
     assert pts.shape[1] == 3 and pts.min() >= 0 and pts.max() <= 1
     assert len([e for e in rec.entities if e.startswith("cspace/regions/")]) == summary["num_regions"]
     with pytest.raises(ConfigError, match="rerun_axes"):
         load_pipeline(pipeline, ["trace.rerun=x.rrd", "trace.rerun_axes=[0, 0, 1]"])
-    cfg = load_pipeline(pipeline, [f"trace.rerun={json.dumps(str(out / 'bad.rrd'))}", "trace.rerun_axes=[0, 1, 7]"])
+    cfg = load_pipeline(
+        pipeline, [f"trace.rerun={json.dumps(str(out / 'bad.rrd'))}", "trace.rerun_axes=[0, 1, 7]"]
+    )
     with pytest.raises(ConfigError, match="out of range for this 4-D scene"):
         Run(cfg).execute()
 
@@ -137,7 +149,8 @@ def test_geometry_helpers():
     v, t, outline = geometry.polytope_mesh(A, b, (0, 2, 3))
     assert outline is None and len(t) == 12
     assert sorted(map(tuple, np.round(v, 9))) == sorted(
-        (x, y, z) for x in (0.0, 1.0) for y in (0.0, 3.0) for z in (0.0, 4.0))
+        (x, y, z) for x in (0.0, 1.0) for y in (0.0, 3.0) for z in (0.0, 4.0)
+    )
     # the seed is used when strictly inside; otherwise the Chebyshev centre
     center, radius = geometry.chebyshev_center(A, b)
     assert radius == pytest.approx(0.5)
@@ -170,21 +183,33 @@ def test_tracer_is_listed(registry):
 
     row = next(r for r in describe(registry) if r["stage"] == "trace" and r["name"] == "rerun")
     names = {p["name"]: p["default"] for p in row["params"]}
-    assert names == {"rerun": None, "rerun_max_edges": 2000, "rerun_axes": [0, 1, 2],
-                     "rerun_regions": True, "rerun_obstacles": True}
+    assert names == {
+        "rerun": None,
+        "rerun_max_edges": 2000,
+        "rerun_axes": [0, 1, 2],
+        "rerun_regions": True,
+        "rerun_obstacles": True,
+    }
     assert "vcc_rerun.plugin" in row["origin"]
-
 
 
 def test_trace_of_a_resumed_run(tiny2d, tmp_path):
     from vcc_pipeline.results import load_checkpoint
 
     out = tmp_path / "out"
-    _, first, _, _ = _traced_run(tiny2d, out, ["pipeline.max_iterations=1", "pipeline.coverage_threshold=0.99"])
+    _, first, _, _ = _traced_run(
+        tiny2d, out, ["pipeline.max_iterations=1", "pipeline.coverage_threshold=0.99"]
+    )
     assert first.iterations == 1
     _, state = load_checkpoint(out)
-    cfg = load_pipeline(tiny2d, [f"trace.rerun={json.dumps(str(out / 'trace.rrd'))}",
-                                 "pipeline.max_iterations=2", "pipeline.coverage_threshold=0.99"])
+    cfg = load_pipeline(
+        tiny2d,
+        [
+            f"trace.rerun={json.dumps(str(out / 'trace.rrd'))}",
+            "pipeline.max_iterations=2",
+            "pipeline.coverage_threshold=0.99",
+        ],
+    )
     result = Run(cfg, [ResultsWriter(out)], run_id="run-a", resume=state).execute()
     rec = read_recording(out / "trace.rrd")
     steps, _ = rec.scalars("metrics/coverage")

@@ -20,8 +20,14 @@ from tests.conftest import PIPELINE_2D, SCENE_2D, write
 from vcc_pipeline.cli import main
 
 #: tiny2d taken to three iterations (three checkpoints) in about half a second
-SETTINGS = ["--set", "pipeline.coverage_threshold=0.99", "--set", "sampler.num_samples=60",
-            "--set", "pipeline.max_iterations=8"]
+SETTINGS = [
+    "--set",
+    "pipeline.coverage_threshold=0.99",
+    "--set",
+    "sampler.num_samples=60",
+    "--set",
+    "pipeline.max_iterations=8",
+]
 
 #: a scene file that validates as a pipeline key but fails to load
 BAD_SCENE = "[domain]\nlower = [0.0, 0.0]\nupper = [1.0]\n"
@@ -61,8 +67,13 @@ for line in sys.stdin:
 class Launcher:
     def __init__(self) -> None:
         env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
-        self.proc = subprocess.Popen([sys.executable, "-c", LAUNCHER], stdin=subprocess.PIPE,
-                                     stdout=subprocess.PIPE, text=True, env=env)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-c", LAUNCHER],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
 
     def _ask(self, line: str) -> int:
         self.proc.stdin.write(line + "\n")
@@ -103,10 +114,15 @@ def _pipeline(tmp_path: Path) -> Path:
 def _outcome(out: Path) -> dict:
     """What must not depend on interruptions: regions and per-iteration results."""
     summary = json.loads((out / "summary.json").read_text())
-    records = [{k: v for k, v in r.items() if k not in ("stage_time_s", "elapsed_s")}
-               for r in summary["iteration_records"]]
-    return {"regions": (out / "regions.yaml").read_text(), "records": records,
-            **{k: summary[k] for k in ("num_regions", "coverage", "iterations", "terminated_by")}}
+    records = [
+        {k: v for k, v in r.items() if k not in ("stage_time_s", "elapsed_s")}
+        for r in summary["iteration_records"]
+    ]
+    return {
+        "regions": (out / "regions.yaml").read_text(),
+        "records": records,
+        **{k: summary[k] for k in ("num_regions", "coverage", "iterations", "terminated_by")},
+    }
 
 
 def _files_whole(out: Path) -> None:
@@ -151,8 +167,20 @@ def test_resume_may_change_where_the_run_computes(tmp_path, capsys):
     assert main(["run", str(pipe), "--out", str(ref), *SETTINGS]) == 0
     assert main(["run", str(pipe), "--out", str(out), *SETTINGS, "--set", "pipeline.max_iterations=1"]) == 0
     # executor and address say where, not what: a resumed run may change them
-    assert main(["run", "--resume", str(out), "--set", "pipeline.max_iterations=8",
-                 "--set", "pipeline.address=127.0.0.1:6379"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--resume",
+                str(out),
+                "--set",
+                "pipeline.max_iterations=8",
+                "--set",
+                "pipeline.address=127.0.0.1:6379",
+            ]
+        )
+        == 0
+    )
     assert _outcome(out) == _outcome(ref)
 
 
@@ -160,12 +188,17 @@ def test_resume_of_a_folder_without_run_files_names_what_it_holds(tmp_path, caps
     empty, other, nothing = tmp_path / "empty", tmp_path / "other", tmp_path / "nothing"
     empty.mkdir()
     write(other / "notes.txt", "x")
-    for folder, holds in ((empty, f"{empty} is empty"), (other, f"{other} holds only notes.txt"),
-                          (nothing, f"{nothing} does not exist")):
+    for folder, holds in (
+        (empty, f"{empty} is empty"),
+        (other, f"{other} holds only notes.txt"),
+        (nothing, f"{nothing} does not exist"),
+    ):
         assert main(["run", "--resume", str(folder)]) == 2
         err = capsys.readouterr().err
-        assert err.startswith(f"vcc: error: {folder / 'checkpoint.json'}: no checkpoint here, "
-                              "nor the pipeline.json a run writes before any work"), err
+        assert err.startswith(
+            f"vcc: error: {folder / 'checkpoint.json'}: no checkpoint here, "
+            "nor the pipeline.json a run writes before any work"
+        ), err
         assert f"({holds})" in err and f"vcc run PIPELINE --out {folder}" in err, err
 
 
@@ -247,8 +280,15 @@ def test_kill9_at_random_moments(tmp_path, launcher):
         code = launcher.wait(pid)
         assert code in (0, -signal.SIGKILL), (i, code)
         _files_whole(out)
-        kind = ("finished" if code == 0 else "from a checkpoint" if (out / "checkpoint.json").exists()
-                else "from the beginning" if (out / "pipeline.json").exists() else "nothing written")
+        kind = (
+            "finished"
+            if code == 0
+            else "from a checkpoint"
+            if (out / "checkpoint.json").exists()
+            else "from the beginning"
+            if (out / "pipeline.json").exists()
+            else "nothing written"
+        )
         seen[kind] += 1
         log = tmp_path / f"{i}.resume.log"
         code = launcher.run(["run", "--resume", str(out)], log)

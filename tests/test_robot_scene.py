@@ -26,8 +26,10 @@ from .conftest import write
 ROOT = Path(__file__).resolve().parents[1]
 FLIPPER = ROOT / "pipelines" / "flipper3.toml"
 
-INERTIA = ('<inertial><mass value="0.1"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" '
-           'iyz="0" izz="0.001"/></inertial>')
+INERTIA = (
+    '<inertial><mass value="0.1"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" '
+    'iyz="0" izz="0.001"/></inertial>'
+)
 
 
 def gripper(mesh: str = '<box size="0.04 0.04 0.3"/>', extra: str = "") -> str:
@@ -67,8 +69,11 @@ def small_pipeline(tmp_path: Path, urdf: Path, backend: str, scene: str = "") ->
 
 def _checkers(scene):
     drake = pytest.importorskip("vcc_drake.checker")
-    return {"drake": drake.DrakeChecker(scene, num_threads=1),
-            "fcl": FclChecker(scene, num_threads=1), "pybullet": PyBulletChecker(scene, num_threads=1)}
+    return {
+        "drake": drake.DrakeChecker(scene, num_threads=1),
+        "fcl": FclChecker(scene, num_threads=1),
+        "pybullet": PyBulletChecker(scene, num_threads=1),
+    }
 
 
 # -- the one schema ---------------------------------------------------------------------
@@ -85,8 +90,7 @@ def test_scene_keys_are_the_robot_backends_for_every_checker(tmp_path, backend, 
 
 def test_scene_object_is_picklable_and_a_robot_scene(tmp_path):
     urdf = write(tmp_path / "g.urdf", gripper())
-    scene = load_robot_scene(urdf, RobotSceneOptions(weld_joints=("finger_joint1",),
-                                                     weld_positions=(0.03,)))
+    scene = load_robot_scene(urdf, RobotSceneOptions(weld_joints=("finger_joint1",), weld_positions=(0.03,)))
     assert isinstance(scene, RobotScene)
     assert scene.dof_names == ("shoulder",) and scene.lower == (-2.0,) and scene.upper == (2.0,)
     assert scene.welds == {"finger_joint1": 0.03, "finger_joint2": 0.03}
@@ -112,8 +116,9 @@ def test_welding_both_fingers_ten_times_in_a_row_with_drake(tmp_path):
         assert c.dof_names == ["shoulder"]
         _, plant = c.drake_plant()
         joints = [plant.get_joint(j) for j in plant.GetJointIndices()]
-        to_fingers = {j.child_body().name(): j.type_name() for j in joints
-                      if j.parent_body().name() == "hand"}
+        to_fingers = {
+            j.child_body().name(): j.type_name() for j in joints if j.parent_body().name() == "hand"
+        }
         assert to_fingers == {"left_finger": "weld", "right_finger": "weld"}
 
 
@@ -138,8 +143,10 @@ def test_mimic_errors_name_both_joints(tmp_path):
     with pytest.raises(ConfigError, match="finger_joint2.*mimics joint 'finger_joint1'.*without its leader"):
         load_robot_scene(urdf, RobotSceneOptions(weld_joints=("finger_joint2",)))
     with pytest.raises(ConfigError, match="scene.weld_positions.*finger_joint2.*must be at 0.01"):
-        load_robot_scene(urdf, RobotSceneOptions(weld_joints=("finger_joint1", "finger_joint2"),
-                                                 weld_positions=(0.01, 0.03)))
+        load_robot_scene(
+            urdf,
+            RobotSceneOptions(weld_joints=("finger_joint1", "finger_joint2"), weld_positions=(0.01, 0.03)),
+        )
 
 
 def test_mimic_error_is_one_message_from_the_cli(tmp_path, capsys):
@@ -174,8 +181,9 @@ def test_package_xml_above_the_file_for_every_checker(tmp_path):
     installed Drake) inside a try/except, so the documented rule never ran."""
     pkg = _package(tmp_path / "src")
     box = ((0.3, 0.0, 0.25, 0.1, 0.1, 0.1),)  # in the way of the arm's mesh
-    scene = load_robot_scene(_mesh_urdf(pkg / "urdf"), RobotSceneOptions(
-        weld_joints=("finger_joint1",), boxes=box))
+    scene = load_robot_scene(
+        _mesh_urdf(pkg / "urdf"), RobotSceneOptions(weld_joints=("finger_joint1",), boxes=box)
+    )
     assert scene.packages == {"my_robot": pkg.resolve()}
     q = np.linspace(-2, 2, 101)[:, None]
     answers = [c.check_points(q) for c in _checkers(scene).values()]
@@ -186,8 +194,10 @@ def test_package_paths_key_and_ros_package_path(tmp_path, monkeypatch):
     pkg = _package(tmp_path / "elsewhere" / "ws")
     urdf = _mesh_urdf(tmp_path / "user")
     monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
-    scene = load_robot_scene(urdf, RobotSceneOptions(weld_joints=("finger_joint1",),
-                                                     package_paths=(tmp_path / "elsewhere" / "ws",)))
+    scene = load_robot_scene(
+        urdf,
+        RobotSceneOptions(weld_joints=("finger_joint1",), package_paths=(tmp_path / "elsewhere" / "ws",)),
+    )
     assert scene.packages["my_robot"] == pkg.resolve()
     monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "elsewhere"))
     assert load_robot_scene(urdf, WELD).packages["my_robot"] == pkg.resolve()
@@ -199,8 +209,16 @@ def test_unknown_package_is_one_error_naming_file_link_and_places(tmp_path, monk
     with pytest.raises(SceneError) as err:
         load_robot_scene(urdf, WELD)
     text = str(err.value)
-    for part in (str(urdf), "link 'arm'", "'no_such_pkg'", "package_paths", "package.xml",
-                 "ROS_PACKAGE_PATH", str(tmp_path / "ros"), "installed Python packages"):
+    for part in (
+        str(urdf),
+        "link 'arm'",
+        "'no_such_pkg'",
+        "package_paths",
+        "package.xml",
+        "ROS_PACKAGE_PATH",
+        str(tmp_path / "ros"),
+        "installed Python packages",
+    ):
         assert part in text
 
 
@@ -220,8 +238,10 @@ def test_missing_mesh_message_is_the_same_for_every_checker(tmp_path, backend, c
     pipe = small_pipeline(tmp_path, urdf, backend, 'weld_joints = ["finger_joint1"]')
     assert main(["run", str(pipe), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert (f"{urdf}: link 'arm': mesh file not found: meshes/nothere.stl (looked at "
-            f"{tmp_path.resolve() / 'meshes' / 'nothere.stl'})") in err
+    assert (
+        f"{urdf}: link 'arm': mesh file not found: meshes/nothere.stl (looked at "
+        f"{tmp_path.resolve() / 'meshes' / 'nothere.stl'})"
+    ) in err
 
 
 def test_drake_parser_warnings_name_the_users_file_and_lines(tmp_path, caplog):
@@ -288,9 +308,14 @@ def test_scene_file_as_a_package_uri(tmp_path):
     (pkg / "package.xml").write_text("<package><name>my_robot</name></package>")
     (pkg / "urdf" / "arm.urdf").write_text((ROOT / "scenes" / "arm3_shelf.urdf").read_text())
     pipe = tmp_path / "p.toml"
-    pipe.write_text((ROOT / "pipelines" / "arm3.toml").read_text().replace(
-        'file = "../scenes/arm3_shelf.urdf"',
-        f'file = "package://my_robot/urdf/arm.urdf"\npackage_paths = ["{tmp_path / "pkgs"}"]'))
+    pipe.write_text(
+        (ROOT / "pipelines" / "arm3.toml")
+        .read_text()
+        .replace(
+            'file = "../scenes/arm3_shelf.urdf"',
+            f'file = "package://my_robot/urdf/arm.urdf"\npackage_paths = ["{tmp_path / "pkgs"}"]',
+        )
+    )
     config = load_pipeline(pipe)
     assert config.scene_file == pkg / "urdf" / "arm.urdf" and config.scene.backend == "robot"
     with pytest.raises(ConfigError) as err:

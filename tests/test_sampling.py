@@ -150,9 +150,7 @@ def test_coverage_no_regions_and_full_cover():
 
 def test_coverage_stop_on_estimate_or_lower_bound():
     regions = [half_plane(0.5)]
-    est = MonteCarloCoverage(MonteCarloCoverageParams()).estimate(
-        make_ctx(DiscChecker(radius=0.0)), regions
-    )
+    est = MonteCarloCoverage(MonteCarloCoverageParams()).estimate(make_ctx(DiscChecker(radius=0.0)), regions)
     alpha = (est.fraction + est.lower_bound) / 2  # between the bound and the estimate
     on_estimate = MonteCarloCoverage(MonteCarloCoverageParams(stop_on="estimate"))
     on_bound = MonteCarloCoverage(MonteCarloCoverageParams(stop_on="lower_bound"))
@@ -223,16 +221,24 @@ def test_plugin_declares_backends_with_valid_defaults(tmp_path):
     params = parse_params(
         specs[("coverage", "monte-carlo")].params,
         {"stop_on": "lower_bound", "num_samples": 10},
-        file=None, section="coverage", base_dir=tmp_path,
+        file=None,
+        section="coverage",
+        base_dir=tmp_path,
     )
     assert params.stop_on == "lower_bound" and params.num_samples == 10
     with pytest.raises(vcc_pipeline.ConfigError):
         parse_params(
-            specs[("coverage", "monte-carlo")].params, {"stop_on": "bound"},
-            file=None, section="coverage", base_dir=tmp_path,
+            specs[("coverage", "monte-carlo")].params,
+            {"stop_on": "bound"},
+            file=None,
+            section="coverage",
+            base_dir=tmp_path,
         )
     with pytest.raises(vcc_pipeline.ConfigError):
         parse_params(
-            specs[("sampler", "uniform")].params, {"num_samples": 0},
-            file=None, section="sampler", base_dir=tmp_path,
+            specs[("sampler", "uniform")].params,
+            {"num_samples": 0},
+            file=None,
+            section="sampler",
+            base_dir=tmp_path,
         )

@@ -109,8 +109,9 @@ def test_declared_capability_is_checked_on_the_loaded_object(tiny2d):
             return box  # no convex_obstacles()
 
     mod = types.SimpleNamespace()
-    mod.vcc_register_backends = hookimpl(lambda: [Backend(
-        "visibility", "liar", Liar, requires=(ConvexScene,), provides=(ConvexObstacles,))])
+    mod.vcc_register_backends = hookimpl(
+        lambda: [Backend("visibility", "liar", Liar, requires=(ConvexScene,), provides=(ConvexObstacles,))]
+    )
     registry = load_registry([(mod, "liar 0.1")])
     config = load_pipeline(tiny2d, ["visibility.backend=liar"], registry=registry)
     with pytest.raises(StageError) as err:
@@ -156,7 +157,11 @@ def test_view_gives_the_run_checker_or_another_built_once(tiny2d):
 
 
 def test_backend_without_its_method_is_one_clear_error(tmp_path, tiny2d):
-    site = _fake_distribution(tmp_path / "site", "half-done", "half_done_mod", """
+    site = _fake_distribution(
+        tmp_path / "site",
+        "half-done",
+        "half_done_mod",
+        """
         from vcc_pipeline import Backend, hookimpl
 
         class Inflator:
@@ -169,7 +174,8 @@ def test_backend_without_its_method_is_one_clear_error(tmp_path, tiny2d):
         @hookimpl
         def vcc_register_backends():
             return [Backend("inflator", "half", Inflator)]
-        """)
+        """,
+    )
     env = _env(site)
     proc = _vcc("plugins", env=env)
     assert proc.returncode == 1
@@ -181,7 +187,7 @@ def test_backend_without_its_method_is_one_clear_error(tmp_path, tiny2d):
 
 
 # -- optional extras ------------------------------------------------------------------
-BLOCKER = '''
+BLOCKER = """
 import os, sys
 _BLOCK = set(os.environ["VCC_TEST_BLOCK"].split(","))
 class _Blocker:
@@ -190,7 +196,7 @@ class _Blocker:
             raise ModuleNotFoundError(f"No module named {name!r}", name=name)
         return None
 sys.meta_path.insert(0, _Blocker())
-'''
+"""
 OPTIONAL = "pydrake,pybullet,fcl,rerun,ortools,yourdfpy,trimesh,numba,ray"
 
 

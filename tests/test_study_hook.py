@@ -36,7 +36,10 @@ def test_the_hook_gets_the_finished_runs(tmp_path):
     write(tmp_path / "pipeline.toml", PIPELINE_2D)
     recorder = Recorder()
     registry = load_registry(extra_plugins=[(Broken(), "test-broken"), (recorder, "test-recorder")])
-    study = load_study(write(tmp_path / "study.toml", """
+    study = load_study(
+        write(
+            tmp_path / "study.toml",
+            """
         base = "pipeline.toml"
         seeds = [0, 1]
         tracer = "none"
@@ -44,7 +47,10 @@ def test_the_hook_gets_the_finished_runs(tmp_path):
         "pipeline.max_iterations" = 1
         [grid]
         "sampler.num_samples" = [60, 80]
-    """), registry=registry)
+    """,
+        ),
+        registry=registry,
+    )
     out = tmp_path / "out"
     stream = io.StringIO()
     result = run_study(study, out, workers=2, stream=stream)
@@ -55,7 +61,11 @@ def test_the_hook_gets_the_finished_runs(tmp_path):
     assert got_study is study and out_dir == out and table_written
     assert [r.run_id for r in runs] == [t.run_id for t in plan_runs(study)]
     assert [(r.variant, r.seed) for r in runs] == [
-        ("num_samples=60", 0), ("num_samples=60", 1), ("num_samples=80", 0), ("num_samples=80", 1)]
+        ("num_samples=60", 0),
+        ("num_samples=60", 1),
+        ("num_samples=80", 0),
+        ("num_samples=80", 1),
+    ]
     for r in runs:
         assert r.run_dir == out / "runs" / r.run_id and r.trace is None
         assert r.summary == json.loads((r.run_dir / "summary.json").read_text())

@@ -39,26 +39,27 @@ def test_no_core_module_imports_vcc_rerun_or_names_its_tracer():
                 names = [a.name for a in node.names]
             elif isinstance(node, ast.ImportFrom) and node.module:
                 names = [node.module]
-            elif (isinstance(node, ast.Constant) and isinstance(node.value, str)
-                  and id(node) not in docs):
+            elif isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in docs:
                 if node.value in ("rerun", "trace.rerun", "trace.rrd", "ablation.rrd"):
                     found.append(f"{file.relative_to(CORE)}:{node.lineno}: {node.value!r}")
                 names = [node.value]  # import_module("vcc_rerun...")
-            found += [f"{file.relative_to(CORE)}:{node.lineno}: {n}" for n in names
-                      if PLUGIN_MODULE.match(n)]
+            found += [f"{file.relative_to(CORE)}:{node.lineno}: {n}" for n in names if PLUGIN_MODULE.match(n)]
     assert not found, found
 
 
 def test_ablate_runs_with_vcc_rerun_blocked(tmp_path):
     write(tmp_path / "scene.toml", SCENE_2D)
     write(tmp_path / "pipeline.toml", PIPELINE_2D)
-    study = write(tmp_path / "study.toml", """
+    study = write(
+        tmp_path / "study.toml",
+        """
         base = "pipeline.toml"
         [set]
         "pipeline.max_iterations" = 1
         [grid]
         "sampler.num_samples" = [60, 80]
-    """)
+    """,
+    )
     out = tmp_path / "out"
     code = (
         "import sys\n"

@@ -62,7 +62,9 @@ def test_values_reach_the_resolved_config_exactly(tmp_path, monkeypatch):
     validate = plan.validate_pipeline
     monkeypatch.setattr(vcc_pipeline.config, "parse_override", no_text)
     monkeypatch.setattr(plan, "validate_pipeline", counting)
-    study_file = write(tmp_path / "study.toml", """
+    study_file = write(
+        tmp_path / "study.toml",
+        """
         base = "pipeline.toml"
         seeds = [0, 5]
         [set]
@@ -70,7 +72,8 @@ def test_values_reach_the_resolved_config_exactly(tmp_path, monkeypatch):
         "pipeline.coverage_threshold" = 0.30000000000000004
         [grid]
         "sampler.weights" = [[0.30000000000000004, 1e-300], [2.5, -0.0, 0.3333333333333333]]
-    """)
+    """,
+    )
     with study_file.open("a", encoding="utf-8") as fh:  # TOML basic-string escapes
         fh.write(r'"sampler.tag" = ["a \"quoted\" \\ back\tslash, é and 😀"]' + "\n")
     study = load_study(study_file, registry=registry, check_scenes=False)
@@ -109,13 +112,21 @@ def test_relative_paths_in_a_study_resolve_against_its_folder(tmp_path, registry
     write(tmp_path / "p" / "scene.toml", SCENE_2D)
     write(tmp_path / "p" / "pipeline.toml", PIPELINE_2D)
     write(tmp_path / "s" / "sub" / "other.toml", SCENE_2D)
-    study = load_study(write(tmp_path / "s" / "study.toml", """
+    study = load_study(
+        write(
+            tmp_path / "s" / "study.toml",
+            """
         base = "../p/pipeline.toml"
         [grid]
         "scene.file" = ["sub/other.toml", "../p/scene.toml"]
-    """), registry=registry)
+    """,
+        ),
+        registry=registry,
+    )
     files = [study.resolved[(v.name, 3)]["scene"]["file"] for v in study.variants]
-    assert files == [str((tmp_path / "s" / "sub" / "other.toml").resolve()),
-                     str((tmp_path / "p" / "scene.toml").resolve())]
+    assert files == [
+        str((tmp_path / "s" / "sub" / "other.toml").resolve()),
+        str((tmp_path / "p" / "scene.toml").resolve()),
+    ]
     # a string that is not a path parameter is left as it is
     assert [v.overrides["scene.file"] for v in study.variants] == files

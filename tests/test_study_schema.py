@@ -56,12 +56,12 @@ def test_the_tracer_is_chosen_by_the_study(folder, registry):
     if not registry.tracers:
         pytest.skip("no tracer installed")
     name = sorted(registry.tracers)[0]
-    chosen = load_study(write(folder / "a.toml", f'base = "pipeline.toml"\ntracer = "{name}"\n'),
-                        registry=registry)
+    chosen = load_study(
+        write(folder / "a.toml", f'base = "pipeline.toml"\ntracer = "{name}"\n'), registry=registry
+    )
     assert chosen.tracer == name
     assert chosen.trace_file == "trace" + registry.tracers[name].spec.suffix
-    off = load_study(write(folder / "b.toml", 'base = "pipeline.toml"\ntracer = "none"\n'),
-                     registry=registry)
+    off = load_study(write(folder / "b.toml", 'base = "pipeline.toml"\ntracer = "none"\n'), registry=registry)
     assert off.tracer is None and not off.traced
 
 
@@ -77,7 +77,7 @@ def test_grid_value_errors(folder, registry):
     e = _error(folder, '[grid]\n"sampler.num_samples" = [100, 100]\n', registry)
     assert e.key == 'grid."sampler.num_samples"' and e.value == [100, 100]
     assert "listed twice" in str(e)
-    e = _error(folder, '[set]\nsampler = 3\n', registry)
+    e = _error(folder, "[set]\nsampler = 3\n", registry)
     assert e.key == "set.sampler" and "SECTION.KEY" in str(e) and "clique_cover.backend" in str(e)
 
 
@@ -90,7 +90,11 @@ def test_a_variant_error_names_the_study_key_and_the_allowed_backends(folder, re
     for name in registry.names("clique_cover"):
         assert name in text
     e = _error(folder, '[grid]\n"sampler.num_samples" = [100, 0]\n', registry)
-    assert e.key == 'grid."sampler.num_samples"' and e.value == 0 and str(e).endswith("out of range (allowed: 1 <= value)")
+    assert (
+        e.key == 'grid."sampler.num_samples"'
+        and e.value == 0
+        and str(e).endswith("out of range (allowed: 1 <= value)")
+    )
 
 
 def test_a_bad_base_pipeline(folder, registry):

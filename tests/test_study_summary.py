@@ -21,9 +21,23 @@ def test_interrupted_summary_has_the_keys_of_a_finished_one(tiny2d, tmp_path):
     stopped = json.loads((out / "summary.json").read_text())
     assert list(stopped) == [*finished, "note"]  # the same keys, in the same order
     assert stopped["terminated_by"] == "interrupted"
-    for key in ("name", "run_id", "num_regions", "coverage", "coverage_lower_bound",
-                "coverage_samples", "coverage_threshold", "iterations", "seed", "dimension",
-                "pipeline", "backends", "iteration_records", "warnings", "vcc_pipeline_version"):
+    for key in (
+        "name",
+        "run_id",
+        "num_regions",
+        "coverage",
+        "coverage_lower_bound",
+        "coverage_samples",
+        "coverage_threshold",
+        "iterations",
+        "seed",
+        "dimension",
+        "pipeline",
+        "backends",
+        "iteration_records",
+        "warnings",
+        "vcc_pipeline_version",
+    ):
         assert stopped[key] == finished[key], key
     assert stopped["stage_time_s"].keys() == finished["stage_time_s"].keys()
     assert stopped["backends"]["inflator"]["origin"] == finished["backends"]["inflator"]["origin"]
@@ -41,5 +55,6 @@ def test_interrupted_summary_from_an_older_checkpoint(tiny2d, tmp_path):
     stopped = json.loads((out / "summary.json").read_text())
     assert list(stopped) == [*finished, "note"]
     assert {s: b["name"] for s, b in stopped["backends"].items()} == {
-        s: b["name"] for s, b in finished["backends"].items()}
+        s: b["name"] for s, b in finished["backends"].items()
+    }
     assert write_interrupted_summary(tmp_path / "nothing-here") is False

@@ -50,8 +50,9 @@ def _unit(token: str) -> float:
 
 
 def _unexplained(text: str, pool: set[float]) -> list[str]:
-    return [t for t in NUMBER.findall(text)
-            if not any(abs(float(t) - v) <= _unit(t) * (1 + 1e-9) for v in pool)]
+    return [
+        t for t in NUMBER.findall(text) if not any(abs(float(t) - v) <= _unit(t) * (1 + 1e-9) for v in pool)
+    ]
 
 
 def test_later_override_of_a_key_replaces_the_earlier(table1):
@@ -61,8 +62,12 @@ def test_later_override_of_a_key_replaces_the_earlier(table1):
 
 def test_number_check_catches_a_stale_number():
     """The check the tiny render must pass fails on a number from nowhere."""
-    assert _unexplained("| village | 93 | 0.801 ± 0.0 | 1.7e+03 | ur3-5dof | iiwa7 |",
-                        {93.0, 0.8012, 0.0, 1720.0}) == []
+    assert (
+        _unexplained(
+            "| village | 93 | 0.801 ± 0.0 | 1.7e+03 | ur3-5dof | iiwa7 |", {93.0, 0.8012, 0.0, 1720.0}
+        )
+        == []
+    )
     assert _unexplained("VCC 125 / 111 regions, 87.3 ± 3.8", {125.0, 87.31, 3.8}) == ["111"]
 
 
@@ -88,7 +93,8 @@ def test_tiny_comparison_on_village(table1, tmp_path):
     assert status.mean_regions == {"vcc": vcc, "ios": ios}
     ios_cov = by_method["ios"]["coverage_estimate"]
     assert status.comparison == table1.Comparison(
-        "fewer", (table1.SeedOutcome(0, vcc, ios, "coverage", ios_cov, "fewer"),))
+        "fewer", (table1.SeedOutcome(0, vcc, ios, "coverage", ios_cov, "fewer"),)
+    )
     assert table1.env_status(rows, "iiwa7") is None
 
     text = out.read_text()
@@ -109,25 +115,38 @@ def test_tiny_comparison_on_village(table1, tmp_path):
 
     # --load: rows saved before are reused, not rerun; the table is rebuilt from them.
     again, only = tmp_path / "again.md", tmp_path / "only.md"
-    table1.main(["--envs", "village", "--seeds", "0", "--tiny", "--load", str(rows_file),
-                 "--out", str(again)])
+    table1.main(
+        ["--envs", "village", "--seeds", "0", "--tiny", "--load", str(rows_file), "--out", str(again)]
+    )
     table1.main(["--no-run", "--load", str(rows_file), "--out", str(only)])
     for other in (again, only):
         assert other.read_text().split("## Table", 1)[1] == text.split("## Table", 1)[1]
 
 
 def _row(method, seed, regions, stop, cov):
-    return {"env": "e", "method": method, "seed": seed, "regions": regions, "terminated_by": stop,
-            "coverage_estimate": cov}
+    return {
+        "env": "e",
+        "method": method,
+        "seed": seed,
+        "regions": regions,
+        "terminated_by": stop,
+        "coverage_estimate": cov,
+    }
 
 
 def test_ios_stopped_early_with_more_regions_is_a_lower_bound(table1):
-    rows = [_row("vcc", 0, 25, "coverage", 0.33), _row("ios", 0, 60, "time_limit", 0.25),
-            _row("vcc", 1, 20, "coverage", 0.31), _row("ios", 1, 30, "coverage", 0.30)]
+    rows = [
+        _row("vcc", 0, 25, "coverage", 0.33),
+        _row("ios", 0, 60, "time_limit", 0.25),
+        _row("vcc", 1, 20, "coverage", 0.31),
+        _row("ios", 1, 30, "coverage", 0.30),
+    ]
     c = table1.seed_comparison(rows)
     assert c.verdict == "fewer"
     assert [(s.seed, s.vcc, s.ios, s.ios_stopped_by, s.outcome) for s in c.seeds] == [
-        (0, 25, 60, "time_limit", "fewer"), (1, 20, 30, "coverage", "fewer")]
+        (0, 25, 60, "time_limit", "fewer"),
+        (1, 20, 30, "coverage", "fewer"),
+    ]
     rows[1]["regions"] = 10  # stopped with fewer regions: nothing is known
     c = table1.seed_comparison(rows)
     assert c.verdict == "undecided" and [s.outcome for s in c.seeds] == ["undecided", "fewer"]
@@ -139,8 +158,13 @@ def test_ios_stopped_early_with_more_regions_is_a_lower_bound(table1):
 
 def test_nothing_to_compare(table1):
     """VCC stopped early, or no IOS run for its seed: no verdict, no seeds."""
-    c = table1.seed_comparison([_row("vcc", 0, 5, "time_limit", 0.2), _row("ios", 0, 9, "coverage", 0.5),
-                                _row("vcc", 1, 5, "coverage", 0.5)])
+    c = table1.seed_comparison(
+        [
+            _row("vcc", 0, 5, "time_limit", 0.2),
+            _row("ios", 0, 9, "coverage", 0.5),
+            _row("vcc", 1, 5, "coverage", 0.5),
+        ]
+    )
     assert c == table1.Comparison(None, ())
     status = table1.env_status([_row("vcc", 0, 5, "time_limit", 0.2)], "e")
     assert status.stopped == (("vcc", 0, "time_limit"),) and status.mean_regions is None

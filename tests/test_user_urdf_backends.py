@@ -17,9 +17,21 @@ def test_users_urdf_with_oracle_checkers(tmp_path, backend, capsys):
     urdf = tmp_path / "users_arm.urdf"
     urdf.write_text(two_link_arm())
     out = tmp_path / "out"
-    rc = main(["run", str(FLIPPER), "--set", f"scene.file={urdf}", *SMALL,
-               "--set", f"visibility.backend={backend}", "--set", "inflator.backend=oracle-zo",
-               "--out", str(out)])
+    rc = main(
+        [
+            "run",
+            str(FLIPPER),
+            "--set",
+            f"scene.file={urdf}",
+            *SMALL,
+            "--set",
+            f"visibility.backend={backend}",
+            "--set",
+            "inflator.backend=oracle-zo",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0, capsys.readouterr().err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["dimension"] == 2 and summary["num_regions"] >= 1

@@ -31,10 +31,16 @@ def test_validate_prints_bounds_obstacles_free_share_and_estimate(tiny2d, capsys
     assert "obstacles: 2\n" in out
     share = float(re.search(r"collision-free: ([\d.]+)% of the box \(1000 samples, [\d.]+ s\)", out)[1])
     assert abs(share / 100 - TINY2D_FREE) < 0.04
-    assert re.search(r"check rates: [\d,]+ points/s, [\d,]+ segments/s, visibility graph "
-                     r"[\d,]+ pairs/s \(on \d+ points\)", out)
-    assert re.search(r"one iteration at K = 120 \(7,140 pairs\): about [\d.e+-]+ s sampling \+ "
-                     r"[\d.e+-]+ s visibility graph", out)
+    assert re.search(
+        r"check rates: [\d,]+ points/s, [\d,]+ segments/s, visibility graph "
+        r"[\d,]+ pairs/s \(on \d+ points\)",
+        out,
+    )
+    assert re.search(
+        r"one iteration at K = 120 \(7,140 pairs\): about [\d.e+-]+ s sampling \+ "
+        r"[\d.e+-]+ s visibility graph",
+        out,
+    )
 
 
 def test_describe_values(tiny2d):
@@ -48,8 +54,7 @@ def test_describe_values(tiny2d):
     assert facts["num_samples"] == 120 and facts["pairs"] == 7140
     assert facts["graph_points_timed"] == 120  # the tiny graph is timed at K itself
     assert facts["visibility_s"] == pytest.approx(7140 / facts["graph_pairs_per_s"])
-    assert facts["sampling_s"] == pytest.approx(
-        120 / facts["free_fraction"] / facts["point_checks_per_s"])
+    assert facts["sampling_s"] == pytest.approx(120 / facts["free_fraction"] / facts["point_checks_per_s"])
 
 
 def test_validate_is_fast_on_the_village(capsys):
@@ -113,9 +118,11 @@ def test_summary_and_closing_line_report_the_final_check(tiny2d, tmp_path, capsy
     assert len(check["collision_fractions"]) == summary["num_regions"]
     assert check["regions_in_collision"] == sum(1 for f in check["collision_fractions"] if f)
     line = capsys.readouterr().out.strip().splitlines()[-1]
-    assert (f"{check['regions_in_collision']} of {summary['num_regions']} regions had sampled "
-            f"collisions in the final check (200 samples each; vcc verify {out / 'regions.yaml'} "
-            f"--pipeline {tiny2d.resolve()} checks more)") in line
+    assert (
+        f"{check['regions_in_collision']} of {summary['num_regions']} regions had sampled "
+        f"collisions in the final check (200 samples each; vcc verify {out / 'regions.yaml'} "
+        f"--pipeline {tiny2d.resolve()} checks more)"
+    ) in line
     assert line.endswith(f"results in {out}")
 
 
@@ -156,7 +163,7 @@ def test_no_suggestion_when_nothing_is_close(tiny2d):
     assert "(allowed: max_batch, max_draws_factor, num_samples, seeds_file)" in str(err.value)
     from vcc_pipeline.params import did_you_mean
 
-    assert did_you_mean("bogus", ["boxes", "padding"]) == ""       # 0.6 alike: not offered
+    assert did_you_mean("bogus", ["boxes", "padding"]) == ""  # 0.6 alike: not offered
     assert did_you_mean("batch", ["max_batch"]) == "; did you mean 'max_batch'?"
 
 
@@ -165,5 +172,7 @@ def test_did_you_mean_for_a_plugin_authors_stage():
 
     with pytest.raises(ValueError) as err:
         Backend(stage="inflater", name="x", factory=object)
-    assert str(err.value) == ("unknown stage 'inflater' (stages: scene, sampler, visibility, "
-                              "clique_cover, ellipsoid, inflator, coverage); did you mean 'inflator'?")
+    assert str(err.value) == (
+        "unknown stage 'inflater' (stages: scene, sampler, visibility, "
+        "clique_cover, ellipsoid, inflator, coverage); did you mean 'inflator'?"
+    )

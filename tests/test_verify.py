@@ -25,7 +25,7 @@ def test_hit_and_run_is_uniform():
     assert tri.contains(pts, tol=1e-9).all()
     np.testing.assert_allclose(pts.mean(axis=0), [1 / 3, 1 / 3], atol=0.02)
     # the share below x + y = 1/sqrt(2) is half the triangle's area
-    assert abs(np.mean(pts.sum(axis=1) <= 2 ** -0.5) - 0.5) < 0.03
+    assert abs(np.mean(pts.sum(axis=1) <= 2**-0.5) - 0.5) < 0.03
 
 
 def test_verify_a_run_and_a_bad_region(tiny2d, tmp_path, capsys):
@@ -33,8 +33,22 @@ def test_verify_a_run_and_a_bad_region(tiny2d, tmp_path, capsys):
     assert main(["run", str(tiny2d), "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     capsys.readouterr()
-    assert main(["verify", str(out / "regions.yaml"), "--pipeline", str(tiny2d), "--json",
-                 "--samples", "4000", "--region-samples", "300"]) == 0
+    assert (
+        main(
+            [
+                "verify",
+                str(out / "regions.yaml"),
+                "--pipeline",
+                str(tiny2d),
+                "--json",
+                "--samples",
+                "4000",
+                "--region-samples",
+                "300",
+            ]
+        )
+        == 0
+    )
     report = json.loads(capsys.readouterr().out)
     lo, hi = report["coverage_ci"]
     assert lo <= report["coverage"] <= hi and hi - lo < 0.05
@@ -81,8 +95,22 @@ def test_verify_works_on_every_pipeline(name, tmp_path, capsys):
     box = Region(np.vstack([np.eye(n), -np.eye(n)]), np.concatenate([q + half, -(q - half)]))
     path = tmp_path / "r.yaml"
     write_regions_yaml(path, [box])
-    assert main(["verify", str(path), "--pipeline", str(pipeline), "--json",
-                 "--samples", "300", "--region-samples", "100"]) == 0
+    assert (
+        main(
+            [
+                "verify",
+                str(path),
+                "--pipeline",
+                str(pipeline),
+                "--json",
+                "--samples",
+                "300",
+                "--region-samples",
+                "100",
+            ]
+        )
+        == 0
+    )
     report = json.loads(capsys.readouterr().out)
     assert {"coverage", "coverage_ci", "regions"} <= report.keys()
     assert 0 <= report["regions"][0]["collision_fraction"] <= 1

@@ -35,8 +35,9 @@ from .scenes import load as load_scene
 __all__ = ["Pipeline", "PathCheck", "load", "load_regions"]
 
 
-def load(path: str | Path, overrides: Mapping[str, Any] | Iterable[str] | None = None,
-         *, seed: int | None = None) -> Pipeline:
+def load(
+    path: str | Path, overrides: Mapping[str, Any] | Iterable[str] | None = None, *, seed: int | None = None
+) -> Pipeline:
     """Read and validate a pipeline file (raises ConfigError naming the file and key).
 
     ``overrides``: ``{"sampler.num_samples": 200}`` (dotted keys, Python values, as
@@ -106,12 +107,17 @@ class Pipeline:
         if out is not None:
             extra.append(ResultsWriter(Path(out)))
         run_id = Path(out).name if out is not None else None
-        return Run(self.config, extra, checker=self.checker, scene=self.scene,
-                   run_id=run_id).execute()
+        return Run(self.config, extra, checker=self.checker, scene=self.scene, run_id=run_id).execute()
 
-    def verify(self, regions: Mapping[str, Region] | Sequence[Region] | str | Path, *,
-               samples: int = 10000, region_samples: int = 1000, confidence: float = 0.95,
-               seed: int = 0) -> dict:
+    def verify(
+        self,
+        regions: Mapping[str, Region] | Sequence[Region] | str | Path,
+        *,
+        samples: int = 10000,
+        region_samples: int = 1000,
+        confidence: float = 0.95,
+        seed: int = 0,
+    ) -> dict:
         """``vcc verify`` as a dict: coverage of C-free with an interval, and each
         region's collision fraction (regions: a list, a name -> Region dict or a file)."""
         from .verify import VerifyOptions, verify_regions
@@ -160,8 +166,7 @@ def _path_points(path: Any, samples: int, n: int) -> np.ndarray:
     else:
         pts = np.asarray(path, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != n or pts.shape[0] < 2:
-        raise ValueError(f"expected a path of at least 2 configurations of shape (N, {n}), "
-                         f"got {pts.shape}")
+        raise ValueError(f"expected a path of at least 2 configurations of shape (N, {n}), got {pts.shape}")
     return pts
 
 
@@ -181,12 +186,16 @@ def _plain(value: Any) -> Any:
 RATE_BUDGET_S = 0.3
 
 
-def describe_pipeline(config: PipelineConfig, loaded: LoadedScene, samples: int = 1000,
-                      seed: int = 0) -> dict:
+def describe_pipeline(
+    config: PipelineConfig, loaded: LoadedScene, samples: int = 1000, seed: int = 0
+) -> dict:
     """The facts :meth:`Pipeline.describe` returns (see there)."""
     checker, scene = loaded.checker, loaded.scene
-    out: dict[str, Any] = {"name": config.name, "scene_file": str(config.scene_file),
-                           "dimension": checker.dimension}
+    out: dict[str, Any] = {
+        "name": config.name,
+        "scene_file": str(config.scene_file),
+        "dimension": checker.dimension,
+    }
     out.update(_scene_facts(checker, scene))
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0xDE5C]))
     box = rng.uniform(checker.lower, checker.upper, size=(samples, checker.dimension))
@@ -194,8 +203,12 @@ def describe_pipeline(config: PipelineConfig, loaded: LoadedScene, samples: int 
     t0 = time.perf_counter()
     free = checker.check_points(box)
     dt = time.perf_counter() - t0
-    out.update(free_fraction=float(free.mean()), free_samples=samples, free_time_s=dt,
-               point_checks_per_s=samples / max(dt, 1e-9))
+    out.update(
+        free_fraction=float(free.mean()),
+        free_samples=samples,
+        free_time_s=dt,
+        point_checks_per_s=samples / max(dt, 1e-9),
+    )
     out.update(_segment_rate(checker, box[free], rng))
     k = getattr(config.stages["sampler"].params, "num_samples", None)
     out.update(_graph_rate(checker, box[free], k, out["segment_checks_per_s"]))
@@ -210,7 +223,9 @@ def _scene_facts(checker: CollisionChecker, scene: Any) -> dict:
         "dof_names": list(dofs) if dofs else None,
         "lower": np.asarray(checker.lower, dtype=float).tolist(),
         "upper": np.asarray(checker.upper, dtype=float).tolist(),
-        "links": None, "boxes": None, "obstacles": None,
+        "links": None,
+        "boxes": None,
+        "obstacles": None,
     }
     links = getattr(scene, "links", None)
     if links:
@@ -242,8 +257,9 @@ def _segment_rate(checker: CollisionChecker, free: np.ndarray, rng: np.random.Ge
     return {"segment_checks_per_s": done / max(spent, 1e-9), "segments_timed": done}
 
 
-def _graph_rate(checker: CollisionChecker, free: np.ndarray, k: int | None,
-                segment_rate: float | None) -> dict:
+def _graph_rate(
+    checker: CollisionChecker, free: np.ndarray, k: int | None, segment_rate: float | None
+) -> dict:
     """Pairs per second of the checker's own visibility graph (what the visibility
     stage runs; some checkers cull far better than pair by pair), on 8 to 32 free points
     (as many as the segment rate says fit :data:`RATE_BUDGET_S`), then twice as many
@@ -270,8 +286,7 @@ def _iteration_estimate(config: PipelineConfig, facts: dict) -> dict:
     at the measured rates (the graph's own where measured; the clique cover and the
     inflation are not included)."""
     k = getattr(config.stages["sampler"].params, "num_samples", None)
-    out: dict[str, Any] = {"num_samples": k, "pairs": None, "sampling_s": None,
-                           "visibility_s": None}
+    out: dict[str, Any] = {"num_samples": k, "pairs": None, "sampling_s": None, "visibility_s": None}
     if k is None:
         return out
     out["pairs"] = k * (k - 1) // 2

@@ -212,8 +212,10 @@ class Backend:
 
     def __post_init__(self) -> None:
         if self.stage not in ALL_STAGES:
-            raise ValueError(f"unknown stage {self.stage!r} (stages: {', '.join(ALL_STAGES)})"
-                             + did_you_mean(self.stage, ALL_STAGES))
+            raise ValueError(
+                f"unknown stage {self.stage!r} (stages: {', '.join(ALL_STAGES)})"
+                + did_you_mean(self.stage, ALL_STAGES)
+            )
         for what in ("requires", "provides"):
             caps = _capabilities(getattr(self, what), what, self.stage, self.name)
             object.__setattr__(self, what, caps)

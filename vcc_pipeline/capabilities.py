@@ -17,8 +17,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["ConvexObstacle", "ConvexObstacles", "ConvexScene", "DrakePlant", "RobotScene",
-           "describe"]
+__all__ = ["ConvexObstacle", "ConvexObstacles", "ConvexScene", "DrakePlant", "RobotScene", "describe"]
 
 
 @runtime_checkable

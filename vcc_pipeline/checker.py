@@ -113,9 +113,7 @@ class CollisionChecker:
         if pts.ndim == 1:
             pts = pts[None, :]
         if pts.ndim != 2 or pts.shape[1] != self.dimension:
-            raise ValueError(
-                f"expected configurations of shape (N, {self.dimension}), got {pts.shape}"
-            )
+            raise ValueError(f"expected configurations of shape (N, {self.dimension}), got {pts.shape}")
         return pts
 
 

@@ -47,19 +47,29 @@ class _ArgumentParser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _ArgumentParser(prog="vcc", description="Cover C-free with few convex sets (Visibility Clique Cover).")
+    p = _ArgumentParser(
+        prog="vcc", description="Cover C-free with few convex sets (Visibility Clique Cover)."
+    )
     p.add_argument("--version", action="version", version=f"vcc-pipeline {__version__}")
     p.add_argument("-v", "--verbose", action="store_true", help="log every warning as it happens")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_ArgumentParser)
 
     run = sub.add_parser("run", help="run a pipeline, or continue an interrupted run")
-    run.add_argument("pipeline", type=Path, nargs="?",
-                     help="pipeline TOML file (optional with --resume: the run's own is used)")
+    run.add_argument(
+        "pipeline",
+        type=Path,
+        nargs="?",
+        help="pipeline TOML file (optional with --resume: the run's own is used)",
+    )
     _add_set(run)
     run.add_argument("--out", type=Path, help="output directory (default runs/<name>-<timestamp>)")
     run.add_argument("--seed", type=int, help="override pipeline.seed")
-    run.add_argument("--resume", type=Path, metavar="DIR",
-                     help="continue the run whose output directory is DIR from its last checkpoint")
+    run.add_argument(
+        "--resume",
+        type=Path,
+        metavar="DIR",
+        help="continue the run whose output directory is DIR from its last checkpoint",
+    )
 
     val = sub.add_parser("validate", help="check a pipeline and its scene without running it")
     val.add_argument("pipeline", type=Path)
@@ -68,20 +78,26 @@ def build_parser() -> argparse.ArgumentParser:
     abl = sub.add_parser("ablate", help="run a study: every variant x seed, then a comparison table")
     abl.add_argument("study", type=Path, help="study TOML file")
     abl.add_argument("--out", type=Path, required=True, help="study directory (reused to resume)")
-    abl.add_argument("--executor", choices=["local", "ray"], default="local",
-                     help="local processes (default) or a Ray cluster")
-    abl.add_argument("--workers", type=int, default=None,
-                     help="parallel runs (default: number of CPUs)")
+    abl.add_argument(
+        "--executor",
+        choices=["local", "ray"],
+        default="local",
+        help="local processes (default) or a Ray cluster",
+    )
+    abl.add_argument("--workers", type=int, default=None, help="parallel runs (default: number of CPUs)")
     _add_address(abl)
 
     ver = sub.add_parser("verify", help="independent coverage and collision estimates for a region set")
     ver.add_argument("regions", type=Path, help="regions.yaml (ours or Drake's)")
-    ver.add_argument("--pipeline", type=Path, required=True, help="the pipeline whose scene the regions cover")
+    ver.add_argument(
+        "--pipeline", type=Path, required=True, help="the pipeline whose scene the regions cover"
+    )
     _add_set(ver)
     ver.add_argument("--json", action="store_true", help="print JSON instead of a table")
     ver.add_argument("--samples", type=int, default=10000, help="free samples for coverage (default 10000)")
-    ver.add_argument("--region-samples", type=int, default=1000,
-                     help="samples inside each region (default 1000)")
+    ver.add_argument(
+        "--region-samples", type=int, default=1000, help="samples inside each region (default 1000)"
+    )
     ver.add_argument("--confidence", type=float, default=0.95, help="confidence level (default 0.95)")
     ver.add_argument("--seed", type=int, default=0, help="seed of the verification samples (default 0)")
 
@@ -93,9 +109,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _add_address(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--address", metavar="HOST:PORT", default=None,
-                   help="the Ray cluster of --executor ray (default: RAY_ADDRESS, else a Ray "
-                        "started on this machine); docs/cluster.md")
+    p.add_argument(
+        "--address",
+        metavar="HOST:PORT",
+        default=None,
+        help="the Ray cluster of --executor ray (default: RAY_ADDRESS, else a Ray "
+        "started on this machine); docs/cluster.md",
+    )
 
 
 def _add_plan(sub) -> None:
@@ -104,21 +124,41 @@ def _add_plan(sub) -> None:
     pl.add_argument("--pipeline", type=Path, required=True, help="the pipeline whose scene the regions cover")
     _add_set(pl)
     for end in ("start", "goal"):
-        pl.add_argument(f"--{end}", required=True, metavar="Q",
-                        help="a configuration: comma list, or a name from the pipeline's sampler.seeds_file")
+        pl.add_argument(
+            f"--{end}",
+            required=True,
+            metavar="Q",
+            help="a configuration: comma list, or a name from the pipeline's sampler.seeds_file",
+        )
     pl.add_argument("--out", type=Path, help="trajectory CSV (default: plan.csv beside REGIONS)")
     pl.add_argument("--order", type=int, default=1, help="Bezier order of each segment (default 1)")
-    pl.add_argument("--check-step", type=float, default=0.005,
-                    help="dense check spacing, as a share of the box diagonal (default 0.005)")
-    pl.add_argument("--max-rounded-paths", type=int, default=10,
-                    help="GCS: paths rounded from the convex relaxation (default 10)")
-    pl.add_argument("--margin", type=float, default=1e-4,
-                    help="plan in regions shrunk by this share of the box diagonal (default 1e-4)")
+    pl.add_argument(
+        "--check-step",
+        type=float,
+        default=0.005,
+        help="dense check spacing, as a share of the box diagonal (default 0.005)",
+    )
+    pl.add_argument(
+        "--max-rounded-paths",
+        type=int,
+        default=10,
+        help="GCS: paths rounded from the convex relaxation (default 10)",
+    )
+    pl.add_argument(
+        "--margin",
+        type=float,
+        default=1e-4,
+        help="plan in regions shrunk by this share of the box diagonal (default 1e-4)",
+    )
 
 
 def _add_set(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
         help="override a pipeline key, e.g. --set clique_cover.backend=greedy (repeatable)",
     )
 
@@ -162,9 +202,7 @@ def _validate(args) -> int:
     facts = pipe.describe()
     print(
         f"{args.pipeline}: valid ({config.name}: {facts['dimension']}-D scene "
-        f"{config.scene_file}; "
-        + ", ".join(f"{s}={config.stages[s].backend}" for s in STAGES)
-        + ")"
+        f"{config.scene_file}; " + ", ".join(f"{s}={config.stages[s].backend}" for s in STAGES) + ")"
     )
     for line in describe_lines(facts):
         print(line)
@@ -187,8 +225,9 @@ def describe_lines(facts: dict) -> list[str]:
     what = "DOFs" if facts["dof_names"] else "dimensions"
     width = max(len(n) for n in names) if names else 0
     lines = [f"{what} ({len(names)}), with limits:"]
-    lines += [f"  {n:<{width}}  [{lo:.4g}, {hi:.4g}]"
-              for n, lo, hi in zip(names, facts["lower"], facts["upper"])]
+    lines += [
+        f"  {n:<{width}}  [{lo:.4g}, {hi:.4g}]" for n, lo, hi in zip(names, facts["lower"], facts["upper"])
+    ]
     if facts["links"] is not None:
         lines.append(f"links ({len(facts['links'])}): {', '.join(facts['links'])}")
     parts = []
@@ -199,27 +238,40 @@ def describe_lines(facts: dict) -> list[str]:
     if parts:
         fixed = " (and the file's fixed links)" if facts["links"] is not None else ""
         lines.append("obstacles: " + ", ".join(parts) + fixed)
-    lines.append(f"collision-free: {100 * facts['free_fraction']:.1f}% of the box "
-                 f"({facts['free_samples']} samples, {facts['free_time_s']:.3f} s)")
+    lines.append(
+        f"collision-free: {100 * facts['free_fraction']:.1f}% of the box "
+        f"({facts['free_samples']} samples, {facts['free_time_s']:.3f} s)"
+    )
     rates = [f"{facts['point_checks_per_s']:,.0f} points/s"]
     if facts["segment_checks_per_s"]:
         rates.append(f"{facts['segment_checks_per_s']:,.0f} segments/s")
     if facts["graph_pairs_per_s"]:
-        rates.append(f"visibility graph {facts['graph_pairs_per_s']:,.0f} pairs/s "
-                     f"(on {facts['graph_points_timed']} points)")
+        rates.append(
+            f"visibility graph {facts['graph_pairs_per_s']:,.0f} pairs/s "
+            f"(on {facts['graph_points_timed']} points)"
+        )
     lines.append("check rates: " + ", ".join(rates))
     if facts["num_samples"] is not None:
-        est = [f"{v:.2g} s {what_}" for what_, v in
-               (("sampling", facts["sampling_s"]), ("visibility graph", facts["visibility_s"]))
-               if v is not None]
-        lines.append(f"one iteration at K = {facts['num_samples']} ({facts['pairs']:,} pairs): "
-                     f"about {' + '.join(est) or 'unknown'} (clique cover and inflation not included)")
+        est = [
+            f"{v:.2g} s {what_}"
+            for what_, v in (("sampling", facts["sampling_s"]), ("visibility graph", facts["visibility_s"]))
+            if v is not None
+        ]
+        lines.append(
+            f"one iteration at K = {facts['num_samples']} ({facts['pairs']:,} pairs): "
+            f"about {' + '.join(est) or 'unknown'} (clique cover and inflation not included)"
+        )
     return lines
 
 
 #: keys a resumed run may change: they decide when it stops or where it computes, not what
-RESUMABLE_CHANGES = ("pipeline.max_iterations", "pipeline.time_limit_s", "pipeline.executor",
-                     "pipeline.address", "trace")
+RESUMABLE_CHANGES = (
+    "pipeline.max_iterations",
+    "pipeline.time_limit_s",
+    "pipeline.executor",
+    "pipeline.address",
+    "trace",
+)
 
 
 def _flatten(d: dict, prefix: str = "") -> dict[str, object]:
@@ -245,14 +297,16 @@ def _resume_config(args):
     before = _flatten(load_pipeline_data(data["pipeline"], source, []).resolved())
     after = _flatten(config.resolved())
     changed = sorted(
-        k for k in before.keys() | after.keys()
+        k
+        for k in before.keys() | after.keys()
         if before.get(k) != after.get(k) and not k.startswith(RESUMABLE_CHANGES)
     )
     if changed:
         raise ConfigError(
             "a resumed run must keep its pipeline, or its regions would not be those of one "
             f"run; changed: {', '.join(changed)}",
-            file=args.pipeline or args.resume / (RUN_START if state is None else CHECKPOINT), key=changed[0],
+            file=args.pipeline or args.resume / (RUN_START if state is None else CHECKPOINT),
+            key=changed[0],
             allowed=", ".join(RESUMABLE_CHANGES) + " may change",
         )
     return config, state, data["run_id"]
@@ -274,9 +328,7 @@ class _Interrupts:
         self.done = threading.Event()
 
     def __enter__(self):
-        self._previous = {
-            sig: signal.signal(sig, self._handler) for sig in (signal.SIGINT, signal.SIGTERM)
-        }
+        self._previous = {sig: signal.signal(sig, self._handler) for sig in (signal.SIGINT, signal.SIGTERM)}
         self._rsock, self._wsock = socket.socketpair()
         self._wsock.setblocking(False)
         self._old_fd = signal.set_wakeup_fd(self._wsock.fileno(), warn_on_full_buffer=False)
@@ -311,9 +363,13 @@ class _Interrupts:
         written = write_interrupted_summary(self.out)
         print(
             "\nvcc: interrupted while a stage was running; "
-            + (f"results of the last finished iteration are in {self.out}" if written
-               else "no iteration had finished, nothing to keep"),
-            file=sys.stderr, flush=True,
+            + (
+                f"results of the last finished iteration are in {self.out}"
+                if written
+                else "no iteration had finished, nothing to keep"
+            ),
+            file=sys.stderr,
+            flush=True,
         )
         os._exit(EXIT_FAILURE)
 
@@ -337,8 +393,14 @@ def _run(args) -> int:
     try:
         with _Interrupts(out):
             display = ProgressDisplay(show_warnings=not args.verbose)
-            result = Run(config, [display, writer], checker=loaded.checker,
-                         scene=loaded.scene, run_id=run_id, resume=state).execute()
+            result = Run(
+                config,
+                [display, writer],
+                checker=loaded.checker,
+                scene=loaded.scene,
+                run_id=run_id,
+                resume=state,
+            ).execute()
     except InputError:
         raise  # a backend's own input (e.g. a seeds file), checked before the run: exit 2
     except VccError as exc:
@@ -403,8 +465,9 @@ def _verify(args) -> int:
         raise InputError(f"{args.regions}: regions file not found") from None
     except Exception as exc:
         raise InputError(f"{args.regions}: not a regions file ({type(exc).__name__}: {exc})") from None
-    report = verify_regions(regions, checker, VerifyOptions(
-        args.samples, args.region_samples, args.confidence, args.seed))
+    report = verify_regions(
+        regions, checker, VerifyOptions(args.samples, args.region_samples, args.confidence, args.seed)
+    )
     report["regions_file"] = str(args.regions)
     report["pipeline"] = str(args.pipeline)
     if args.json:
@@ -413,15 +476,19 @@ def _verify(args) -> int:
     lo, hi = report["coverage_ci"]
     pct = round(100 * report["confidence"])
     print(f"{args.regions}: {report['num_regions']} regions on the scene of {args.pipeline}")
-    print(f"coverage of C-free: {report['coverage']:.4f} ({pct}% interval {lo:.4f} - {hi:.4f}, "
-          f"{report['coverage_samples']} free samples)")
+    print(
+        f"coverage of C-free: {report['coverage']:.4f} ({pct}% interval {lo:.4f} - {hi:.4f}, "
+        f"{report['coverage_samples']} free samples)"
+    )
     print(f"{'region':<16} {'in collision':>12} {f'{pct}% upper':>10} {'samples':>8}")
     for row in report["regions"]:
         if row["collision_fraction"] is None:
             print(f"{row['name']:<16} {'-':>12} {'-':>10} {0:>8}  {row['problem']}")
             continue
-        print(f"{row['name']:<16} {row['collision_fraction']:>12.4f} "
-              f"{row['collision_upper_bound']:>10.4f} {row['samples']:>8}")
+        print(
+            f"{row['name']:<16} {row['collision_fraction']:>12.4f} "
+            f"{row['collision_upper_bound']:>10.4f} {row['samples']:>8}"
+        )
     print(f"regions with sampled collisions: {report['regions_in_collision']} of {report['num_regions']}")
     return EXIT_OK
 

@@ -60,27 +60,30 @@ class PipelineParams:
     max_iterations: int = param(50, "stop after this many Algorithm-1 iterations", ge=1)
     time_limit_s: float | None = param(None, "stop after this wall time (checked between iterations)", gt=0)
     trim_last_iteration: bool = param(
-        True, "when an iteration reaches alpha, keep only as many of its regions (largest "
-        "cliques first) as alpha needs; false: keep them all (Algorithm 1 as printed)"
+        True,
+        "when an iteration reaches alpha, keep only as many of its regions (largest "
+        "cliques first) as alpha needs; false: keep them all (Algorithm 1 as printed)",
     )
     required_plugins: tuple[str, ...] = param(
-        (), "plugin distributions the pipeline needs, as requirements (e.g. \"vcc-qmc-sampler>=0.1\")"
+        (), 'plugin distributions the pipeline needs, as requirements (e.g. "vcc-qmc-sampler>=0.1")'
     )
     executor: Literal["local", "ray"] = param(
         "local", "where the backends' worker pools run: local processes, or Ray tasks (docs/cluster.md)"
     )
     address: str | None = param(
-        None, "the Ray cluster of executor = \"ray\" (HOST:PORT; default RAY_ADDRESS, else a Ray "
-        "started here)"
+        None, 'the Ray cluster of executor = "ray" (HOST:PORT; default RAY_ADDRESS, else a Ray started here)'
     )
     prune: Literal["none", "greedy"] = param(
-        "none", "after the run, drop the regions alpha does not need: \"greedy\" keeps a "
+        "none",
+        'after the run, drop the regions alpha does not need: "greedy" keeps a '
         "greedy set cover that still satisfies the coverage backend and keeps each overlap "
-        "component connected; \"none\" keeps every region"
+        'component connected; "none" keeps every region',
     )
     fresh_coverage_samples: int = param(
-        10000, "free samples drawn after the run, independent of the run's, to measure "
-        "coverage with a two-sided interval and the regions' connectivity (0: skip)", ge=0
+        10000,
+        "free samples drawn after the run, independent of the run's, to measure "
+        "coverage with a two-sided interval and the regions' connectivity (0: skip)",
+        ge=0,
     )
 
 
@@ -136,10 +139,16 @@ class PipelineConfig:
         try:
             registered = registry.get(stage, name)
         except PluginError as exc:
-            raise ConfigError(str(exc), file=self.source, key=f"{stage}.backend", value=name,
-                              allowed=registry.choices(stage)) from None
-        return StageChoice(stage, name, params if params is not None else registered.spec.params(),
-                           registered)
+            raise ConfigError(
+                str(exc),
+                file=self.source,
+                key=f"{stage}.backend",
+                value=name,
+                allowed=registry.choices(stage),
+            ) from None
+        return StageChoice(
+            stage, name, params if params is not None else registered.spec.params(), registered
+        )
 
     @property
     def scene_options(self) -> Any:
@@ -162,16 +171,17 @@ class PipelineConfig:
         """The configuration with every default filled in, as plain values."""
         out: dict[str, Any] = {
             "pipeline": params_as_dict(self.pipeline),
-            "scene": {"file": str(self.scene_file), "backend": self.scene.backend,
-                      **params_as_dict(self.scene.params)},
+            "scene": {
+                "file": str(self.scene_file),
+                "backend": self.scene.backend,
+                **params_as_dict(self.scene.params),
+            },
         }
         for stage in STAGES:
             choice = self.stages[stage]
             out[stage] = {"backend": choice.backend, **params_as_dict(choice.params)}
         if self.trace:
-            out["trace"] = {
-                k: v for t in self.trace.values() for k, v in params_as_dict(t.params).items()
-            }
+            out["trace"] = {k: v for t in self.trace.values() for k, v in params_as_dict(t.params).items()}
         return out
 
 
@@ -179,9 +189,7 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     """``"a.b=VALUE"`` -> (["a", "b"], value): VALUE is read as a TOML value where it
     parses as one, otherwise kept as a plain string."""
     if "=" not in text:
-        raise ConfigError(
-            f"override {text!r} is not KEY=VALUE", key="--set", allowed="KEY.PATH=VALUE"
-        )
+        raise ConfigError(f"override {text!r} is not KEY=VALUE", key="--set", allowed="KEY.PATH=VALUE")
     key, raw = text.split("=", 1)
     path = key.strip().split(".")
     if not all(path):
@@ -270,17 +278,25 @@ def validate_pipeline(
 
     for section, value in data.items():
         if section not in SECTIONS:
-            raise ConfigError("unknown section" + did_you_mean(section, SECTIONS), file=file,
-                              key=section, allowed=SECTIONS)
+            raise ConfigError(
+                "unknown section" + did_you_mean(section, SECTIONS), file=file, key=section, allowed=SECTIONS
+            )
         if not isinstance(value, dict):
             raise ConfigError(
-                "expected a table", file=file, key=section, value=value,
+                "expected a table",
+                file=file,
+                key=section,
+                value=value,
                 allowed=f"a [{section}] table",
             )
 
     pipeline = parse_params(
-        PipelineParams, data.get("pipeline", {}), file=file, section="pipeline",
-        base_dir=base_dir, cwd_keys=cwd_keys,
+        PipelineParams,
+        data.get("pipeline", {}),
+        file=file,
+        section="pipeline",
+        base_dir=base_dir,
+        cwd_keys=cwd_keys,
     )
     if not pipeline.name:
         stem = file.stem if file is not None else "pipeline"
@@ -326,23 +342,38 @@ def _choose_backend(
     name = table.get("backend", DEFAULT_BACKENDS.get(stage))
     if name is None:
         raise ConfigError(
-            "required key is missing", file=file, key=f"{stage}.backend",
+            "required key is missing",
+            file=file,
+            key=f"{stage}.backend",
             allowed=registry.choices(stage) or ["(no backend installed)"],
         )
     if not isinstance(name, str):
-        raise ConfigError("expected a backend name", file=file, key=f"{stage}.backend",
-                          value=name, allowed=registry.choices(stage))
+        raise ConfigError(
+            "expected a backend name",
+            file=file,
+            key=f"{stage}.backend",
+            value=name,
+            allowed=registry.choices(stage),
+        )
     try:
         registered = registry.get(stage, name)
     except PluginError as exc:
         raise ConfigError(
-            str(exc), file=file, key=f"{stage}.backend", value=name,
+            str(exc),
+            file=file,
+            key=f"{stage}.backend",
+            value=name,
             allowed=registry.choices(stage) or ["(no backend installed)"],
         ) from None
     _check_installed(registered.spec, f"{stage} backend {name!r}", f"{stage}.backend", file)
     params = parse_params(
-        registered.spec.params, table, file=file, section=stage, base_dir=base_dir,
-        cwd_keys=cwd_keys, ignore=frozenset({"backend"}),
+        registered.spec.params,
+        table,
+        file=file,
+        section=stage,
+        base_dir=base_dir,
+        cwd_keys=cwd_keys,
+        ignore=frozenset({"backend"}),
     )
     return StageChoice(stage, name, params, registered)
 
@@ -353,7 +384,10 @@ def _check_installed(spec: Any, what: str, key: str, file: Path | None) -> None:
     if missing:
         raise ConfigError(
             f"{what} needs the Python module {', '.join(missing)}, which is not installed; "
-            f"{spec.install_hint()}", file=file, key=key, value=spec.name,
+            f"{spec.install_hint()}",
+            file=file,
+            key=key,
+            value=spec.name,
         )
 
 
@@ -361,18 +395,22 @@ def _parse_trace(
     table: dict[str, Any], registry: Registry, file, base_dir: Path, cwd_keys: frozenset[str]
 ) -> dict[str, TraceChoice]:
     owner = {
-        f.name: name
-        for name, rt in registry.tracers.items()
-        for f in dataclasses.fields(rt.spec.params)
+        f.name: name for name, rt in registry.tracers.items() for f in dataclasses.fields(rt.spec.params)
     }
     for key, value in table.items():
         if key not in owner:
-            hint = "" if owner else (
-                "; no tracer plugin is installed (the Rerun tracer, vcc_rerun, may not be installed)"
+            hint = (
+                ""
+                if owner
+                else ("; no tracer plugin is installed (the Rerun tracer, vcc_rerun, may not be installed)")
             )
-            raise ConfigError(f"unknown trace key{did_you_mean(key, owner)}{hint}", file=file,
-                              key=f"trace.{key}",
-                              value=value, allowed=sorted(owner) or None)
+            raise ConfigError(
+                f"unknown trace key{did_you_mean(key, owner)}{hint}",
+                file=file,
+                key=f"trace.{key}",
+                value=value,
+                allowed=sorted(owner) or None,
+            )
     active = {}
     for name, rt in sorted(registry.tracers.items()):
         own = {k: v for k, v in table.items() if owner[k] == name}
@@ -380,10 +418,12 @@ def _parse_trace(
             continue
         if name not in own:
             extra = next(iter(own))
-            raise ConfigError(f"has no effect unless trace.{name} is set", file=file,
-                              key=f"trace.{extra}", value=own[extra])
-        params = parse_params(rt.spec.params, own, file=file, section="trace",
-                              base_dir=base_dir, cwd_keys=cwd_keys)
+            raise ConfigError(
+                f"has no effect unless trace.{name} is set", file=file, key=f"trace.{extra}", value=own[extra]
+            )
+        params = parse_params(
+            rt.spec.params, own, file=file, section="trace", base_dir=base_dir, cwd_keys=cwd_keys
+        )
         if getattr(params, name) is not None:
             _check_installed(rt.spec, f"tracer {name!r}", f"trace.{name}", file)
             active[name] = TraceChoice(name, params, rt)
@@ -395,18 +435,25 @@ def _choose_scene(
 ) -> tuple[Path, StageChoice]:
     """The ``[scene]`` file and its scene backend (``backend``, or chosen by suffix)."""
     if table is None:
-        raise ConfigError("required section is missing", file=file, key="scene",
-                          allowed="a [scene] table with file = PATH")
+        raise ConfigError(
+            "required section is missing", file=file, key="scene", allowed="a [scene] table with file = PATH"
+        )
     if isinstance(table.get("file"), str) and "://" in table["file"]:
         return _scene_from_uri(table, registry, file, base_dir, cwd_keys)
     scene_file = parse_params(
-        _SceneFile, {"file": table["file"]} if "file" in table else {}, file=file,
-        section="scene", base_dir=base_dir, cwd_keys=cwd_keys,
+        _SceneFile,
+        {"file": table["file"]} if "file" in table else {},
+        file=file,
+        section="scene",
+        base_dir=base_dir,
+        cwd_keys=cwd_keys,
     ).file
     if not scene_file.is_file():
         raise ConfigError(
             "scene file not found" if not scene_file.exists() else "scene file is not a file",
-            file=file, key="scene.file", value=str(scene_file),
+            file=file,
+            key="scene.file",
+            value=str(scene_file),
         )
     if "backend" not in table:
         table = {**table, "backend": _scene_backend_for(scene_file, registry, file)}
@@ -414,8 +461,9 @@ def _choose_scene(
     return scene_file, _choose_backend(SCENE_STAGE, rest, registry, file, base_dir, cwd_keys)
 
 
-def _scene_from_uri(table: dict, registry: Registry, file: Path | None, base_dir: Path,
-                    cwd_keys: frozenset[str]) -> tuple[Path, StageChoice]:
+def _scene_from_uri(
+    table: dict, registry: Registry, file: Path | None, base_dir: Path, cwd_keys: frozenset[str]
+) -> tuple[Path, StageChoice]:
     """``[scene] file`` given as a URI (``package://NAME/...``): the scene backend
     resolves it (its ``resolve_file(uri, base_dir)``) to a file."""
     uri = table["file"]
@@ -423,19 +471,30 @@ def _scene_from_uri(table: dict, registry: Registry, file: Path | None, base_dir
     if name is None:
         _scene_backend_for(Path(uri), registry, file)  # raises, listing the choices
     rest = {k: v for k, v in table.items() if k != "file"}
-    choice = _choose_backend(SCENE_STAGE, {**rest, "backend": name}, registry, file,
-                             base_dir if "scene.file" not in cwd_keys else Path.cwd(), cwd_keys)
+    choice = _choose_backend(
+        SCENE_STAGE,
+        {**rest, "backend": name},
+        registry,
+        file,
+        base_dir if "scene.file" not in cwd_keys else Path.cwd(),
+        cwd_keys,
+    )
     resolve = getattr(choice.instantiate(), "resolve_file", None)
     if resolve is None:
-        raise ConfigError(f"scene backend {name!r} does not resolve URIs; give a file path",
-                          file=file, key="scene.file", value=uri)
+        raise ConfigError(
+            f"scene backend {name!r} does not resolve URIs; give a file path",
+            file=file,
+            key="scene.file",
+            value=uri,
+        )
     try:
         scene_file = Path(resolve(uri, base_dir if "scene.file" not in cwd_keys else Path.cwd()))
     except (ValueError, OSError) as exc:
         raise ConfigError(str(exc), file=file, key="scene.file", value=uri) from None
     if not scene_file.is_file():
-        raise ConfigError(f"resolves to {scene_file}, which is not a file", file=file,
-                          key="scene.file", value=uri)
+        raise ConfigError(
+            f"resolves to {scene_file}, which is not a file", file=file, key="scene.file", value=uri
+        )
     return scene_file, choice
 
 
@@ -455,42 +514,57 @@ def _scene_backend_for(scene_file: Path, registry: Registry, file: Path | None) 
         f"{rb.spec.name} ({', '.join(rb.spec.suffixes) or 'no default suffix'}; {rb.origin})"
         for rb in registry.by_stage(SCENE_STAGE)
     ]
-    why = (f"several scene backends read {suffix!r} files ({', '.join(names)}): choose one "
-           "with scene.backend") if names else (
-           f"no installed scene backend reads {suffix or 'suffix-less'!r} files by default; "
-           "set scene.backend or use a file of a known type")
-    raise ConfigError(why, file=file, key="scene.backend", value=str(scene_file),
-                      allowed=allowed or ["(no scene backend installed)"])
+    why = (
+        (f"several scene backends read {suffix!r} files ({', '.join(names)}): choose one with scene.backend")
+        if names
+        else (
+            f"no installed scene backend reads {suffix or 'suffix-less'!r} files by default; "
+            "set scene.backend or use a file of a known type"
+        )
+    )
+    raise ConfigError(
+        why,
+        file=file,
+        key="scene.backend",
+        value=str(scene_file),
+        allowed=allowed or ["(no scene backend installed)"],
+    )
 
 
-def _check_requirements(
-    scene: StageChoice, stages: dict[str, StageChoice], registry: Registry, file
-) -> None:
+def _check_requirements(scene: StageChoice, stages: dict[str, StageChoice], registry: Registry, file) -> None:
     """Every stage's ``requires`` against what the scene and visibility backends provide."""
     scene_caps = set(scene.registered.spec.provides)
-    _require(stages["visibility"], scene_caps, registry, file,
-             f"scene backend {scene.backend!r} does not provide", "scene")
+    _require(
+        stages["visibility"],
+        scene_caps,
+        registry,
+        file,
+        f"scene backend {scene.backend!r} does not provide",
+        "scene",
+    )
     provided = scene_caps | set(stages["visibility"].registered.spec.provides)
-    who = (f"neither scene backend {scene.backend!r} nor visibility backend "
-           f"{stages['visibility'].backend!r} provides")
+    who = (
+        f"neither scene backend {scene.backend!r} nor visibility backend "
+        f"{stages['visibility'].backend!r} provides"
+    )
     for stage in STAGES:
         if stage != "visibility":
             _require(stages[stage], provided, registry, file, who, "visibility")
 
 
-def _require(choice: StageChoice, provided: set[type], registry: Registry, file,
-             who: str, kind: str) -> None:
+def _require(choice: StageChoice, provided: set[type], registry: Registry, file, who: str, kind: str) -> None:
     needed = set(choice.registered.spec.requires)
     missing = needed - provided
     if not missing:
         return
-    compatible = [rb.spec.name for rb in registry.by_stage(choice.stage)
-                  if set(rb.spec.requires) <= provided]
+    compatible = [rb.spec.name for rb in registry.by_stage(choice.stage) if set(rb.spec.requires) <= provided]
     providers = [rb.spec.name for rb in registry.by_stage(kind) if needed <= set(rb.spec.provides)]
     raise ConfigError(
         f"{choice.stage} backend {choice.backend!r} needs {describe_capabilities(list(missing))}, "
         f"which {who} ({kind} backends that do: {', '.join(providers) or 'none installed'})",
-        file=file, key=f"{choice.stage}.backend", value=choice.backend,
+        file=file,
+        key=f"{choice.stage}.backend",
+        value=choice.backend,
         allowed=compatible or ["(none compatible)"],
     )
 
@@ -503,27 +577,46 @@ def _check_required_plugins(requirements: tuple[str, ...], registry: Registry, f
         try:
             req = Requirement(text)
         except InvalidRequirement as exc:
-            raise ConfigError(f"not a requirement: {exc}", file=file, key=key, value=text,
-                              allowed="a distribution name with an optional version, e.g. 'name>=1.0'") from None
+            raise ConfigError(
+                f"not a requirement: {exc}",
+                file=file,
+                key=key,
+                value=text,
+                allowed="a distribution name with an optional version, e.g. 'name>=1.0'",
+            ) from None
         hint = f"install it with: pip install '{text}'"
         try:
             version = importlib.metadata.version(req.name)
         except importlib.metadata.PackageNotFoundError:
-            raise ConfigError(f"required plugin {req.name!r} is not installed; {hint}",
-                              file=file, key=key, value=text) from None
+            raise ConfigError(
+                f"required plugin {req.name!r} is not installed; {hint}", file=file, key=key, value=text
+            ) from None
         if req.specifier and not req.specifier.contains(version, prereleases=True):
-            raise ConfigError(f"required plugin {req.name!r} is installed at version {version}; {hint}",
-                              file=file, key=key, value=text)
+            raise ConfigError(
+                f"required plugin {req.name!r} is installed at version {version}; {hint}",
+                file=file,
+                key=key,
+                value=text,
+            )
         canonical = {d.lower().replace("_", "-") for d in registry.distributions}
         if req.name.lower().replace("_", "-") not in canonical:
-            why = next((f"it failed to load: {b.error}" for b in registry.broken
-                        if b.distribution.split(" ")[0].lower() == req.name.lower()), None)
+            why = next(
+                (
+                    f"it failed to load: {b.error}"
+                    for b in registry.broken
+                    if b.distribution.split(" ")[0].lower() == req.name.lower()
+                ),
+                None,
+            )
             if why is None and registry.disabled:
                 why = f"plugin autoloading is disabled ({DISABLE_AUTOLOAD_ENV} is set)"
             raise ConfigError(
                 f"required plugin {req.name!r} {version} is installed but its plugins are "
                 f"not loaded: {why or 'it declares no vcc_pipeline entry point'}",
-                file=file, key=key, value=text)
+                file=file,
+                key=key,
+                value=text,
+            )
 
 
 def _check_cross_stage(stages: dict[str, StageChoice], file) -> None:
@@ -533,7 +626,10 @@ def _check_cross_stage(stages: dict[str, StageChoice], file) -> None:
         raise ConfigError(
             f"K (sampler.num_samples) is smaller than s_min (clique_cover.min_clique_size "
             f"= {s_min}): no clique could ever be kept",
-            file=file, key="sampler.num_samples", value=k, allowed=f">= {s_min}",
+            file=file,
+            key="sampler.num_samples",
+            value=k,
+            allowed=f">= {s_min}",
         )
 
 

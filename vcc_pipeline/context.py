@@ -102,8 +102,7 @@ class RunContext:
         if not finished and now - self._last_progress.get(stage, -1e9) < PROGRESS_INTERVAL_S:
             return
         self._last_progress[stage] = now
-        event = StageProgress(stage, int(done), None if total is None else int(total), unit,
-                              self.iteration)
+        event = StageProgress(stage, int(done), None if total is None else int(total), unit, self.iteration)
         for listener in self._listeners:
             notify = getattr(listener, "on_progress", None)
             if notify is not None:
@@ -134,8 +133,10 @@ class RunContext:
         choice = self.config.choice("visibility", visibility_backend, params)
         if choice is self.config.stages["visibility"]:
             return self.checker
-        return self.memo(("view", visibility_backend, choice.params),
-                         lambda: build_checker(self.config, self.scene, choice))
+        return self.memo(
+            ("view", visibility_backend, choice.params),
+            lambda: build_checker(self.config, self.scene, choice),
+        )
 
     @property
     def seed(self) -> int:

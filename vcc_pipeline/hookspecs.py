@@ -67,9 +67,7 @@ def vcc_visibility_graph(ctx: RunContext, points: np.ndarray) -> sp.csr_array:
 
 
 @hookspec(firstresult=True)
-def vcc_clique_cover(
-    ctx: RunContext, graph: sp.csr_array, points: np.ndarray
-) -> list[np.ndarray]:
+def vcc_clique_cover(ctx: RunContext, graph: sp.csr_array, points: np.ndarray) -> list[np.ndarray]:
     """Cover the visibility graph with cliques.
 
     Receives the graph and the points it was built on. Returns a list of integer index
@@ -79,9 +77,7 @@ def vcc_clique_cover(
 
 
 @hookspec(firstresult=True)
-def vcc_fit_ellipsoids(
-    ctx: RunContext, points: np.ndarray, cliques: list[np.ndarray]
-) -> list[Ellipsoid]:
+def vcc_fit_ellipsoids(ctx: RunContext, points: np.ndarray, cliques: list[np.ndarray]) -> list[Ellipsoid]:
     """Summarise each clique with an ellipsoid whose centre is collision-free.
 
     Receives the iteration's points and cliques. Returns one

@@ -80,8 +80,7 @@ class ProgressDisplay:
     #: longest warning printed as it happens (the full text is in summary.json)
     SHORT_WARNING = 120
 
-    def __init__(self, stream: TextIO | None = None, force: bool = False,
-                 show_warnings: bool = True) -> None:
+    def __init__(self, stream: TextIO | None = None, force: bool = False, show_warnings: bool = True) -> None:
         self.stream = stream if stream is not None else sys.stderr
         self.enabled = force or bool(getattr(self.stream, "isatty", lambda: False)())
         self.show_warnings = show_warnings
@@ -137,8 +136,9 @@ class ProgressDisplay:
         if len(text) > self.SHORT_WARNING:
             text = text[: self.SHORT_WARNING - 3] + "..."
         clear = "\r\x1b[2K" if self.enabled else ""
-        self.stream.write(f"{clear}vcc: warning: iteration {warning.iteration + 1}, "
-                          f"{warning.stage}: {text}\n")
+        self.stream.write(
+            f"{clear}vcc: warning: iteration {warning.iteration + 1}, {warning.stage}: {text}\n"
+        )
         self.stream.flush()
         self._draw()
 

@@ -20,6 +20,7 @@ import difflib
 import math
 import types
 import typing
+from collections.abc import Mapping
 from dataclasses import MISSING, dataclass
 from pathlib import Path
 from typing import Any, Literal, get_args, get_origin
@@ -124,7 +125,9 @@ def parse_params(
         if key not in fields:
             allowed = sorted(fields) or ["(no parameters)"]
             raise ConfigError(
-                "unknown key" + did_you_mean(key, fields), file=file, key=f"{section}.{key}",
+                "unknown key" + did_you_mean(key, fields),
+                file=file,
+                key=f"{section}.{key}",
                 allowed=allowed,
             )
     values = {}
@@ -169,48 +172,63 @@ def _coerce(tp: Any, value: Any, *, file, key: str, base_dir: Path) -> Any:
         item = args[0]
         if not isinstance(value, (list, tuple)):
             raise ConfigError(
-                "expected an array", file=file, key=key, value=value,
+                "expected an array",
+                file=file,
+                key=key,
+                value=value,
                 allowed=f"an array of {_type_name(item)}",
             )
         return tuple(
-            _coerce(item, v, file=file, key=f"{key}[{i}]", base_dir=base_dir)
-            for i, v in enumerate(value)
+            _coerce(item, v, file=file, key=f"{key}[{i}]", base_dir=base_dir) for i, v in enumerate(value)
         )
+    return _coerce_scalar(tp, value, file=file, key=key, base_dir=base_dir)
+
+
+def _coerce_scalar(tp: Any, value: Any, *, file, key: str, base_dir: Path) -> Any:
+    """A bool, int, float, str or Path value checked against its declared type."""
     if tp is bool:
         if not isinstance(value, bool):
             raise ConfigError(
-                "expected a boolean", file=file, key=key, value=value,
+                "expected a boolean",
+                file=file,
+                key=key,
+                value=value,
                 allowed="true, false",
             )
         return value
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(
-                "expected an integer", file=file, key=key, value=value,
+                "expected an integer",
+                file=file,
+                key=key,
+                value=value,
                 allowed="an integer",
             )
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(
-                "expected a number", file=file, key=key, value=value, allowed="a number"
-            )
+            raise ConfigError("expected a number", file=file, key=key, value=value, allowed="a number")
         if not math.isfinite(value):
             raise ConfigError(
-                "expected a finite number", file=file, key=key, value=value,
+                "expected a finite number",
+                file=file,
+                key=key,
+                value=value,
                 allowed="a finite number",
             )
         return float(value)
     if tp is str:
         if not isinstance(value, str):
-            raise ConfigError(
-                "expected a string", file=file, key=key, value=value, allowed="a string"
-            )
+            raise ConfigError("expected a string", file=file, key=key, value=value, allowed="a string")
         return value
     if tp is Path:
         if not isinstance(value, str) or not value:
             raise ConfigError(
-                "expected a path string", file=file, key=key, value=value,
+                "expected a path string",
+                file=file,
+                key=key,
+                value=value,
                 allowed="a file path",
             )
         p = Path(value).expanduser()
@@ -218,7 +236,7 @@ def _coerce(tp: Any, value: Any, *, file, key: str, base_dir: Path) -> Any:
     raise TypeError(f"unsupported parameter type {tp!r}")
 
 
-def _check_bounds(value: Any, meta: dict, *, file, key: str) -> None:
+def _check_bounds(value: Any, meta: Mapping, *, file, key: str) -> None:
     if value is None:
         return
     items = value if isinstance(value, tuple) else (value,)
@@ -236,12 +254,15 @@ def _check_bounds(value: Any, meta: dict, *, file, key: str) -> None:
             ok = False
         if not ok:
             raise ConfigError(
-                "out of range", file=file, key=key, value=value,
+                "out of range",
+                file=file,
+                key=key,
+                value=value,
                 allowed=_bounds_text(meta),
             )
 
 
-def _bounds_text(meta: dict) -> str:
+def _bounds_text(meta: Mapping) -> str:
     lo = hi = ""
     if meta.get("ge") is not None:
         lo = f"{_num(meta['ge'])} <= "
@@ -282,6 +303,4 @@ def _jsonable(value: Any) -> Any:
 
 def params_as_dict(instance: Any) -> dict[str, Any]:
     """A parameter instance as plain TOML/JSON values (paths as strings)."""
-    return {
-        f.name: _jsonable(getattr(instance, f.name)) for f in dataclasses.fields(instance)
-    }
+    return {f.name: _jsonable(getattr(instance, f.name)) for f in dataclasses.fields(instance)}

@@ -55,8 +55,10 @@ def intersection(*polytopes: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray,
     dims = {np.shape(A)[1] for A, _ in polytopes}
     if len(dims) != 1:
         raise ValueError(f"polytopes of different dimensions {sorted(dims)}")
-    return (np.vstack([A for A, _ in polytopes]),
-            np.concatenate([np.asarray(b, dtype=float) for _, b in polytopes]))
+    return (
+        np.vstack([A for A, _ in polytopes]),
+        np.concatenate([np.asarray(b, dtype=float) for _, b in polytopes]),
+    )
 
 
 # -- linear programs --------------------------------------------------------------------
@@ -92,8 +94,13 @@ def chebyshev_center(
     scale = np.ones(A.shape[0]) if unit_rows else np.linalg.norm(A, axis=1)
     cost = np.zeros(n + 1)
     cost[-1] = -1.0
-    res = linprog(cost, A_ub=np.hstack([A, scale[:, None]]), b_ub=b,
-                  bounds=[(None, None)] * n + [radius_bounds], method="highs")
+    res = linprog(
+        cost,
+        A_ub=np.hstack([A, scale[:, None]]),
+        b_ub=b,
+        bounds=[(None, None)] * n + [radius_bounds],
+        method="highs",
+    )
     if res.status != 0 or res.x is None:
         return None
     return res.x[:n], float(res.x[-1])
@@ -141,8 +148,7 @@ def least_distance(G: np.ndarray, h: np.ndarray) -> np.ndarray | None:
 
 
 # -- sampling ---------------------------------------------------------------------------
-def _hit_and_run_step(A: np.ndarray, b: np.ndarray, x: np.ndarray,
-                      rng: np.random.Generator) -> np.ndarray:
+def _hit_and_run_step(A: np.ndarray, b: np.ndarray, x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """One hit-and-run move of every row of ``x``: a uniform direction, then a uniform
     point on the chord of the polytope through ``x`` in that direction."""
     d = rng.normal(size=x.shape)
@@ -158,8 +164,9 @@ def _hit_and_run_step(A: np.ndarray, b: np.ndarray, x: np.ndarray,
     return x + rng.uniform(lo, hi)[:, None] * d
 
 
-def hit_and_run(A: np.ndarray, b: np.ndarray, start: np.ndarray, steps: int,
-                rng: np.random.Generator, chains: int = 1) -> np.ndarray:
+def hit_and_run(
+    A: np.ndarray, b: np.ndarray, start: np.ndarray, steps: int, rng: np.random.Generator, chains: int = 1
+) -> np.ndarray:
     """``chains`` hit-and-run chains in the bounded polytope ``{A x <= b}``, all started
     at the point ``start`` (n,) inside it, after ``steps`` moves each: (chains, n).
     Raises ``ValueError`` when a chord is unbounded."""
@@ -171,9 +178,17 @@ def hit_and_run(A: np.ndarray, b: np.ndarray, start: np.ndarray, steps: int,
     return x
 
 
-def uniform_samples(A: np.ndarray, b: np.ndarray, count: int, rng: np.random.Generator, *,
-                    start: np.ndarray | None = None, chains: int = 64,
-                    thin: int | None = None, burn: int | None = None) -> np.ndarray:
+def uniform_samples(
+    A: np.ndarray,
+    b: np.ndarray,
+    count: int,
+    rng: np.random.Generator,
+    *,
+    start: np.ndarray | None = None,
+    chains: int = 64,
+    thin: int | None = None,
+    burn: int | None = None,
+) -> np.ndarray:
     """About-uniform points (count, n) in a bounded, full-dimensional ``{A x <= b}``.
 
     ``chains`` hit-and-run chains start at ``start`` (default: the Chebyshev centre),
@@ -223,5 +238,4 @@ def clopper_pearson_upper(successes: int, trials: int, confidence: float) -> flo
 def clopper_pearson(successes: int, trials: int, confidence: float) -> tuple[float, float]:
     """Two-sided Clopper-Pearson interval at ``confidence`` (each tail ``(1 - confidence) / 2``)."""
     tail = (1.0 + confidence) / 2.0
-    return (clopper_pearson_lower(successes, trials, tail),
-            clopper_pearson_upper(successes, trials, tail))
+    return (clopper_pearson_lower(successes, trials, tail), clopper_pearson_upper(successes, trials, tail))

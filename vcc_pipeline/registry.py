@@ -16,6 +16,7 @@ import os
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from types import ModuleType
+from typing import Any
 
 import pluggy
 
@@ -113,8 +114,7 @@ class Registry:
         if spec.name in self.tracers:
             other = self.tracers[spec.name].origin
             raise PluginError(
-                f"tracer {spec.name!r} is declared twice: by {other} and by {origin}; "
-                "uninstall one of them"
+                f"tracer {spec.name!r} is declared twice: by {other} and by {origin}; uninstall one of them"
             )
         self.tracers[spec.name] = RegisteredTracer(spec, origin)
 
@@ -147,9 +147,8 @@ class Registry:
             names = ", ".join(f"{b.entry_point} from {b.distribution}" for b in self.broken)
             msg += f"; plugins that failed to load (it may be one of them): {names}"
         elif self.disabled:
-            msg += (
-                f"; {DISABLE_AUTOLOAD_ENV} is set, so these plugins were not loaded: "
-                + ", ".join(self.disabled)
+            msg += f"; {DISABLE_AUTOLOAD_ENV} is set, so these plugins were not loaded: " + ", ".join(
+                self.disabled
             )
         else:
             msg += "; the plugin providing it may not be installed"
@@ -215,7 +214,9 @@ def load_registry(
         try:
             module = importlib.import_module(module_name)
         except Exception as exc:
-            registry.broken.append(BrokenPlugin(module_name, f"{PLUGINS_ENV}", f"{type(exc).__name__}: {exc}"))
+            registry.broken.append(
+                BrokenPlugin(module_name, f"{PLUGINS_ENV}", f"{type(exc).__name__}: {exc}")
+            )
             log.warning("plugin module %s (from %s) failed to load: %s", module_name, PLUGINS_ENV, exc)
             continue
         if not pm.is_registered(module):
@@ -233,7 +234,7 @@ def load_registry(
     for impl in reversed(pm.hook.vcc_register_backends.get_hookimpls()):
         origin = origins.get(impl.plugin_name, impl.plugin_name)
         try:
-            specs = impl.function()
+            specs: Any = impl.function()
         except Exception as exc:
             registry.broken.append(BrokenPlugin(impl.plugin_name, origin, repr(exc)))
             log.warning("plugin %s failed to declare its backends: %s", origin, exc)

@@ -19,9 +19,8 @@ import numpy as np
 import yaml
 
 from . import __version__
-from .hookspecs import hookimpl
-
 from .geometry import Region
+from .hookspecs import hookimpl
 
 if TYPE_CHECKING:
     from .config import PipelineConfig
@@ -100,8 +99,14 @@ def load_regions_yaml(path: Path) -> dict[str, Region]:
 
 
 #: What the runner measures after the run (vcc_pipeline.analysis), in summary.json order.
-ANALYSIS_KEYS = ("stopping_rule", "prune", "required_points", "fresh_coverage", "stopped_short",
-                 "connectivity")
+ANALYSIS_KEYS = (
+    "stopping_rule",
+    "prune",
+    "required_points",
+    "fresh_coverage",
+    "stopped_short",
+    "connectivity",
+)
 
 
 def build_summary(
@@ -227,11 +232,16 @@ def load_checkpoint(run_dir: Path) -> tuple[dict[str, Any], Any]:
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
         if data.get("version") != CHECKPOINT_VERSION:
-            raise InputError(f"{path}: checkpoint version {data.get('version')!r} is not {CHECKPOINT_VERSION}")
+            raise InputError(
+                f"{path}: checkpoint version {data.get('version')!r} is not {CHECKPOINT_VERSION}"
+            )
         regions = [
-            Region(np.asarray(r["A"], dtype=float).reshape(len(r["b"]), -1), np.asarray(r["b"], dtype=float),
-                   seed=None if r["seed"] is None else np.asarray(r["seed"], dtype=float),
-                   iteration=int(r["iteration"]))
+            Region(
+                np.asarray(r["A"], dtype=float).reshape(len(r["b"]), -1),
+                np.asarray(r["b"], dtype=float),
+                seed=None if r["seed"] is None else np.asarray(r["seed"], dtype=float),
+                iteration=int(r["iteration"]),
+            )
             for r in data["regions"]
         ]
         records = [IterationRecord.from_dict(d) for d in data["records"]]
@@ -244,8 +254,13 @@ def load_checkpoint(run_dir: Path) -> tuple[dict[str, Any], Any]:
     for rec in records:
         for k, v in rec.stage_time_s.items():
             stage_time[k] = stage_time.get(k, 0.0) + v
-    state = RunState(regions=regions, records=records, warnings=warnings,
-                     elapsed_s=float(data["elapsed_s"]), stage_time_s=stage_time)
+    state = RunState(
+        regions=regions,
+        records=records,
+        warnings=warnings,
+        elapsed_s=float(data["elapsed_s"]),
+        stage_time_s=stage_time,
+    )
     return data, state
 
 
@@ -335,7 +350,8 @@ def write_interrupted_summary(run_dir: Path) -> bool:
     # checkpoints written before they held the backends: names only
     backends = data.get("backends") or {
         stage: {"name": table["backend"], "origin": None}
-        for stage, table in pipeline.items() if isinstance(table, dict) and "backend" in table
+        for stage, table in pipeline.items()
+        if isinstance(table, dict) and "backend" in table
     }
     summary = build_summary(
         pipeline=pipeline,
@@ -345,8 +361,10 @@ def write_interrupted_summary(run_dir: Path) -> bool:
         iterations=len(records),
         terminated_by="interrupted",
         wall_time_s=data["elapsed_s"],
-        stage_time_s={k: sum(r["stage_time_s"].get(k, 0.0) for r in records)
-                      for k in (records[0]["stage_time_s"] if records else {})},
+        stage_time_s={
+            k: sum(r["stage_time_s"].get(k, 0.0) for r in records)
+            for k in (records[0]["stage_time_s"] if records else {})
+        },
         dimension=len(data["regions"][0]["A"][0]) if data["regions"] else None,
         backends=backends,
         iteration_records=records,

@@ -23,14 +23,21 @@ from .checker import CollisionChecker
 from .config import PipelineConfig
 from .context import RunContext, RunWarning
 from .errors import InputError, StageError
-from .scenes import instantiate, load, load_checker
 from .geometry import CoverageEstimate, Ellipsoid, Region
 from .observers import StageTimer
 from .polytope import is_bounded
+from .scenes import instantiate, load, load_checker
 from .workers import executor_scope
 
-__all__ = ["Run", "RunState", "RunResult", "IterationRecord", "load_checker",
-           "final_collision_check", "FINAL_CHECK_SAMPLES"]
+__all__ = [
+    "Run",
+    "RunState",
+    "RunResult",
+    "IterationRecord",
+    "load_checker",
+    "final_collision_check",
+    "FINAL_CHECK_SAMPLES",
+]
 
 TERMINATIONS = ("coverage", "iteration_limit", "time_limit", "interrupted", "error")
 
@@ -66,15 +73,20 @@ class IterationRecord:
             "num_trimmed_regions": self.num_trimmed_regions,
         }
 
-
     @classmethod
     def from_dict(cls, d: dict) -> IterationRecord:
         cov = CoverageEstimate(d["coverage"], d["coverage_lower_bound"], d["coverage_samples"], False)
         return cls(
-            iteration=d["iteration"], num_samples=d["num_samples"], num_edges=d["num_edges"],
-            clique_sizes=list(d["clique_sizes"]), num_new_regions=d["num_new_regions"],
-            num_regions=d["num_regions"], coverage=cov, stage_time_s=dict(d["stage_time_s"]),
-            elapsed_s=d["elapsed_s"], num_trimmed_regions=d.get("num_trimmed_regions", 0),
+            iteration=d["iteration"],
+            num_samples=d["num_samples"],
+            num_edges=d["num_edges"],
+            clique_sizes=list(d["clique_sizes"]),
+            num_new_regions=d["num_new_regions"],
+            num_regions=d["num_regions"],
+            coverage=cov,
+            stage_time_s=dict(d["stage_time_s"]),
+            elapsed_s=d["elapsed_s"],
+            num_trimmed_regions=d.get("num_trimmed_regions", 0),
         )
 
 
@@ -101,8 +113,9 @@ class RunResult:
 FINAL_CHECK_SAMPLES = 200
 
 
-def final_collision_check(regions: list[Region], checker: CollisionChecker, seed: int,
-                          samples: int = FINAL_CHECK_SAMPLES) -> dict:
+def final_collision_check(
+    regions: list[Region], checker: CollisionChecker, seed: int, samples: int = FINAL_CHECK_SAMPLES
+) -> dict:
     """A cheap look for collisions inside each region: ``samples`` points per region,
     about uniform (hit-and-run, :func:`vcc_pipeline.verify.uniform_in_polytope`),
     checked with ``checker``. Returns ``regions_in_collision``, ``samples_per_region``
@@ -188,8 +201,8 @@ class Run:
             self._backends[stage] = backend
             pm.register(adapter_for(stage, backend, choice.backend), name=f"stage:{stage}")
         pm.register(timer, name="stage-timer")
-        for name, choice in config.trace.items():
-            pm.register(choice.instantiate(), name=f"tracer:{name}")
+        for name, trace in config.trace.items():
+            pm.register(trace.instantiate(), name=f"tracer:{name}")
         for i, obs in enumerate(self.observers):
             pm.register(obs, name=f"observer:{i}:{type(obs).__name__}")
         pm.check_pending()
@@ -210,8 +223,14 @@ class Run:
         state = self.resume or RunState()
         timer = StageTimer(state.stage_time_s)
         hook = self._plugin_manager(timer).hook  # before the clock starts: tracers import here
-        ctx = RunContext(config=config, checker=checker, run_id=self.run_id,
-                         iteration=state.iteration, warnings=list(state.warnings), scene=scene)
+        ctx = RunContext(
+            config=config,
+            checker=checker,
+            run_id=self.run_id,
+            iteration=state.iteration,
+            warnings=list(state.warnings),
+            scene=scene,
+        )
         ctx.started_at -= state.elapsed_s
         self._check_inputs(ctx)
         regions = list(state.regions)
@@ -219,37 +238,13 @@ class Run:
         coverage: CoverageEstimate | None = None
         terminated_by = "error"
         error: str | None = None
-        limit = config.pipeline.time_limit_s
         analysis: dict = {}
         try:
             hook.vcc_run_start(ctx=ctx)
             coverage = self._coverage(hook, ctx, regions)
-            while True:
-                if coverage.satisfied:
-                    terminated_by = "coverage"
-                    break
-                if ctx.iteration >= config.pipeline.max_iterations:
-                    terminated_by = "iteration_limit"
-                    break
-                if limit is not None and ctx.elapsed() >= limit:
-                    terminated_by = "time_limit"
-                    break
-                timer.start_iteration()
-                record, new = self._iteration(hook, ctx, regions)
-                before = len(regions)
-                regions.extend(new)
-                coverage = self._coverage(hook, ctx, regions)
-                trimmed = 0
-                if coverage.satisfied and config.pipeline.trim_last_iteration and len(new) > 1:
-                    coverage, trimmed = self._trim(hook, ctx, regions, before)
-                record = IterationRecord(
-                    **{**record, "num_new_regions": len(new) - trimmed, "num_regions": len(regions),
-                       "coverage": coverage, "stage_time_s": timer.iteration_times(),
-                       "elapsed_s": ctx.elapsed(), "num_trimmed_regions": trimmed}
-                )
-                records.append(record)
-                ctx.iteration += 1
-                hook.vcc_iteration_end(ctx=ctx, record=record, regions=regions)
+            while (reason := self._stop_reason(ctx, coverage)) is None:
+                coverage = self._next_iteration(hook, ctx, timer, regions, records)
+            terminated_by = reason
             regions, coverage, analysis = self._after_run(hook, ctx, regions, coverage)
         except KeyboardInterrupt:
             terminated_by = "interrupted"
@@ -278,6 +273,47 @@ class Run:
         return result
 
     @staticmethod
+    def _stop_reason(ctx: RunContext, coverage: CoverageEstimate) -> str | None:
+        """Why the run stops before another iteration (a ``terminated_by``), or None."""
+        p = ctx.config.pipeline
+        if coverage.satisfied:
+            return "coverage"
+        if ctx.iteration >= p.max_iterations:
+            return "iteration_limit"
+        if p.time_limit_s is not None and ctx.elapsed() >= p.time_limit_s:
+            return "time_limit"
+        return None
+
+    def _next_iteration(
+        self, hook, ctx: RunContext, timer: StageTimer, regions: list[Region], records: list[IterationRecord]
+    ) -> CoverageEstimate:
+        """One Algorithm-1 iteration: its regions appended to ``regions`` (the last one
+        trimmed to what alpha needs), its record to ``records``; returns the coverage."""
+        timer.start_iteration()
+        record, new = self._iteration(hook, ctx, regions)
+        before = len(regions)
+        regions.extend(new)
+        coverage = self._coverage(hook, ctx, regions)
+        trimmed = 0
+        if coverage.satisfied and ctx.config.pipeline.trim_last_iteration and len(new) > 1:
+            coverage, trimmed = self._trim(hook, ctx, regions, before)
+        done = IterationRecord(
+            **{
+                **record,
+                "num_new_regions": len(new) - trimmed,
+                "num_regions": len(regions),
+                "coverage": coverage,
+                "stage_time_s": timer.iteration_times(),
+                "elapsed_s": ctx.elapsed(),
+                "num_trimmed_regions": trimmed,
+            }
+        )
+        records.append(done)
+        ctx.iteration += 1
+        hook.vcc_iteration_end(ctx=ctx, record=done, regions=regions)
+        return coverage
+
+    @staticmethod
     def _final_check(ctx: RunContext, regions: list[Region]) -> dict | None:
         try:
             return final_collision_check(regions, ctx.checker, ctx.seed)
@@ -289,29 +325,44 @@ class Run:
         """One Algorithm-1 iteration: the new regions and the record's first fields."""
         config, n = self.config, ctx.dimension
         points = _check_points(
-            self._retrying(ctx, "sampler", lambda: hook.vcc_sample(ctx=ctx, regions=regions)),
-            n, config)
+            self._retrying(ctx, "sampler", lambda: hook.vcc_sample(ctx=ctx, regions=regions)), n, config
+        )
         graph = _check_graph(
             self._retrying(ctx, "visibility", lambda: hook.vcc_visibility_graph(ctx=ctx, points=points)),
-            points, config)
+            points,
+            config,
+        )
         cliques = _check_cliques(
-            self._retrying(ctx, "clique_cover",
-                           lambda: hook.vcc_clique_cover(ctx=ctx, graph=graph, points=points)),
-            points, config)
-        record = {"iteration": ctx.iteration, "num_samples": int(points.shape[0]),
-                  "num_edges": int(graph.nnz // 2), "clique_sizes": [int(len(c)) for c in cliques]}
+            self._retrying(
+                ctx, "clique_cover", lambda: hook.vcc_clique_cover(ctx=ctx, graph=graph, points=points)
+            ),
+            points,
+            config,
+        )
+        record = {
+            "iteration": ctx.iteration,
+            "num_samples": int(points.shape[0]),
+            "num_edges": int(graph.nnz // 2),
+            "clique_sizes": [int(len(c)) for c in cliques],
+        }
         if not cliques:
             ctx.warn("clique_cover", "no clique of at least min_clique_size vertices")
             return record, []
         fitted = self._per_clique(
-            ctx, "ellipsoid", cliques,
-            lambda batch: _check_ellipsoids(ctx, hook.vcc_fit_ellipsoids(ctx=ctx, points=points, cliques=batch), batch),
+            ctx,
+            "ellipsoid",
+            cliques,
+            lambda batch: _check_ellipsoids(
+                ctx, hook.vcc_fit_ellipsoids(ctx=ctx, points=points, cliques=batch), batch
+            ),
         )
         ellipsoids = [e for e in fitted if e is not None]
         if not ellipsoids:
             return record, []
         grown = self._per_clique(
-            ctx, "inflator", ellipsoids,
+            ctx,
+            "inflator",
+            ellipsoids,
             lambda batch: [hook.vcc_inflate(ctx=ctx, ellipsoids=batch, points=points, regions=regions)],
             batched_result=True,
         )
@@ -324,9 +375,14 @@ class Run:
         """Pruning (``pipeline.prune``) and the fresh-sample measures of the final regions."""
         from .analysis import after_run
 
-        return after_run(ctx, regions, coverage, lambda rs: self._coverage(hook, ctx, rs),
-                         sampler=self._backends.get("sampler"),
-                         coverage_backend=self._backends.get("coverage"))
+        return after_run(
+            ctx,
+            regions,
+            coverage,
+            lambda rs: self._coverage(hook, ctx, rs),
+            sampler=self._backends.get("sampler"),
+            coverage_backend=self._backends.get("coverage"),
+        )
 
     def _retrying(self, ctx: RunContext, stage: str, call):
         """``call()``, retried once when it raises; a second failure stops the run."""
@@ -352,8 +408,11 @@ class Run:
         except (KeyboardInterrupt, InputError):
             raise
         except Exception as exc:
-            ctx.warn(stage, f"{_who(self.config, stage)} raised {type(exc).__name__}: {exc} on "
-                            f"{len(items)} cliques; retrying clique by clique")
+            ctx.warn(
+                stage,
+                f"{_who(self.config, stage)} raised {type(exc).__name__}: {exc} on "
+                f"{len(items)} cliques; retrying clique by clique",
+            )
         out: list = []
         for i, item in enumerate(items):
             try:
@@ -361,13 +420,17 @@ class Run:
             except (KeyboardInterrupt, InputError):
                 raise
             except Exception as exc:
-                ctx.warn(stage, f"clique {i} skipped: {_who(self.config, stage)} raised "
-                                f"{type(exc).__name__}: {exc}")
+                ctx.warn(
+                    stage,
+                    f"clique {i} skipped: {_who(self.config, stage)} raised {type(exc).__name__}: {exc}",
+                )
                 if not batched_result:
                     out.append(None)
         return out
 
-    def _trim(self, hook, ctx: RunContext, regions: list[Region], before: int) -> tuple[CoverageEstimate, int]:
+    def _trim(
+        self, hook, ctx: RunContext, regions: list[Region], before: int
+    ) -> tuple[CoverageEstimate, int]:
         """Cut ``regions`` (in place) to the shortest prefix that still satisfies the
         coverage backend, keeping at least the ``before`` regions of earlier iterations
         and one new region: the last iteration's regions are in clique order (largest
@@ -410,8 +473,9 @@ def _who(config: PipelineConfig, stage: str) -> str:
 
 
 def _fail(config: PipelineConfig, stage: str, message: str) -> StageError:
-    return StageError(stage, config.stages[stage].backend,
-                      f"{message} [plugin: {config.stages[stage].origin}]")
+    return StageError(
+        stage, config.stages[stage].backend, f"{message} [plugin: {config.stages[stage].origin}]"
+    )
 
 
 def _check_points(points, n: int, config) -> np.ndarray:
@@ -434,7 +498,9 @@ def _check_graph(graph, points: np.ndarray, config) -> sp.csr_array:
 def _check_cliques(cliques, points: np.ndarray, config) -> list[np.ndarray]:
     k = points.shape[0]
     if not isinstance(cliques, (list, tuple)):
-        raise _fail(config, "clique_cover", f"returned {type(cliques).__name__}, expected a list of index arrays")
+        raise _fail(
+            config, "clique_cover", f"returned {type(cliques).__name__}, expected a list of index arrays"
+        )
     out = []
     for c in cliques:
         c = np.asarray(c)
@@ -458,7 +524,9 @@ def _check_ellipsoids(ctx: RunContext, ellipsoids, cliques) -> list[Ellipsoid | 
         elif not (np.all(np.isfinite(e.center)) and np.all(np.isfinite(e.matrix))):
             problem = "is not finite"
         if problem:
-            ctx.warn("ellipsoid", f"clique {i} skipped: the ellipsoid from {_who(config, 'ellipsoid')} {problem}")
+            ctx.warn(
+                "ellipsoid", f"clique {i} skipped: the ellipsoid from {_who(config, 'ellipsoid')} {problem}"
+            )
             out.append(None)
         else:
             out.append(e)
@@ -490,5 +558,3 @@ def _contains_seed(r: Region) -> bool:
     seed = np.asarray(r.seed, dtype=float)
     scale = max(1.0, float(np.abs(r.b).max(initial=0.0)))
     return bool(np.all(r.A @ seed <= r.b + 1e-7 * scale))
-
-

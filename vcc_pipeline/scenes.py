@@ -41,7 +41,8 @@ def _check_provides(choice: StageChoice, obj: object, what: str) -> None:
     for cap in choice.registered.spec.provides:
         if not isinstance(obj, cap):
             raise StageError(
-                choice.stage, choice.backend,
+                choice.stage,
+                choice.backend,
                 f"(from {choice.origin}) declares that its {what} provides {cap.__name__}, "
                 f"but the {type(obj).__name__} it returned does not",
             )
@@ -78,8 +79,11 @@ def build_checker(config: PipelineConfig, scene: Any, choice: StageChoice | None
             f"build its checker: {type(exc).__name__}: {exc}"
         ) from exc
     if not isinstance(checker, CollisionChecker):
-        raise StageError("visibility", choice.backend,
-                         f"(from {choice.origin}) checker() did not return a CollisionChecker")
+        raise StageError(
+            "visibility",
+            choice.backend,
+            f"(from {choice.origin}) checker() did not return a CollisionChecker",
+        )
     _check_provides(choice, checker, "checker")
     return checker
 
@@ -93,5 +97,3 @@ def load(config: PipelineConfig) -> LoadedScene:
 def load_checker(config: PipelineConfig) -> CollisionChecker:
     """Shorthand for ``load(config).checker``."""
     return load(config).checker
-
-

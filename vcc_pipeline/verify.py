@@ -28,14 +28,15 @@ __all__ = ["VerifyOptions", "verify_regions", "uniform_in_polytope"]
 
 @dataclass(frozen=True)
 class VerifyOptions:
-    samples: int = 10000          # free samples for the coverage estimate
-    region_samples: int = 1000    # samples inside each region
+    samples: int = 10000  # free samples for the coverage estimate
+    region_samples: int = 1000  # samples inside each region
     confidence: float = 0.95
     seed: int = 0
 
 
-def uniform_in_polytope(region: Region, count: int, rng: np.random.Generator,
-                        chains: int = 64, thin: int | None = None) -> np.ndarray:
+def uniform_in_polytope(
+    region: Region, count: int, rng: np.random.Generator, chains: int = 64, thin: int | None = None
+) -> np.ndarray:
     """About-uniform points in a bounded, full-dimensional region by hit-and-run
     (:func:`vcc_pipeline.polytope.uniform_samples` from its Chebyshev centre).
 
@@ -44,9 +45,12 @@ def uniform_in_polytope(region: Region, count: int, rng: np.random.Generator,
     return polytope.uniform_samples(region.A, region.b, count, rng, chains=chains, thin=thin)
 
 
-def verify_regions(regions: dict[str, Region], checker: CollisionChecker,
-                   options: VerifyOptions = VerifyOptions(),
-                   collision_checker: CollisionChecker | None = None) -> dict:
+def verify_regions(
+    regions: dict[str, Region],
+    checker: CollisionChecker,
+    options: VerifyOptions = VerifyOptions(),
+    collision_checker: CollisionChecker | None = None,
+) -> dict:
     """Coverage of C-free with an interval, and each region's collision fraction.
     ``checker`` defines C-free for the coverage; ``collision_checker`` (default: the
     same) tests the points sampled in each region."""
@@ -55,8 +59,9 @@ def verify_regions(regions: dict[str, Region], checker: CollisionChecker,
     if regions:
         dims = {r.dimension for r in regions.values()}
         if dims != {checker.dimension}:
-            raise StageError("verify", "", f"regions of dimension {sorted(dims)} for a "
-                             f"{checker.dimension}-D scene")
+            raise StageError(
+                "verify", "", f"regions of dimension {sorted(dims)} for a {checker.dimension}-D scene"
+            )
     free, draws = draw_free_points(checker, rng, options.samples, 1000 * options.samples)
     if free.shape[0] < options.samples:
         raise StageError("verify", "", f"found only {free.shape[0]} free samples in {draws} draws")
@@ -68,16 +73,25 @@ def verify_regions(regions: dict[str, Region], checker: CollisionChecker,
         try:
             pts = uniform_in_polytope(region, options.region_samples, rng)
         except ValueError as exc:
-            rows.append({"name": name, "collision_fraction": None, "collision_upper_bound": None,
-                         "samples": 0, "problem": str(exc)})
+            rows.append(
+                {
+                    "name": name,
+                    "collision_fraction": None,
+                    "collision_upper_bound": None,
+                    "samples": 0,
+                    "problem": str(exc),
+                }
+            )
             continue
         colliding = int((~collider.check_points(pts)).sum())
-        rows.append({
-            "name": name,
-            "collision_fraction": colliding / pts.shape[0],
-            "collision_upper_bound": clopper_pearson_upper(colliding, pts.shape[0], options.confidence),
-            "samples": int(pts.shape[0]),
-        })
+        rows.append(
+            {
+                "name": name,
+                "collision_fraction": colliding / pts.shape[0],
+                "collision_upper_bound": clopper_pearson_upper(colliding, pts.shape[0], options.confidence),
+                "samples": int(pts.shape[0]),
+            }
+        )
     return {
         "coverage": hits / free.shape[0],
         "coverage_ci": [lo, hi],

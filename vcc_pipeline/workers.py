@@ -31,12 +31,21 @@ import numpy as np
 
 from .errors import InputError, VccError
 
-__all__ = ["WorkerPool", "RayPool", "ClusterError", "connect_ray", "executor_scope", "exit_with_parent",
-           "cluster_cpus", "sharded_visibility_graph"]
+__all__ = [
+    "WorkerPool",
+    "RayPool",
+    "ClusterError",
+    "connect_ray",
+    "executor_scope",
+    "exit_with_parent",
+    "cluster_cpus",
+    "sharded_visibility_graph",
+]
 
 #: (executor, Ray address) of the pools started now: set by the runner for one run
 _EXECUTOR: contextvars.ContextVar[tuple[str, str | None]] = contextvars.ContextVar(
-    "vcc_executor", default=("local", None))
+    "vcc_executor", default=("local", None)
+)
 
 
 @contextlib.contextmanager
@@ -88,16 +97,18 @@ def connect_ray(address: str | None = None, num_cpus: int | None = None):
     try:
         ray.init(address=address, ignore_reinit_error=True, log_to_driver=False, **kwargs)
     except Exception as exc:  # Ray's own errors: connection, authentication, version
-        raise ClusterError(f"cannot connect to the Ray cluster at {address or '(local)'}: "
-                           f"{type(exc).__name__}: {exc}") from None
+        raise ClusterError(
+            f"cannot connect to the Ray cluster at {address or '(local)'}: {type(exc).__name__}: {exc}"
+        ) from None
     return ray
 
 
 _READY: dict[str, str] = {}  # in a Ray worker: initializer -> the pool it last ran for
 
 
-def _ray_call(pool_id: str, initializer: Callable | None, initargs: tuple, fn: Callable,
-              args: tuple, kwargs: dict):
+def _ray_call(
+    pool_id: str, initializer: Callable | None, initargs: tuple, fn: Callable, args: tuple, kwargs: dict
+):
     """One call of a :class:`RayPool`, in whichever Ray worker process runs it: the pool's
     initializer first, unless this process last ran it for this pool."""
     if initializer is not None:
@@ -114,8 +125,9 @@ class RayPool(Executor):
     initializer once per pool. Tasks (not actors) hold a CPU only while they run, so
     pools never wait for each other's idle workers; a task whose process dies is retried."""
 
-    def __init__(self, workers: int, initializer: Callable | None, initargs: tuple,
-                 address: str | None = None) -> None:
+    def __init__(
+        self, workers: int, initializer: Callable | None, initargs: tuple, address: str | None = None
+    ) -> None:
         import uuid
 
         self._ray = connect_ray(address, num_cpus=workers)
@@ -166,8 +178,7 @@ class WorkerPool:
         self._key: tuple | None = None
         _LIVE.add(self)
 
-    def get(self, workers: int, initializer: Callable | None = None,
-            initargs: tuple = ()) -> Executor:
+    def get(self, workers: int, initializer: Callable | None = None, initargs: tuple = ()) -> Executor:
         executor, address = _EXECUTOR.get()
         key = (executor, address, workers, initializer, initargs)
         if self._pool is not None and self._key != key:
@@ -197,13 +208,11 @@ class WorkerPool:
             self._key = None
 
     def __del__(self) -> None:  # pragma: no cover - garbage collection
-        try:
+        with contextlib.suppress(Exception):
             self.close(wait=False)
-        except Exception:
-            pass
 
 
-_LIVE: "weakref.WeakSet[WorkerPool]" = weakref.WeakSet()
+_LIVE: weakref.WeakSet[WorkerPool] = weakref.WeakSet()
 
 
 @atexit.register
@@ -228,6 +237,7 @@ def _rebuild_checker(resolved: dict, source: str | None) -> None:
 
 
 def _check_pairs(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    assert _CHECKER is not None, "worker initialiser did not run"
     return _CHECKER.check_segments(starts, ends)
 
 
@@ -237,8 +247,7 @@ def cluster_cpus(address: str | None = None) -> int:
     return max(1, int(ray.cluster_resources().get("CPU", 1)))
 
 
-def sharded_visibility_graph(ctx, points: np.ndarray, workers: int | None = None,
-                             shards_per_worker: int = 4):
+def sharded_visibility_graph(ctx, points: np.ndarray, workers: int | None = None, shards_per_worker: int = 4):
     """The visibility graph of ``points`` with its pairs checked in ``workers`` workers of
     the run's executor (default: every CPU of the Ray cluster), ``shards_per_worker``
     shards each. Each worker rebuilds the checker from the pipeline configuration once.
@@ -252,7 +261,8 @@ def sharded_visibility_graph(ctx, points: np.ndarray, workers: int | None = None
         workers = cluster_cpus(ctx.config.pipeline.address)
     source = None if ctx.config.source is None else str(ctx.config.source)
     pool = ctx.memo(("vcc-visibility-pool",), WorkerPool).get(
-        workers, _rebuild_checker, (ctx.config.resolved(), source))
+        workers, _rebuild_checker, (ctx.config.resolved(), source)
+    )
     shards = [c for c in np.array_split(np.arange(iu.shape[0]), shards_per_worker * workers) if c.size]
     futures = [pool.submit(_check_pairs, pts[iu[c]], pts[ju[c]]) for c in shards]
     visible = np.concatenate([f.result() for f in futures]) if futures else np.zeros(0, bool)

@@ -34,17 +34,13 @@ __all__ = ["CoverParams", "CoverState", "dense_adjacency", "truncated_cover"]
 class CoverParams:
     """Parameters of every clique-cover backend (``greedy``, ``cpsat``)."""
 
-    min_clique_size: int = param(
-        10, "s_min: stop when the largest clique found has fewer vertices", ge=1
-    )
+    min_clique_size: int = param(10, "s_min: stop when the largest clique found has fewer vertices", ge=1)
     mode: Literal["partition", "overlap"] = param(
         "partition",
         "partition: remove a clique's vertices (disjoint cliques, as the paper); "
         "overlap: remove only its edges (cliques may share vertices, as Drake)",
     )
-    max_cliques: int | None = param(
-        None, "largest number of cliques per iteration (none: no limit)", ge=1
-    )
+    max_cliques: int | None = param(None, "largest number of cliques per iteration (none: no limit)", ge=1)
     hole_aware: bool = param(
         False,
         "keep each clique's convex hull free of non-member samples that do not see "

@@ -39,10 +39,11 @@ work units, roughly seconds) with a wall-clock backstop of ``wall_factor x time_
 Same graph and seed then give the same clique. Measured solves take milliseconds of
 deterministic time each, so the deterministic limit is far from the wall-clock time
 spent building models; ``time_limit_s`` bounds all subproblem solves of one clique
-together, and the wall-clock backstop is also checked between subproblems. ``deterministic = false`` uses CP-SAT's
-default parallel portfolio and a wall-clock limit: usually faster to a proof, not
-repeatable when there are ties or the limit is hit. The seed of each solve is derived
-from the iteration's ``ctx.rng("clique_cover")`` stream and the clique's index.
+together, and the wall-clock backstop is also checked between subproblems.
+``deterministic = false`` uses CP-SAT's default parallel portfolio and a wall-clock
+limit: usually faster to a proof, not repeatable when there are ties or the limit is
+hit. The seed of each solve is derived from the iteration's ``ctx.rng("clique_cover")``
+stream and the clique's index.
 
 ``hole_aware`` adds the paper's Section-VI condition by lazy constraint generation:
 after a solve, :func:`vcc_cliques.holes.hull_witnesses` looks for samples inside the
@@ -89,18 +90,13 @@ class CpsatCliqueCoverParams(CoverParams):
         "interleaved search and a deterministic time limit: the same clique for the "
         "same graph and seed (false: CP-SAT's racing portfolio, wall-clock limit)",
     )
-    wall_factor: float = param(
-        3.0, "deterministic: wall-clock backstop, in multiples of time_limit_s", ge=1
-    )
+    wall_factor: float = param(3.0, "deterministic: wall-clock backstop, in multiples of time_limit_s", ge=1)
     warm_start: bool = param(
-        True, "hint the multi-start greedy clique and prune to its core", 
+        True,
+        "hint the multi-start greedy clique and prune to its core",
     )
-    greedy_restarts: int = param(
-        64, "restarts of the greedy clique used as warm start and lower bound", ge=0
-    )
-    hole_rounds: int = param(
-        20, "hole_aware: largest number of re-solves with new cuts per clique", ge=0
-    )
+    greedy_restarts: int = param(64, "restarts of the greedy clique used as warm start and lower bound", ge=0)
+    hole_rounds: int = param(20, "hole_aware: largest number of re-solves with new cuts per clique", ge=0)
 
 
 @dataclass
@@ -189,8 +185,9 @@ def degeneracy_order(adj: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     return vertices[out]
 
 
-def _solve_subproblem(cp_model, adj, verts, target, hint, limit, workers, seed, det,
-                      wall_factor, cuts, root=-1):
+def _solve_subproblem(
+    cp_model, adj, verts, target, hint, limit, workers, seed, det, wall_factor, cuts, root=-1
+):
     """CP-SAT on the subgraph ``verts``: a clique of at least ``target`` vertices,
     as large as possible. Returns (clique or None, bound, status name, det. time)."""
     sub = adj[np.ix_(verts, verts)]
@@ -238,8 +235,9 @@ def _solve_subproblem(cp_model, adj, verts, target, hint, limit, workers, seed, 
         return None, int(target) - 1, name, solver.deterministic_time, len(sets)
     if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         found = np.sort(verts[[i for i in range(len(b)) if solver.boolean_value(b[i])]])
-        bound = found.size if status == cp_model.OPTIMAL else int(
-            np.floor(solver.best_objective_bound + 1e-6))
+        bound = (
+            found.size if status == cp_model.OPTIMAL else int(np.floor(solver.best_objective_bound + 1e-6))
+        )
         return found.astype(np.intp), bound, name, solver.deterministic_time, len(sets)
     return None, int(verts.size), name, solver.deterministic_time, len(sets)
 
@@ -258,7 +256,7 @@ def _later_neighbourhoods(adj: np.ndarray, verts: np.ndarray, min_size: int) -> 
     order = degeneracy_order(adj, verts)
     later_sets = []
     for i, v in enumerate(order):
-        later = order[i + 1:][adj[v, order[i + 1:]]]
+        later = order[i + 1 :][adj[v, order[i + 1 :]]]
         if later.size >= min_size:
             later_sets.append((int(v), np.sort(later)))
     # Most promising (largest neighbourhoods) first: a larger best prunes the rest.
@@ -323,8 +321,18 @@ def cpsat_max_clique(
         if best.size and v in best:
             sub_hint = best[best != v]
         found, bound, status, dtime, n_sets = _solve_subproblem(
-            cp_model, adj, core, best.size, sub_hint, left, num_workers,
-            seed + solves, deterministic, wall_factor, cuts, v,
+            cp_model,
+            adj,
+            core,
+            best.size,
+            sub_hint,
+            left,
+            num_workers,
+            seed + solves,
+            deterministic,
+            wall_factor,
+            cuts,
+            v,
         )
         solves += 1
         ams += n_sets
@@ -370,9 +378,7 @@ def cpsat_clique_cover(
         index = len(state.cliques)
         hint = None
         if p.warm_start:
-            hint = multistart_max_clique(
-                state.work, state.candidates, p.greedy_restarts, state.degrees
-            )
+            hint = multistart_max_clique(state.work, state.candidates, p.greedy_restarts, state.degrees)
             if p.hole_aware:
                 hint = repair_clique(points, state.adj, hint, p.hole_tolerance)
         solve_seed = (seed * 1_000_003 + index * 7919) % (2**31 - 1)
@@ -438,10 +444,7 @@ def _hole_cuts(w, state: CoverState) -> list[tuple[np.ndarray, np.ndarray]]:
     if state.mode == "partition" and state.candidates[v]:
         return [(w.support, np.array([v], dtype=np.intp))]
     empty = np.zeros(0, dtype=np.intp)
-    return [
-        (np.union1d(w.support, [u]), empty)
-        for u in w.unseen
-    ]
+    return [(np.union1d(w.support, [u]), empty) for u in w.unseen]
 
 
 class CpsatCliqueCover:

@@ -225,9 +225,7 @@ def greedy_clique_cover(
             )
             return hole_free_clique(points, state.adj, cliques, hole_tolerance)
         if restarts > 0:
-            return multistart_max_clique(
-                state.work, state.candidates, restarts, state.degrees, cache
-            )
+            return multistart_max_clique(state.work, state.candidates, restarts, state.degrees, cache)
         return greedy_max_clique(state.work, state.candidates, state.degrees)
 
     return truncated_cover(adj, find, min_clique_size, mode, max_cliques)

@@ -46,7 +46,11 @@ def in_hull_support(pts: np.ndarray, x: np.ndarray, tol: float = 1e-9) -> np.nda
     a_eq = np.vstack([pts.T, np.ones((1, m))])
     b_eq = np.append(x, 1.0)
     res = linprog(
-        np.zeros(m), A_eq=a_eq, b_eq=b_eq, bounds=(0, None), method="highs-ds",
+        np.zeros(m),
+        A_eq=a_eq,
+        b_eq=b_eq,
+        bounds=(0, None),
+        method="highs-ds",
         options={"primal_feasibility_tolerance": max(tol, 1e-10)},
     )
     if res.status != 0:
@@ -117,9 +121,7 @@ def hull_witnesses(
     return out
 
 
-def repair_clique(
-    points: np.ndarray, adj: np.ndarray, clique: np.ndarray, tol: float = 1e-9
-) -> np.ndarray:
+def repair_clique(points: np.ndarray, adj: np.ndarray, clique: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     """Remove members of ``clique`` until its hull holds no witness of a hole.
 
     Each round removes the member that most witnesses do not see (ties: the one in

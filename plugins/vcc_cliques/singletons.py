@@ -47,6 +47,7 @@ class SingletonCliqueCover:
     def cover(self, ctx, graph, points) -> list[np.ndarray]:
         pts = np.asarray(points)
         if pts.ndim != 2:
-            raise StageError("clique_cover", "singletons",
-                             f"expected points of shape (K, n), got {pts.shape}")
+            raise StageError(
+                "clique_cover", "singletons", f"expected points of shape (K, n), got {pts.shape}"
+            )
         return singleton_cover(pts.shape[0], self.params.max_cliques)

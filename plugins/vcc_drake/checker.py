@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from vcc_pipeline.capabilities import DrakePlant
 from vcc_pipeline import CollisionChecker
+from vcc_pipeline.capabilities import DrakePlant
 from vcc_urdf.options import RobotSceneOptions
 from vcc_urdf.scene import RobotSceneData, as_robot_scene
 
@@ -42,6 +42,7 @@ def quiet_drake_logging() -> None:
     import pydrake.common  # noqa: F401  (sets up the "drake" logger first)
 
     logging.getLogger("drake").setLevel(os.environ.get("VCC_DRAKE_LOG_LEVEL", "WARNING").upper())
+
 
 __all__ = ["DrakeChecker", "DrakePlant", "resolve_threads"]
 
@@ -119,9 +120,7 @@ class DrakeChecker(CollisionChecker):
         out = np.empty(points.shape[0], dtype=bool)
         for s in range(0, points.shape[0], _CHUNK):
             block = np.ascontiguousarray(points[s : s + _CHUNK])
-            out[s : s + block.shape[0]] = self.scene.checker.CheckConfigsCollisionFree(
-                list(block), self._par
-            )
+            out[s : s + block.shape[0]] = self.scene.checker.CheckConfigsCollisionFree(list(block), self._par)
         return out
 
     def _segments_free(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
@@ -129,9 +128,7 @@ class DrakeChecker(CollisionChecker):
         for s in range(0, starts.shape[0], _CHUNK):
             a = np.ascontiguousarray(starts[s : s + _CHUNK])
             b = np.ascontiguousarray(ends[s : s + _CHUNK])
-            out[s : s + a.shape[0]] = self.scene.checker.CheckEdgesCollisionFree(
-                list(zip(a, b)), self._par
-            )
+            out[s : s + a.shape[0]] = self.scene.checker.CheckEdgesCollisionFree(list(zip(a, b)), self._par)
         return out
 
     def visibility_graph(self, points: np.ndarray, progress=None) -> sp.csr_array:
@@ -171,9 +168,9 @@ class DrakeChecker(CollisionChecker):
     def _coarse_to_fine_graph(self, pts: np.ndarray, progress=None) -> tuple[np.ndarray, np.ndarray]:
         """Upper-triangle edges (i < j) of the free points ``pts`` (all known free)."""
         iu, ju = np.triu_indices(pts.shape[0], 1)
-        steps = np.maximum(
-            1, np.ceil(np.linalg.norm(pts[ju] - pts[iu], axis=1) / self.edge_step)
-        ).astype(np.int64)
+        steps = np.maximum(1, np.ceil(np.linalg.norm(pts[ju] - pts[iu], axis=1) / self.edge_step)).astype(
+            np.int64
+        )
         alive = np.ones(iu.size, dtype=bool)
         # Edges in chunks, so that one level of one chunk stays under _GRAPH_BATCH points.
         order = np.arange(iu.size)

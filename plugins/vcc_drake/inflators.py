@@ -40,10 +40,9 @@ from typing import Literal
 import numpy as np
 
 from vcc_pipeline import Ellipsoid, Region, StageError, param
+from vcc_pipeline.capabilities import DrakePlant
 from vcc_pipeline.polytope import chebyshev_center, intersection, least_distance
 from vcc_pipeline.workers import WorkerPool
-
-from vcc_pipeline.capabilities import DrakePlant
 
 from .checker import DrakeChecker, resolve_threads
 
@@ -189,8 +188,7 @@ def drake_iris_options(kind: str, p, seed: int, threads: int = 1):
     raise ValueError(f"unknown Drake inflator {kind!r}")
 
 
-def inflate_one(checker: DrakeChecker, kind: str, p, center, matrix, seed: int, threads: int,
-                obstacles=()):
+def inflate_one(checker: DrakeChecker, kind: str, p, center, matrix, seed: int, threads: int, obstacles=()):
     """One region (A, b) around ``center`` in ``checker``'s scene; raises on failure.
     ``obstacles`` is a sequence of (A, b) H-polytopes the region must not overlap
     (see the module docstring)."""
@@ -207,9 +205,7 @@ def inflate_one(checker: DrakeChecker, kind: str, p, center, matrix, seed: int, 
         opts.starting_ellipse = ellipse
         opts.bounding_region = domain
         if len(obstacles):
-            opts.configuration_obstacles = [
-                HPolyhedron(np.asfortranarray(oa), ob) for oa, ob in obstacles
-            ]
+            opts.configuration_obstacles = [HPolyhedron(np.asfortranarray(oa), ob) for oa, ob in obstacles]
         context = diagram.CreateDefaultContext()
         plant_context = plant.GetMyMutableContextFromRoot(context)
         plant.SetPositions(plant_context, center)
@@ -297,11 +293,14 @@ class DrakeInflator:
         self._pool = WorkerPool()
 
     # ---------------------------------------------------------------------------------
-    def inflate(self, ctx, ellipsoids: list[Ellipsoid], points: np.ndarray, regions: list[Region]) -> list[Region]:
+    def inflate(
+        self, ctx, ellipsoids: list[Ellipsoid], points: np.ndarray, regions: list[Region]
+    ) -> list[Region]:
         checker = ctx.checker
         if not isinstance(checker, DrakePlant):
             raise StageError(
-                "inflator", self.kind,
+                "inflator",
+                self.kind,
                 f"needs a Drake scene (visibility backend 'drake'), got {type(checker).__name__}",
             )
         if not ellipsoids:
@@ -313,8 +312,11 @@ class DrakeInflator:
         tasks = []
         for i, (e, ok) in enumerate(zip(ellipsoids, free)):
             if not ok:
-                ctx.warn("inflator", f"clique {i}: seed {np.round(centers[i], 4).tolist()} is in "
-                         "collision or outside the joint limits; no region grown")
+                ctx.warn(
+                    "inflator",
+                    f"clique {i}: seed {np.round(centers[i], 4).tolist()} is in "
+                    "collision or outside the joint limits; no region grown",
+                )
                 continue
             tasks.append((self.kind, p, i, centers[i], np.asarray(e.matrix, dtype=float), seeds[i]))
         if p.regions_as_obstacles:
@@ -337,8 +339,9 @@ class DrakeInflator:
             ab, err = results[i]
             c = centers[i]
             if err is not None:
-                ctx.warn("inflator", f"clique {i}: {self.kind} failed at seed "
-                         f"{np.round(c, 4).tolist()}: {err}")
+                ctx.warn(
+                    "inflator", f"clique {i}: {self.kind} failed at seed {np.round(c, 4).tolist()}: {err}"
+                )
                 continue
             A, b = ab
             if A.shape[0] == 0 or not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
@@ -360,14 +363,20 @@ class DrakeInflator:
         for done, (kind, pp, i, c, m, s) in enumerate(tasks):
             ctx.progress("inflator", done, len(tasks), "cliques")
             if any(np.all(oa @ c <= ob) for oa, ob in obstacles):
-                ctx.warn("inflator", f"clique {i}: seed {np.round(c, 4).tolist()} lies in a "
-                         "region found before (regions_as_obstacles); no region grown")
+                ctx.warn(
+                    "inflator",
+                    f"clique {i}: seed {np.round(c, 4).tolist()} lies in a "
+                    "region found before (regions_as_obstacles); no region grown",
+                )
                 continue
             try:
                 A, b = inflate_one(checker, kind, pp, c, m, s, threads, obstacles)
             except Exception as exc:
-                ctx.warn("inflator", f"clique {i}: {self.kind} failed at seed "
-                         f"{np.round(c, 4).tolist()}: {type(exc).__name__}: {_first_line(exc)}")
+                ctx.warn(
+                    "inflator",
+                    f"clique {i}: {self.kind} failed at seed "
+                    f"{np.round(c, 4).tolist()}: {type(exc).__name__}: {_first_line(exc)}",
+                )
                 continue
             if A.shape[0] == 0 or not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
                 ctx.warn("inflator", f"clique {i}: {self.kind} returned an empty or non-finite region")
@@ -399,8 +408,11 @@ class DrakeInflator:
                 self.close()
                 missing = len([t for t in tasks if t[2] not in results])
                 if attempt == 1:
-                    ctx.warn("inflator", f"a {self.kind} worker process died; restarting the "
-                             f"workers and retrying {missing} cliques")
+                    ctx.warn(
+                        "inflator",
+                        f"a {self.kind} worker process died; restarting the "
+                        f"workers and retrying {missing} cliques",
+                    )
                 else:
                     for t in tasks:
                         results.setdefault(t[2], (None, "worker process died twice"))

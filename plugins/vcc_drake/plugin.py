@@ -15,9 +15,8 @@ from typing import Literal
 
 import vcc_pipeline
 from vcc_pipeline import Backend, VisibilityBackend, param
-from vcc_pipeline.capabilities import RobotScene
+from vcc_pipeline.capabilities import DrakePlant, RobotScene
 
-from vcc_pipeline.capabilities import DrakePlant
 from .inflators import (
     IrisNp2Inflator,
     IrisNp2Params,
@@ -112,7 +111,6 @@ def vcc_register_backends() -> list[Backend]:
             extra="drake",
             params=IrisNp2Params,
             requires=(DrakePlant,),
-            description="Drake's IrisNp2 seeded with each clique's ellipsoid, one "
-            "iteration by default",
+            description="Drake's IrisNp2 seeded with each clique's ellipsoid, one iteration by default",
         ),
     ]

@@ -90,8 +90,10 @@ def _convert_stl(stl: Path, cache: Path) -> Path:
     except Exception as exc:
         raise SceneError(f"{stl}: could not read the .stl mesh: {exc}") from None
     if len(getattr(mesh, "faces", ())) == 0 or len(np.unique(np.asarray(mesh.vertices), axis=0)) < 4:
-        raise SceneError(f"{stl}: the .stl mesh holds no solid (no triangles or fewer than 4 "
-                         "distinct vertices); Drake cannot use it for collisions")
+        raise SceneError(
+            f"{stl}: the .stl mesh holds no solid (no triangles or fewer than 4 "
+            "distinct vertices); Drake cannot use it for collisions"
+        )
     try:
         cache.mkdir(parents=True, exist_ok=True)
         tmp = out.with_suffix(f".tmp{os.getpid()}")
@@ -175,7 +177,7 @@ class _ParserWarnings(logging.Filter):
             return True
         text = record.getMessage().strip()
         m = self._LINE.match(text)
-        line, what = (m.group(1), text[m.end():]) if m else ("?", text)
+        line, what = (m.group(1), text[m.end() :]) if m else ("?", text)
         self.found.setdefault(what.splitlines()[0] if what else text, []).append(line)
         return False
 
@@ -188,10 +190,17 @@ class _ParserWarnings(logging.Filter):
         if not self.found or multiprocessing.parent_process() is not None:
             return  # worker processes rebuild the same scene: the parent has said it
         count = sum(len(v) for v in self.found.values())
-        parts = [f"{what} (line{'s' if len(lines) > 1 else ''} {', '.join(lines)})"
-                 for what, lines in self.found.items()]
-        log.warning("%s: Drake's parser: %d warning%s: %s", self.file, count,
-                    "s" if count > 1 else "", "; ".join(parts))
+        parts = [
+            f"{what} (line{'s' if len(lines) > 1 else ''} {', '.join(lines)})"
+            for what, lines in self.found.items()
+        ]
+        log.warning(
+            "%s: Drake's parser: %d warning%s: %s",
+            self.file,
+            count,
+            "s" if count > 1 else "",
+            "; ".join(parts),
+        )
 
 
 def _add_packages(package_map, packages: dict[str, Path]) -> None:
@@ -259,15 +268,20 @@ def _weld_joints(plant, welds: dict[str, float]) -> None:
         elif kind == "prismatic":
             X_FM = RigidTransform(joint.translation_axis() * q)
         else:
-            raise ConfigError(f"is a {kind} joint; only revolute and prismatic joints can be "
-                              "welded", key="scene.weld_joints", value=name)
+            raise ConfigError(
+                f"is a {kind} joint; only revolute and prismatic joints can be welded",
+                key="scene.weld_joints",
+                value=name,
+            )
         parent, child = joint.frame_on_parent(), joint.frame_on_child()
         _remove_actuators(plant, joint.index())
         try:
             plant.RemoveJoint(joint)
         except RuntimeError as exc:
-            raise SceneError(f"joint {name!r}: Drake cannot weld it: {_first_line(exc)} (a "
-                             "<mimic> element or another constraint on the model?)") from None
+            raise SceneError(
+                f"joint {name!r}: Drake cannot weld it: {_first_line(exc)} (a "
+                "<mimic> element or another constraint on the model?)"
+            ) from None
         plant.WeldFrames(parent, child, X_FM)
 
 
@@ -299,36 +313,46 @@ def _add_boxes(plant, boxes) -> None:
     for i, box in enumerate(boxes):
         rpy = np.asarray(box[6:9], dtype=float) if len(box) == 9 else np.zeros(3)
         X = RigidTransform(RollPitchYaw(rpy), np.asarray(box[:3], dtype=float))
-        plant.RegisterCollisionGeometry(plant.world_body(), X, Box(*box[3:6]), f"vcc_box_{i}",
-                                        CoulombFriction(0.9, 0.5))
+        plant.RegisterCollisionGeometry(
+            plant.world_body(), X, Box(*box[3:6]), f"vcc_box_{i}", CoulombFriction(0.9, 0.5)
+        )
 
 
 def _robot_instances(plant, models, options: RobotSceneOptions) -> list:
     """The robot's model instances: ``[scene] robot_models``, or every instance with a
     movable joint (all of those must be in the robot)."""
-    movable = sorted({plant.get_joint(ji).model_instance() for ji in plant.GetJointIndices()
-                      if plant.get_joint(ji).num_positions() > 0}, key=int)
+    movable = sorted(
+        {
+            plant.get_joint(ji).model_instance()
+            for ji in plant.GetJointIndices()
+            if plant.get_joint(ji).num_positions() > 0
+        },
+        key=int,
+    )
     if not options.robot_models:
         return movable
     available = [plant.GetModelInstanceName(mi) for mi in models]
     robot = []
     for name in options.robot_models:
         if not plant.HasModelInstanceNamed(name):
-            raise ConfigError("no model instance of that name", key="scene.robot_models",
-                              value=name, allowed=available)
+            raise ConfigError(
+                "no model instance of that name", key="scene.robot_models", value=name, allowed=available
+            )
         robot.append(plant.GetModelInstanceByName(name))
     missing = [m for m in movable if m not in robot]
     if missing:
         raise ConfigError(
             "leaves out model instances with movable joints: "
             + ", ".join(plant.GetModelInstanceName(m) for m in missing),
-            key="scene.robot_models", value=list(options.robot_models),
+            key="scene.robot_models",
+            value=list(options.robot_models),
         )
     return robot
 
 
-def _collision_checker(builder, robot, options: RobotSceneOptions, edge_step: float,
-                       num_threads: int, file: Path):
+def _collision_checker(
+    builder, robot, options: RobotSceneOptions, edge_step: float, num_threads: int, file: Path
+):
     from pydrake.common import Parallelism
     from pydrake.planning import CollisionCheckerParams, SceneGraphCollisionChecker
 
@@ -389,15 +413,25 @@ def _build(scene: RobotSceneData, edge_step: float, num_threads: int) -> DrakeSc
         raise SceneError(f"{file}: quaternion (ball or floating) joints are not supported")
     dof_names = _dof_names(plant)
     if scene.kind == "urdf" and tuple(dof_names) != tuple(scene.dof_names):
-        log.warning("%s: Drake orders the DOFs %s, the other robot checkers %s; limit "
-                    "overrides follow Drake's order here", file, dof_names, list(scene.dof_names))
-    lower, upper = joint_limits(file, dof_names, plant.GetPositionLowerLimits(),
-                                plant.GetPositionUpperLimits(), options)
+        log.warning(
+            "%s: Drake orders the DOFs %s, the other robot checkers %s; limit "
+            "overrides follow Drake's order here",
+            file,
+            dof_names,
+            list(scene.dof_names),
+        )
+    lower, upper = joint_limits(
+        file, dof_names, plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits(), options
+    )
     robot = _robot_instances(plant, models, options)
     checker = _collision_checker(builder, robot, options, edge_step, num_threads, file)
     return DrakeScene(
-        diagram=checker.model(), plant=checker.plant(), checker=checker, lower=lower,
-        upper=upper, dof_names=dof_names,
+        diagram=checker.model(),
+        plant=checker.plant(),
+        checker=checker,
+        lower=lower,
+        upper=upper,
+        dof_names=dof_names,
         robot_models=[checker.plant().GetModelInstanceName(m) for m in robot],
     )
 

@@ -68,7 +68,8 @@ class MinVolumeEllipsoidParams:
         lt=1,
     )
     max_iterations: int = param(
-        100000, "khachiyan: iteration cap (the result stays a valid enclosing ellipsoid)",
+        100000,
+        "khachiyan: iteration cap (the result stays a valid enclosing ellipsoid)",
         ge=1,
     )
     rank_tolerance: float = param(
@@ -270,8 +271,9 @@ def khachiyan_mvee(
     return KhachiyanResult(center, matrix, u, it, converged)
 
 
-def _khachiyan_step(omega: np.ndarray, u: np.ndarray, j: int, k: int, n1: int,
-                    toward: bool) -> tuple[int, float, bool]:
+def _khachiyan_step(
+    omega: np.ndarray, u: np.ndarray, j: int, k: int, n1: int, toward: bool
+) -> tuple[int, float, bool]:
     """The point to move weight to (``toward``) or away from, the step and whether the
     away step drops the point's whole weight."""
     if toward:
@@ -406,8 +408,9 @@ def mvee(
     return center, matrix, info
 
 
-def _full_rank_mvee(z: np.ndarray, solver: str, tolerance: float, max_iterations: int,
-                    info: dict) -> tuple[np.ndarray, np.ndarray]:
+def _full_rank_mvee(
+    z: np.ndarray, solver: str, tolerance: float, max_iterations: int, info: dict
+) -> tuple[np.ndarray, np.ndarray]:
     """Centre and matrix of the MVEE of full-rank points ``z``; records in ``info`` how
     it was solved (CVXPY falls back to Khachiyan when it does not reach an optimum)."""
     if solver == "cvxpy":
@@ -472,9 +475,9 @@ class MinVolumeEllipsoid:
                 ctx.warn(_STAGE, f"clique {i} ({idx.size} points): {what}")
             if not _check_spd(matrix, center):
                 raise StageError(
-                    _STAGE, _NAME,
-                    f"clique {i} ({idx.size} points) gave a non-finite or not positive "
-                    "definite ellipsoid",
+                    _STAGE,
+                    _NAME,
+                    f"clique {i} ({idx.size} points) gave a non-finite or not positive definite ellipsoid",
                 )
             out.append((center, matrix, idx))
         if p.recenter and out:

@@ -24,9 +24,7 @@ class SphereEllipsoidParams:
     radius: float = param(
         0.01, "radius of the ball around each clique's centroid (configuration units)", gt=0
     )
-    recenter: bool = param(
-        True, "if the centroid collides, move it to the clique point nearest to it"
-    )
+    recenter: bool = param(True, "if the centroid collides, move it to the clique point nearest to it")
 
 
 class SphereEllipsoid:

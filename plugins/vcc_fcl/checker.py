@@ -24,9 +24,16 @@ __all__ = ["FclChecker"]
 class FclChecker(RobotChecker):
     """Collision queries on a URDF scene with python-fcl."""
 
-    def __init__(self, scene, options: RobotSceneOptions | None = None, *,
-                 edge_step: float = 0.05, num_threads: int = 0, mesh: str = "convex",
-                 model=None) -> None:
+    def __init__(
+        self,
+        scene,
+        options: RobotSceneOptions | None = None,
+        *,
+        edge_step: float = 0.05,
+        num_threads: int = 0,
+        mesh: str = "convex",
+        model=None,
+    ) -> None:
         self.mesh = mesh
         super().__init__(scene, options, edge_step=edge_step, num_threads=num_threads, model=model)
 

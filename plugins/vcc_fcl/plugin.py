@@ -20,15 +20,20 @@ class FclVisibilityParams:
     """The ``[visibility]`` table of the ``fcl`` backend (the ``drake`` backend's keys)."""
 
     edge_step: float = param(
-        0.05, "segments are checked at steps of at most this length (Euclidean in "
-        "configuration space: radians / metres)", gt=0,
+        0.05,
+        "segments are checked at steps of at most this length (Euclidean in "
+        "configuration space: radians / metres)",
+        gt=0,
     )
     num_threads: int = param(
-        0, "worker processes for the visibility graph, each with its own copy of the "
-        "scene (0: every core; 1: in this process)", ge=0,
+        0,
+        "worker processes for the visibility graph, each with its own copy of the "
+        "scene (0: every core; 1: in this process)",
+        ge=0,
     )
     mesh: Literal["convex", "bvh"] = param(
-        "convex", "meshes as their convex hull (fcl.Convex, solid, as Drake) or as a "
+        "convex",
+        "meshes as their convex hull (fcl.Convex, solid, as Drake) or as a "
         "BVH of the hull's triangles (surface only)",
     )
 

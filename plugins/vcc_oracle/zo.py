@@ -56,12 +56,16 @@ class OracleZoParams:
     max_iterations: int = param(30, "rounds of sampling and plane placement per clique", ge=1)
     max_planes_per_iteration: int = param(-1, "planes added per round (-1: as many as needed)", ge=-1)
     mixing_steps: int = param(30, "hit-and-run steps per particle", ge=1)
-    margin: float = param(0.0, "move each plane this far (configuration-space units) towards the centre", ge=0)
+    margin: float = param(
+        0.0, "move each plane this far (configuration-space units) towards the centre", ge=0
+    )
     containment: bool = param(True, "keep the clique's own points inside the region")
     num_workers: int = param(
-        1, "worker processes growing cliques in parallel (0: one per core; 1: in this "
+        1,
+        "worker processes growing cliques in parallel (0: one per core; 1: in this "
         "process); needs a checker that can be pickled (pybullet, fcl, polytope), else "
-        "the cliques are grown in this process", ge=0,
+        "the cliques are grown in this process",
+        ge=0,
     )
 
 
@@ -73,8 +77,13 @@ def _separating_plane(x: np.ndarray, pts: np.ndarray, c: np.ndarray):
     # variables: a (n), s (margin). maximise s: a.(x - p) >= s for p in pts and c.
     D = np.vstack([pts, c[None, :]]) - x[None, :]  # rows p - x: need a.(p - x) <= -s
     A_ub = np.hstack([D, np.ones((D.shape[0], 1))])
-    res = linprog(np.r_[np.zeros(n), -1.0], A_ub=A_ub, b_ub=np.zeros(D.shape[0]),
-                  bounds=[(-1, 1)] * n + [(None, 1)], method="highs")
+    res = linprog(
+        np.r_[np.zeros(n), -1.0],
+        A_ub=A_ub,
+        b_ub=np.zeros(D.shape[0]),
+        bounds=[(-1, 1)] * n + [(None, 1)],
+        method="highs",
+    )
     if res.status != 0 or res.x[-1] <= 1e-9:
         return None
     a = res.x[:n]
@@ -82,8 +91,9 @@ def _separating_plane(x: np.ndarray, pts: np.ndarray, c: np.ndarray):
     return a / norm, float(a @ x) / norm
 
 
-def grow_region(check_points, lower, upper, center, matrix, clique_points, p: OracleZoParams,
-                rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, dict]:
+def grow_region(
+    check_points, lower, upper, center, matrix, clique_points, p: OracleZoParams, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray, dict]:
     """Grow one region around ``center``; ``check_points`` is the batched point query.
     Returns ``(A, b, info)`` with ``info`` = rounds, passed, colliding fraction of the
     last round."""
@@ -94,7 +104,7 @@ def grow_region(check_points, lower, upper, center, matrix, clique_points, p: Or
     b = np.r_[upper, -np.asarray(lower, dtype=float)]
     inside = clique_points if (p.containment and clique_points is not None and len(clique_points)) else None
     # Fewest particles with which the test can pass at the last round's confidence.
-    need = math.ceil(math.log(6 * p.delta / (math.pi ** 2 * p.max_iterations ** 2)) / math.log(1 - p.epsilon))
+    need = math.ceil(math.log(6 * p.delta / (math.pi**2 * p.max_iterations**2)) / math.log(1 - p.epsilon))
     count = max(p.num_particles, need)
     info = {"rounds": 0, "passed": False, "fraction": 1.0}
     for k in range(1, p.max_iterations + 1):
@@ -103,7 +113,7 @@ def grow_region(check_points, lower, upper, center, matrix, clique_points, p: Or
         free = check_points(x)
         bad = x[~free]
         info["fraction"] = bad.shape[0] / count
-        confidence = 1.0 - 6 * p.delta / (math.pi ** 2 * k * k)
+        confidence = 1.0 - 6 * p.delta / (math.pi**2 * k * k)
         if clopper_pearson_upper(bad.shape[0], count, confidence) <= p.epsilon:
             info["passed"] = True
             break
@@ -167,13 +177,12 @@ def _worker_task(args):
     i, center, matrix, pts, p, seed = args
     ck = _WORKER_CHECKER
     try:
-        A, b, info = grow_region(ck.check_points, ck.lower, ck.upper, center, matrix, pts, p,
-                                 np.random.default_rng(seed))
+        A, b, info = grow_region(
+            ck.check_points, ck.lower, ck.upper, center, matrix, pts, p, np.random.default_rng(seed)
+        )
         return i, (A, b, info), None
     except Exception as exc:
         return i, None, f"{type(exc).__name__}: {exc}"
-
-
 
 
 class OracleZoInflator:
@@ -183,20 +192,27 @@ class OracleZoInflator:
         self.params = params if params is not None else OracleZoParams()
         self._pool = WorkerPool()
 
-    def inflate(self, ctx, ellipsoids: list[Ellipsoid], points: np.ndarray, regions: list[Region]) -> list[Region]:
+    def inflate(
+        self, ctx, ellipsoids: list[Ellipsoid], points: np.ndarray, regions: list[Region]
+    ) -> list[Region]:
         if not ellipsoids:
             return []
         p = self.params
         checker = ctx.checker
         centers = np.array([np.asarray(e.center, dtype=float) for e in ellipsoids])
         free = checker.check_points(centers)
-        seeds = [np.random.SeedSequence(ctx.rng("inflator", i).integers(0, 2**63 - 1, size=4))
-                 for i in range(len(ellipsoids))]
+        seeds = [
+            np.random.SeedSequence(ctx.rng("inflator", i).integers(0, 2**63 - 1, size=4))
+            for i in range(len(ellipsoids))
+        ]
         tasks = []
         for i, e in enumerate(ellipsoids):
             if not free[i]:
-                ctx.warn("inflator", f"clique {i}: centre {np.round(centers[i], 4).tolist()} is in "
-                         "collision or outside the domain; no region grown")
+                ctx.warn(
+                    "inflator",
+                    f"clique {i}: centre {np.round(centers[i], 4).tolist()} is in "
+                    "collision or outside the domain; no region grown",
+                )
                 continue
             clique = np.asarray(e.clique, dtype=int)
             pts = points[clique] if clique.size and points is not None else None
@@ -211,8 +227,19 @@ class OracleZoInflator:
             for i, c, m, pts, pp, s in tasks:
                 ctx.progress("inflator", len(results), len(tasks), "cliques")
                 try:
-                    results[i] = (grow_region(checker.check_points, checker.lower, checker.upper,
-                                              c, m, pts, pp, np.random.default_rng(s)), None)
+                    results[i] = (
+                        grow_region(
+                            checker.check_points,
+                            checker.lower,
+                            checker.upper,
+                            c,
+                            m,
+                            pts,
+                            pp,
+                            np.random.default_rng(s),
+                        ),
+                        None,
+                    )
                 except Exception as exc:
                     results[i] = (None, f"{type(exc).__name__}: {exc}")
         out = []
@@ -223,9 +250,12 @@ class OracleZoInflator:
                 continue
             A, b, info = res
             if not info["passed"]:
-                ctx.warn("inflator", f"clique {i}: oracle-zo stopped after {info['rounds']} rounds "
-                         f"with {info['fraction']:.3%} of the particles in collision (epsilon "
-                         f"{p.epsilon}); region kept")
+                ctx.warn(
+                    "inflator",
+                    f"clique {i}: oracle-zo stopped after {info['rounds']} rounds "
+                    f"with {info['fraction']:.3%} of the particles in collision (epsilon "
+                    f"{p.epsilon}); region kept",
+                )
             out.append(Region(A, b, seed=centers[i].copy(), iteration=ctx.iteration))
         return out
 

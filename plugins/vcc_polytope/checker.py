@@ -279,8 +279,9 @@ class PolytopeChecker(CollisionChecker):
         if 2 * n > 64 or boxes.size < 2 * _LEAF:
             order = [int(o) for o in self._order]
             return None, order
-        self._node_dtype = (np.uint8 if 2 * n <= 8 else np.uint16 if 2 * n <= 16
-                            else np.uint32 if 2 * n <= 32 else np.uint64)
+        self._node_dtype = (
+            np.uint8 if 2 * n <= 8 else np.uint16 if 2 * n <= 16 else np.uint32 if 2 * n <= 32 else np.uint64
+        )
         lo, hi = self._box_lo, self._box_hi
         centre = 0.5 * (lo + hi)
         size = np.prod(np.maximum(hi - lo, 1e-12 * self.scene.scale), axis=1)
@@ -309,11 +310,11 @@ class PolytopeChecker(CollisionChecker):
         wide = {int(o) for o in np.flatnonzero(counts > 64)}
         narrow = counts[counts <= 64]
         mmax = int(narrow.max()) if narrow.size else 1
-        dtype = (np.uint8 if mmax <= 8 else np.uint16 if mmax <= 16
-                 else np.uint32 if mmax <= 32 else np.uint64)
+        dtype = np.uint8 if mmax <= 8 else np.uint16 if mmax <= 16 else np.uint32 if mmax <= 32 else np.uint64
         local = np.arange(self._A.shape[0]) - np.repeat(self._start[:-1], counts)
         weights = np.where(
-            local < 64, np.left_shift(np.uint64(1), np.minimum(local, 63).astype(np.uint64)),
+            local < 64,
+            np.left_shift(np.uint64(1), np.minimum(local, 63).astype(np.uint64)),
             np.uint64(0),
         )
         bits = outside.astype(np.uint64) * weights[:, None]

@@ -49,12 +49,11 @@ from typing import Literal
 import numpy as np
 from scipy.spatial import HalfspaceIntersection
 
+from vcc_pipeline.capabilities import ConvexObstacles
 from vcc_pipeline.errors import StageError
 from vcc_pipeline.geometry import Ellipsoid, Region
 from vcc_pipeline.params import param
 from vcc_pipeline.polytope import chebyshev_center, least_distance
-
-from vcc_pipeline.capabilities import ConvexObstacles
 
 from .scene import Obstacle, PolytopeScene
 
@@ -81,8 +80,7 @@ class IrisParams:
     )
     termination_threshold: float = param(
         0.02,
-        "iterations > 1: stop when the inscribed ellipsoid's volume grows by less than "
-        "this fraction",
+        "iterations > 1: stop when the inscribed ellipsoid's volume grows by less than this fraction",
         ge=0,
     )
     regions_as_obstacles: bool = param(
@@ -122,8 +120,9 @@ class IrisInflator:
         if not ellipsoids:
             return out
         p = self.params
-        scene = ctx.memo(("iris-obstacles", p.padded_obstacles),
-                         lambda: obstacle_scene(checker, p.padded_obstacles))
+        scene = ctx.memo(
+            ("iris-obstacles", p.padded_obstacles), lambda: obstacle_scene(checker, p.padded_obstacles)
+        )
         extra: list[Obstacle] = []
         if p.regions_as_obstacles:
             for r in regions:
@@ -135,23 +134,36 @@ class IrisInflator:
         for k, (ell, ok) in enumerate(zip(ellipsoids, free)):
             c = centers[k]
             if not ok:
-                ctx.warn("inflator", f"ellipsoid {k}: centre {np.round(c, 6).tolist()} "
-                         "is in collision (or outside the domain); no region grown")
+                ctx.warn(
+                    "inflator",
+                    f"ellipsoid {k}: centre {np.round(c, 6).tolist()} "
+                    "is in collision (or outside the domain); no region grown",
+                )
                 continue
             work = scene
             if extra:
                 inside = [o for o in extra if np.all(o.A @ c <= o.b + 1e-9 * scene.scale)]
                 if inside:
-                    ctx.warn("inflator", f"ellipsoid {k}: centre {np.round(c, 6).tolist()} "
-                             "lies in a region found before (regions_as_obstacles); no "
-                             "region grown")
+                    ctx.warn(
+                        "inflator",
+                        f"ellipsoid {k}: centre {np.round(c, 6).tolist()} "
+                        "lies in a region found before (regions_as_obstacles); no "
+                        "region grown",
+                    )
                     continue
                 work = _with_obstacles(scene, extra)
-            A, b = iris(work, c, ell.matrix, order=p.order, iterations=p.iterations,
-                        termination_threshold=p.termination_threshold)
+            A, b = iris(
+                work,
+                c,
+                ell.matrix,
+                order=p.order,
+                iterations=p.iterations,
+                termination_threshold=p.termination_threshold,
+            )
             if not np.all(A @ c <= b):
-                raise StageError("inflator", "iris",
-                                 f"ellipsoid {k}: the region misses its seed {c.tolist()}")
+                raise StageError(
+                    "inflator", "iris", f"ellipsoid {k}: the region misses its seed {c.tolist()}"
+                )
             region = Region(A, b, seed=c.copy(), iteration=ctx.iteration)
             out.append(region)
             if p.regions_as_obstacles:
@@ -172,18 +184,29 @@ def obstacle_scene(checker, padded: bool) -> PolytopeScene:
     (the stacked arrays IRIS works on)."""
     if not isinstance(checker, ConvexObstacles):
         raise StageError(
-            "inflator", "iris",
+            "inflator",
+            "iris",
             f"needs a checker with convex obstacles (the ConvexObstacles capability), got "
             f"{type(checker).__name__}; for other scenes use iris-np, iris-zo or oracle-zo",
         )
     obstacles = [
-        o if isinstance(o, Obstacle) else Obstacle(
-            np.asarray(o.A, dtype=float), np.asarray(o.b, dtype=float),
-            np.asarray(o.vertices, dtype=float), getattr(o, "name", f"obstacle {i}"), "polytope", i)
+        o
+        if isinstance(o, Obstacle)
+        else Obstacle(
+            np.asarray(o.A, dtype=float),
+            np.asarray(o.b, dtype=float),
+            np.asarray(o.vertices, dtype=float),
+            getattr(o, "name", f"obstacle {i}"),
+            "polytope",
+            i,
+        )
         for i, o in enumerate(checker.convex_obstacles(padded))
     ]
-    return PolytopeScene(lower=np.asarray(checker.lower, dtype=float),
-                         upper=np.asarray(checker.upper, dtype=float), obstacles=obstacles)
+    return PolytopeScene(
+        lower=np.asarray(checker.lower, dtype=float),
+        upper=np.asarray(checker.upper, dtype=float),
+        obstacles=obstacles,
+    )
 
 
 def inflate_region(
@@ -392,9 +415,13 @@ def region_obstacle(A, b, lower, upper) -> Obstacle | None:
 
 
 def _with_obstacles(scene: PolytopeScene, extra: list[Obstacle]) -> PolytopeScene:
-    return PolytopeScene(lower=scene.lower, upper=scene.upper,
-                         obstacles=list(scene.obstacles) + list(extra),
-                         file=scene.file, padding=scene.padding)
+    return PolytopeScene(
+        lower=scene.lower,
+        upper=scene.upper,
+        obstacles=list(scene.obstacles) + list(extra),
+        file=scene.file,
+        padding=scene.padding,
+    )
 
 
 def _project(XT: np.ndarray, a: np.ndarray) -> np.ndarray:

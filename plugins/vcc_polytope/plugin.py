@@ -20,8 +20,7 @@ from .checker import PolytopeChecker
 from .iris import IrisInflator, IrisParams
 from .scene import PolytopeScene, load_scene
 
-__all__ = ["PolytopeCheckerParams", "PolytopeSceneLoader", "PolytopeVisibility",
-           "vcc_register_backends"]
+__all__ = ["PolytopeCheckerParams", "PolytopeSceneLoader", "PolytopeVisibility", "vcc_register_backends"]
 
 
 class PolytopeSceneLoader:

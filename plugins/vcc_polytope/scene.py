@@ -191,9 +191,7 @@ class PolytopeScene:
             raise ValueError(f"padding must be a finite number >= 0, got {padding}")
         if padding == self.padding:
             return self
-        return build_scene(
-            self.lower, self.upper, self.sources, file=self.file, padding=padding
-        )
+        return build_scene(self.lower, self.upper, self.sources, file=self.file, padding=padding)
 
     def summary(self) -> str:
         boxes = int(self.is_box.sum()) if self.obstacles else 0
@@ -233,8 +231,7 @@ def scene_from_dict(data: Mapping[str, Any], *, file: str = "<scene>") -> Polyto
         v.fail("", data, "expected a table", "a TOML document")
     v.keys("", data, _TOP_KEYS)
     if "domain" not in data:
-        v.fail("domain", None, "required table is missing",
-               "[domain] with lower = [...] and upper = [...]")
+        v.fail("domain", None, "required table is missing", "[domain] with lower = [...] and upper = [...]")
     domain = data["domain"]
     if not isinstance(domain, Mapping):
         v.fail("domain", domain, "expected a table", "[domain] with lower and upper")
@@ -245,24 +242,28 @@ def scene_from_dict(data: Mapping[str, Any], *, file: str = "<scene>") -> Polyto
     lower = v.vector("domain.lower", domain["lower"])
     n = lower.shape[0]
     if n < 2:
-        v.fail("domain.lower", domain["lower"], "the dimension must be at least 2",
-               "an array of n >= 2 numbers")
+        v.fail(
+            "domain.lower", domain["lower"], "the dimension must be at least 2", "an array of n >= 2 numbers"
+        )
     upper = v.vector("domain.upper", domain["upper"], n)
     bad = np.flatnonzero(~(lower < upper))
     if bad.size:
         k = int(bad[0])
         v.fail(
-            f"domain.upper[{k}]", domain["upper"][k],
+            f"domain.upper[{k}]",
+            domain["upper"][k],
             f"domain upper bound must exceed the lower bound {_num(lower[k])} on axis {k}",
             f"a number > {_num(lower[k])}",
         )
 
     raw = data.get("obstacles", [])
-    if isinstance(raw, Mapping) or not isinstance(raw, list) or not all(
-        isinstance(o, Mapping) for o in raw
-    ):
-        v.fail("obstacles", raw, "expected an array of tables",
-               "[[obstacles]] tables, each a box (lower, upper) or an H-polytope (A, b)")
+    if isinstance(raw, Mapping) or not isinstance(raw, list) or not all(isinstance(o, Mapping) for o in raw):
+        v.fail(
+            "obstacles",
+            raw,
+            "expected an array of tables",
+            "[[obstacles]] tables, each a box (lower, upper) or an H-polytope (A, b)",
+        )
     sources = [v.obstacle(i, o, n) for i, o in enumerate(raw)]
     return build_scene(lower, upper, sources, file=file, padding=0.0, check_flat=True)
 
@@ -298,10 +299,8 @@ class _Validator:
         if not isinstance(value, list):
             self.fail(key, value, "expected an array", want)
         if n is not None and len(value) != n:
-            self.fail(key, value, f"expected {n} numbers (the domain's dimension), "
-                      f"got {len(value)}", want)
-        return np.array([self.number(f"{key}[{i}]", x) for i, x in enumerate(value)],
-                        dtype=float)
+            self.fail(key, value, f"expected {n} numbers (the domain's dimension), got {len(value)}", want)
+        return np.array([self.number(f"{key}[{i}]", x) for i, x in enumerate(value)], dtype=float)
 
     def obstacle(self, i: int, table: Mapping, n: int) -> SourceObstacle:
         path = f"obstacles[{i}]"
@@ -312,32 +311,54 @@ class _Validator:
         box = [k for k in ("lower", "upper") if k in table]
         hpoly = [k for k in ("A", "b") if k in table]
         if box and hpoly:
-            self.fail(path, None,
-                      f"has both box keys ({', '.join(box)}) and H-polytope keys "
-                      f"({', '.join(hpoly)})",
-                      "either lower and upper (a box) or A and b (an H-polytope)")
+            self.fail(
+                path,
+                None,
+                f"has both box keys ({', '.join(box)}) and H-polytope keys ({', '.join(hpoly)})",
+                "either lower and upper (a box) or A and b (an H-polytope)",
+            )
         if not box and not hpoly:
-            self.fail(path, None, "has neither box nor H-polytope keys",
-                      "either lower and upper (a box) or A and b (an H-polytope)")
+            self.fail(
+                path,
+                None,
+                "has neither box nor H-polytope keys",
+                "either lower and upper (a box) or A and b (an H-polytope)",
+            )
         if box:
-            for k in ("lower", "upper"):
-                if k not in table:
-                    self.fail(f"{path}.{k}", None, "required key is missing "
-                              "(a box needs lower and upper)", f"an array of {n} numbers")
-            lo = self.vector(f"{path}.lower", table["lower"], n)
-            hi = self.vector(f"{path}.upper", table["upper"], n)
-            bad = np.flatnonzero(lo > hi)
-            if bad.size:
-                k = int(bad[0])
-                self.fail(f"{path}.upper[{k}]", table["upper"][k],
-                          f"box upper bound is below its lower bound {_num(lo[k])} "
-                          f"on axis {k}", f"a number >= {_num(lo[k])} (flat boxes allowed)")
-            return SourceObstacle("box", i, name, lower=lo, upper=hi)
+            return self.box(i, path, name, table, n)
+        return self.hpolytope(i, path, name, table, n)
+
+    def box(self, i: int, path: str, name: str, table: Mapping, n: int) -> SourceObstacle:
+        for k in ("lower", "upper"):
+            if k not in table:
+                self.fail(
+                    f"{path}.{k}",
+                    None,
+                    "required key is missing (a box needs lower and upper)",
+                    f"an array of {n} numbers",
+                )
+        lo = self.vector(f"{path}.lower", table["lower"], n)
+        hi = self.vector(f"{path}.upper", table["upper"], n)
+        bad = np.flatnonzero(lo > hi)
+        if bad.size:
+            k = int(bad[0])
+            self.fail(
+                f"{path}.upper[{k}]",
+                table["upper"][k],
+                f"box upper bound is below its lower bound {_num(lo[k])} on axis {k}",
+                f"a number >= {_num(lo[k])} (flat boxes allowed)",
+            )
+        return SourceObstacle("box", i, name, lower=lo, upper=hi)
+
+    def hpolytope(self, i: int, path: str, name: str, table: Mapping, n: int) -> SourceObstacle:
         for k in ("A", "b"):
             if k not in table:
-                self.fail(f"{path}.{k}", None, "required key is missing "
-                          "(an H-polytope needs A and b)",
-                          "A: an array of m >= 1 rows of n numbers; b: m numbers")
+                self.fail(
+                    f"{path}.{k}",
+                    None,
+                    "required key is missing (an H-polytope needs A and b)",
+                    "A: an array of m >= 1 rows of n numbers; b: m numbers",
+                )
         A_raw = table["A"]
         want = f"an array of m >= 1 rows, each an array of {n} numbers"
         if not isinstance(A_raw, list) or len(A_raw) == 0:
@@ -347,23 +368,32 @@ class _Validator:
             if not isinstance(row, list):
                 self.fail(f"{path}.A[{r}]", row, "expected a row (an array of numbers)", want)
             if len(row) != n:
-                self.fail(f"{path}.A[{r}]", row, f"expected {n} numbers (the domain's "
-                          f"dimension), got {len(row)}", want)
+                self.fail(
+                    f"{path}.A[{r}]",
+                    row,
+                    f"expected {n} numbers (the domain's dimension), got {len(row)}",
+                    want,
+                )
             rows.append([self.number(f"{path}.A[{r}][{c}]", x) for c, x in enumerate(row)])
         A = np.array(rows, dtype=float)
         m = A.shape[0]
         b_raw = table["b"]
         if not isinstance(b_raw, list) or len(b_raw) != m:
             got = f"{len(b_raw)} numbers" if isinstance(b_raw, list) else "not an array"
-            self.fail(f"{path}.b", b_raw, f"expected {m} numbers (one per row of A), "
-                      f"got {got}", f"an array of {m} numbers")
+            self.fail(
+                f"{path}.b",
+                b_raw,
+                f"expected {m} numbers (one per row of A), got {got}",
+                f"an array of {m} numbers",
+            )
         b = np.array([self.number(f"{path}.b[{r}]", x) for r, x in enumerate(b_raw)])
         norms = np.linalg.norm(A, axis=1)
         zero = np.flatnonzero(norms == 0)
         if zero.size:
             r = int(zero[0])
-            self.fail(f"{path}.A[{r}]", A_raw[r], "a row of A is zero",
-                      "rows with at least one non-zero entry")
+            self.fail(
+                f"{path}.A[{r}]", A_raw[r], "a row of A is zero", "rows with at least one non-zero entry"
+            )
         return SourceObstacle("polytope", i, name, A=A / norms[:, None], b=b / norms)
 
 
@@ -425,8 +455,9 @@ def _clip_box(src: SourceObstacle, lower, upper, padding: float, dom_A) -> Obsta
     return Obstacle(A, b, verts, src.name, "box", src.index)
 
 
-def _clip_polytope(src: SourceObstacle, lower, upper, padding: float, domain, scale: float,
-                   check_flat: bool, file: str) -> Obstacle | DroppedObstacle:
+def _clip_polytope(
+    src: SourceObstacle, lower, upper, padding: float, domain, scale: float, check_flat: bool, file: str
+) -> Obstacle | DroppedObstacle:
     """An H-polytope obstacle grown by ``padding`` and clipped to the domain (its
     vertices by Qhull), or why it is dropped."""
     dom_A, dom_b = domain

@@ -108,25 +108,31 @@ def generate_village(
             if r > 1.0 - 0.5 * density:
                 w = float(rs.uniform(*BUSH_HALF))
                 rs.rand(COLOUR_DRAWS)
-                obstacles.append({
-                    "name": f"bush{nbush}",
-                    "lower": [cx - w, cy - w, 0.0],
-                    "upper": [cx + w, cy + w, 4.0 * w],
-                })
+                obstacles.append(
+                    {
+                        "name": f"bush{nbush}",
+                        "lower": [cx - w, cy - w, 0.0],
+                        "upper": [cx + w, cy + w, 4.0 * w],
+                    }
+                )
                 nbush += 1
             else:
                 z = float(rs.uniform([cx, cy, 1.0], [cx, cy, h - 0.5])[2])  # foliage centre
                 rs.rand(COLOUR_DRAWS)
-                obstacles.append({
-                    "name": f"tree{ntree}-trunk",
-                    "lower": [cx - TRUNK_HALF, cy - TRUNK_HALF, 0.0],
-                    "upper": [cx + TRUNK_HALF, cy + TRUNK_HALF, z - FOLIAGE_HALF],
-                })
-                obstacles.append({
-                    "name": f"tree{ntree}-foliage",
-                    "lower": [cx - FOLIAGE_HALF, cy - FOLIAGE_HALF, z - FOLIAGE_HALF],
-                    "upper": [cx + FOLIAGE_HALF, cy + FOLIAGE_HALF, z + FOLIAGE_HALF],
-                })
+                obstacles.append(
+                    {
+                        "name": f"tree{ntree}-trunk",
+                        "lower": [cx - TRUNK_HALF, cy - TRUNK_HALF, 0.0],
+                        "upper": [cx + TRUNK_HALF, cy + TRUNK_HALF, z - FOLIAGE_HALF],
+                    }
+                )
+                obstacles.append(
+                    {
+                        "name": f"tree{ntree}-foliage",
+                        "lower": [cx - FOLIAGE_HALF, cy - FOLIAGE_HALF, z - FOLIAGE_HALF],
+                        "upper": [cx + FOLIAGE_HALF, cy + FOLIAGE_HALF, z + FOLIAGE_HALF],
+                    }
+                )
                 ntree += 1
     lower = [-0.5, -0.5, 0.0]
     upper = [side + 0.5, side + 0.5, h]
@@ -134,21 +140,25 @@ def generate_village(
 
 
 def village_toml(
-    seed: int = 0, side: int = 39, height: float = 10.0, density: float = 0.15,
+    seed: int = 0,
+    side: int = 39,
+    height: float = 10.0,
+    density: float = 0.15,
     out: str | None = None,
 ) -> str:
     """The Village scene file's text, with a header giving the command that
     regenerates it."""
     lower, upper, obstacles = generate_village(seed, side, height, density)
     counts = {
-        "buildings": len({o["name"].split("-")[0] for o in obstacles
-                          if o["name"].startswith("building")}),
+        "buildings": len({o["name"].split("-")[0] for o in obstacles if o["name"].startswith("building")}),
         "runs": sum(o["name"].startswith("building") for o in obstacles),
         "trees": sum(o["name"].endswith("-trunk") for o in obstacles),
         "bushes": sum(o["name"].startswith("bush") for o in obstacles),
     }
-    cmd = (f"python -m vcc_polytope.village --seed {seed} --side {side} "
-           f"--height {_g(height)} --density {_g(density)}")
+    cmd = (
+        f"python -m vcc_polytope.village --seed {seed} --side {side} "
+        f"--height {_g(height)} --density {_g(density)}"
+    )
     if out:
         cmd += f" --out {out}"
     header = (
@@ -172,17 +182,24 @@ def main(argv: list[str] | None = None) -> int:
         description="Write the Village polytope scene (a 3-D village of boxes).",
     )
     ap.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    ap.add_argument("--side", type=int, default=39,
-                    help="grid cells 0..side-1 on each ground axis (default 39)")
-    ap.add_argument("--height", type=float, default=10.0,
-                    help="height of the domain and of the buildings (default 10)")
-    ap.add_argument("--density", type=float, default=0.15,
-                    help="probability of a tree or bush on a free cell (default 0.15)")
+    ap.add_argument(
+        "--side", type=int, default=39, help="grid cells 0..side-1 on each ground axis (default 39)"
+    )
+    ap.add_argument(
+        "--height", type=float, default=10.0, help="height of the domain and of the buildings (default 10)"
+    )
+    ap.add_argument(
+        "--density",
+        type=float,
+        default=0.15,
+        help="probability of a tree or bush on a free cell (default 0.15)",
+    )
     ap.add_argument("--out", type=Path, help="output file (default: standard output)")
     args = ap.parse_args(argv)
     try:
-        text = village_toml(args.seed, args.side, args.height, args.density,
-                            out=str(args.out) if args.out else None)
+        text = village_toml(
+            args.seed, args.side, args.height, args.density, out=str(args.out) if args.out else None
+        )
     except ValueError as exc:
         ap.error(str(exc))
     if args.out is None:

@@ -72,8 +72,15 @@ _HULL_MARGIN = 0.001
 class PyBulletChecker(RobotChecker):
     """Collision queries on a URDF scene with PyBullet (one DIRECT client per checker)."""
 
-    def __init__(self, scene, options: RobotSceneOptions | None = None, *,
-                 edge_step: float = 0.05, num_threads: int = 0, model=None) -> None:
+    def __init__(
+        self,
+        scene,
+        options: RobotSceneOptions | None = None,
+        *,
+        edge_step: float = 0.05,
+        num_threads: int = 0,
+        model=None,
+    ) -> None:
         self._client = None
         super().__init__(scene, options, edge_step=edge_step, num_threads=num_threads, model=model)
 
@@ -92,19 +99,25 @@ class PyBulletChecker(RobotChecker):
         self._threshold = (self._gpad - margin[a] - margin[b]).tolist()
         for g, geo in enumerate(self.model.geometries):
             shape = self._shape(geo)
-            body = p.createMultiBody(baseMass=0, baseCollisionShapeIndex=shape,
-                                     basePosition=rest[g, :3, 3].tolist(),
-                                     baseOrientation=quat[g].tolist(), physicsClientId=cid)
+            body = p.createMultiBody(
+                baseMass=0,
+                baseCollisionShapeIndex=shape,
+                basePosition=rest[g, :3, 3].tolist(),
+                baseOrientation=quat[g].tolist(),
+                physicsClientId=cid,
+            )
             self._bodies.append(body)
 
     def _shape(self, g: Geometry) -> int:
         p, cid = self._p, self._client
         if g.kind == "box":
-            return p.createCollisionShape(p.GEOM_BOX, halfExtents=[0.5 * s for s in g.size],
-                                          physicsClientId=cid)
+            return p.createCollisionShape(
+                p.GEOM_BOX, halfExtents=[0.5 * s for s in g.size], physicsClientId=cid
+            )
         if g.kind == "cylinder":
-            return p.createCollisionShape(p.GEOM_CYLINDER, radius=g.size[0], height=g.size[1],
-                                          physicsClientId=cid)
+            return p.createCollisionShape(
+                p.GEOM_CYLINDER, radius=g.size[0], height=g.size[1], physicsClientId=cid
+            )
         if g.kind == "sphere":
             return p.createCollisionShape(p.GEOM_SPHERE, radius=g.size[0], physicsClientId=cid)
         return p.createCollisionShape(p.GEOM_MESH, vertices=g.vertices.tolist(), physicsClientId=cid)

@@ -20,12 +20,16 @@ class PyBulletVisibilityParams:
     """The ``[visibility]`` table of the ``pybullet`` backend (the ``drake`` backend's keys)."""
 
     edge_step: float = param(
-        0.05, "segments are checked at steps of at most this length (Euclidean in "
-        "configuration space: radians / metres)", gt=0,
+        0.05,
+        "segments are checked at steps of at most this length (Euclidean in "
+        "configuration space: radians / metres)",
+        gt=0,
     )
     num_threads: int = param(
-        0, "worker processes for the visibility graph, each with its own PyBullet "
-        "physics client (0: every core; 1: in this process)", ge=0,
+        0,
+        "worker processes for the visibility graph, each with its own PyBullet "
+        "physics client (0: every core; 1: in this process)",
+        ge=0,
     )
 
 

@@ -74,8 +74,10 @@ def write_ablation_recording(path: Path | str, study: str, series: list[dict], t
                 rec.log(entity, rr.SeriesLines(names=label, colors=colors[v], widths=1.0), static=True)
                 rec.send_columns(
                     entity,
-                    indexes=[rr.TimeColumn("iteration", sequence=s["iteration"]),
-                             rr.TimeColumn("wall_time", duration=s["wall_time_s"])],
+                    indexes=[
+                        rr.TimeColumn("iteration", sequence=s["iteration"]),
+                        rr.TimeColumn("wall_time", duration=s["wall_time_s"]),
+                    ],
                     columns=rr.Scalars.columns(scalars=np.asarray(s[metric], dtype=float)),
                 )
         for v in variants:
@@ -86,12 +88,17 @@ def write_ablation_recording(path: Path | str, study: str, series: list[dict], t
             it = [np.asarray(s["iteration"], dtype=np.int64) for s in runs]
             igrid = np.arange(0, max(int(x.max()) for x in it) + 1)
             reg = _step_mean([(x, np.asarray(s["regions"], dtype=float)) for x, s in zip(it, runs)], igrid)
-            for metric, timeline, xs, ys in (("coverage", "wall_time", grid, cov),
-                                             ("regions", "iteration", igrid, reg)):
+            for metric, timeline, xs, ys in (
+                ("coverage", "wall_time", grid, cov),
+                ("regions", "iteration", igrid, reg),
+            ):
                 entity = f"{metric}/{_part(v)}/mean"
                 rec.log(entity, rr.SeriesLines(names=f"{v} mean", colors=colors[v], widths=3.0), static=True)
-                index = (rr.TimeColumn(timeline, duration=xs) if timeline == "wall_time"
-                         else rr.TimeColumn(timeline, sequence=xs))
+                index = (
+                    rr.TimeColumn(timeline, duration=xs)
+                    if timeline == "wall_time"
+                    else rr.TimeColumn(timeline, sequence=xs)
+                )
                 rec.send_columns(entity, indexes=[index], columns=rr.Scalars.columns(scalars=ys))
     finally:
         rec.flush()
@@ -105,15 +112,17 @@ def study_series(runs) -> list[dict]:
     out = []
     for run in runs:
         recs = run.summary.get("iteration_records", [])
-        out.append({
-            "variant": run.variant,
-            "seed": run.seed,
-            "run_id": run.run_id,
-            "iteration": [0] + [int(r["iteration"]) + 1 for r in recs],
-            "wall_time_s": [0.0] + [float(r["elapsed_s"]) for r in recs],
-            "coverage": [0.0] + [float(r["coverage"]) for r in recs],
-            "regions": [0] + [int(r["num_regions"]) for r in recs],
-        })
+        out.append(
+            {
+                "variant": run.variant,
+                "seed": run.seed,
+                "run_id": run.run_id,
+                "iteration": [0] + [int(r["iteration"]) + 1 for r in recs],
+                "wall_time_s": [0.0] + [float(r["elapsed_s"]) for r in recs],
+                "coverage": [0.0] + [float(r["coverage"]) for r in recs],
+                "regions": [0] + [int(r["num_regions"]) for r in recs],
+            }
+        )
     return out
 
 

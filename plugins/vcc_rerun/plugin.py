@@ -45,8 +45,10 @@ class RerunParams:
         axes = self.rerun_axes
         if len(axes) != 3 or len(set(axes)) != 3:
             raise ConfigError(
-                "expected three distinct coordinate indices", key="trace.rerun_axes",
-                value=list(axes), allowed="an array of 3 distinct integers >= 0, e.g. [0, 1, 2]",
+                "expected three distinct coordinate indices",
+                key="trace.rerun_axes",
+                value=list(axes),
+                allowed="an array of 3 distinct integers >= 0, e.g. [0, 1, 2]",
             )
 
 

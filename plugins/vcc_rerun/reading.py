@@ -19,8 +19,9 @@ __all__ = ["Recording", "read_recording", "recording_ids"]
 class Recording:
     """The recordings' rows by entity path (``"metrics/coverage"``, no leading slash)."""
 
-    def __init__(self, application_id: str, recording_id: str, rows: dict[str, list[dict]],
-                 blueprints: int) -> None:
+    def __init__(
+        self, application_id: str, recording_id: str, rows: dict[str, list[dict]], blueprints: int
+    ) -> None:
         self.application_id = application_id
         self.recording_id = recording_id
         self.rows = rows
@@ -64,7 +65,7 @@ def read_recording(path: str | Path, index: int = 0) -> Recording:
         names = [k for k in data if k != "rerun.controls.RowId"]
         for i in range(chunk.num_rows):
             rows[entity].append({k: data[k][i] for k in names})
-    for entity, items in rows.items():
+    for items in rows.values():
         if any("iteration" in r for r in items):
             items.sort(key=_order)
     return Recording(store.application_id, store.recording_id, dict(rows), len(reader.blueprints()))

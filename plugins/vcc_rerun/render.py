@@ -69,8 +69,11 @@ def render(path: Path, out: Path, iteration: int | None = None) -> Path:
             if r.get("iteration", 0) <= k and r.get("LineStrips3D:strips"):
                 color = _rgba(r["LineStrips3D:colors"][0])
                 ring = np.asarray(r["LineStrips3D:strips"][0])[:, :2]
-                ax.add_patch(Polygon(ring, closed=True, facecolor=(*color[:3], 0.35),
-                                     edgecolor=color[:3], lw=1.0, zorder=2))
+                ax.add_patch(
+                    Polygon(
+                        ring, closed=True, facecolor=(*color[:3], 0.35), edgecolor=color[:3], lw=1.0, zorder=2
+                    )
+                )
     edges = _latest(rec.rows.get("cspace/edges", []), "LineStrips3D:strips", k)
     if edges is not None and edges.get("iteration") == k:
         segs = [np.asarray(s)[:, :2] for s in edges["LineStrips3D:strips"]]
@@ -85,10 +88,23 @@ def render(path: Path, out: Path, iteration: int | None = None) -> Path:
         ax.scatter(p[:, 0], p[:, 1], s=12, c=[_rgba(c) for c in cliques["Points3D:colors"]], zorder=5)
     ax.set_aspect("equal")
 
+    _metrics_panels(fig, grid, rec)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def _metrics_panels(fig, grid, rec) -> None:
+    """The coverage and region-count time series and the last log lines (right column)."""
     cov_ax = fig.add_subplot(grid[0, 1])
     cov_ax.set_title("metrics/coverage (iteration timeline)")
-    for entity, label in (("metrics/coverage", "coverage"), ("metrics/coverage_lower_bound", "lower bound"),
-                          ("metrics/coverage_threshold", "alpha")):
+    for entity, label in (
+        ("metrics/coverage", "coverage"),
+        ("metrics/coverage_lower_bound", "lower bound"),
+        ("metrics/coverage_threshold", "alpha"),
+    ):
         x, y = rec.scalars(entity)
         cov_ax.plot(x, y, marker="o", ms=3, label=label)
     cov_ax.legend(loc="lower right", fontsize=8)
@@ -106,11 +122,6 @@ def render(path: Path, out: Path, iteration: int | None = None) -> Path:
     lines = [f"{r['TextLog:level'][0]}: {r['TextLog:text'][0]}" for r in rec.rows.get("log", [])]
     wrapped = "\n".join((t[:75] + "…") if len(t) > 76 else t for t in lines[-6:])
     log_ax.text(0, 1, "log\n" + wrapped, va="top", family="monospace", fontsize=7)
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
-    plt.close(fig)
-    return out
 
 
 def main(argv: list[str] | None = None) -> int:

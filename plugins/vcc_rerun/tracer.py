@@ -58,7 +58,9 @@ def recording_path(template: Path, run_id: str, name: str) -> Path:
     return Path(text)
 
 
-def blueprint(dimension: int, lower: np.ndarray | None = None, upper: np.ndarray | None = None) -> rrb.Blueprint:
+def blueprint(
+    dimension: int, lower: np.ndarray | None = None, upper: np.ndarray | None = None
+) -> rrb.Blueprint:
     """The default layout: the C-space view on the left; on the right the metrics (tabs
     of time series) above the text log."""
     eye = None
@@ -71,19 +73,19 @@ def blueprint(dimension: int, lower: np.ndarray | None = None, upper: np.ndarray
             eye_up=[0.0, 1.0, 0.0],
         )
     title = "C-space" if dimension <= 3 else "C-space (projected)"
-    space = rrb.Spatial3DView(
-        origin="cspace", name=f"{title} ({dimension}-D)", eye_controls=eye
-    )
+    space = rrb.Spatial3DView(origin="cspace", name=f"{title} ({dimension}-D)", eye_controls=eye)
     series = rrb.Tabs(
         rrb.TimeSeriesView(
-            origin="metrics", name="coverage",
+            origin="metrics",
+            name="coverage",
             contents=["metrics/coverage", "metrics/coverage_lower_bound", "metrics/coverage_threshold"],
         ),
         rrb.TimeSeriesView(origin="metrics", name="regions", contents=["metrics/regions"]),
         rrb.TimeSeriesView(origin="metrics/stage_time_s", name="stage time (s)"),
         rrb.TimeSeriesView(origin="metrics/cliques", name="cliques"),
         rrb.TimeSeriesView(
-            origin="metrics", name="samples, edges",
+            origin="metrics",
+            name="samples, edges",
             contents=["metrics/samples", "metrics/edges"],
         ),
         rrb.TimeSeriesView(origin="metrics/collision_checks", name="collision checks"),
@@ -142,8 +144,10 @@ class RerunTracer:
             backend = f" ({w.backend})" if w.backend else ""
             self.rec.log(
                 "log",
-                rr.TextLog(f"iteration {w.iteration + 1}, {w.stage}{backend}: {w.message}",
-                           level=rr.TextLogLevel.WARN),
+                rr.TextLog(
+                    f"iteration {w.iteration + 1}, {w.stage}{backend}: {w.message}",
+                    level=rr.TextLogLevel.WARN,
+                ),
             )
 
     # -- lifecycle -------------------------------------------------------------------
@@ -153,8 +157,10 @@ class RerunTracer:
         axes = view_axes(n, self.params.rerun_axes)
         if any(a >= n for a in axes):
             raise ConfigError(
-                f"coordinate index out of range for this {n}-D scene", key="trace.rerun_axes",
-                value=list(self.params.rerun_axes), allowed=f"3 distinct integers in 0..{n - 1}",
+                f"coordinate index out of range for this {n}-D scene",
+                key="trace.rerun_axes",
+                value=list(self.params.rerun_axes),
+                allowed=f"3 distinct integers in 0..{n - 1}",
             )
         self.axes = axes
         self.path = recording_path(self.params.rerun, ctx.run_id, ctx.config.name)
@@ -170,29 +176,47 @@ class RerunTracer:
     def _log_scene(self, ctx) -> None:
         rec = self.rec
         checker = ctx.checker
-        rec.log("pipeline", rr.TextDocument(
-            "```json\n" + json.dumps(ctx.config.resolved(), indent=2) + "\n```",
-            media_type=rr.MediaType.MARKDOWN), static=True)
+        rec.log(
+            "pipeline",
+            rr.TextDocument(
+                "```json\n" + json.dumps(ctx.config.resolved(), indent=2) + "\n```",
+                media_type=rr.MediaType.MARKDOWN,
+            ),
+            static=True,
+        )
         lo = lift(checker.lower[None], self.axes)[0]
         hi = lift(checker.upper[None], self.axes)[0]
-        rec.log("cspace/domain", rr.Boxes3D(centers=[(lo + hi) / 2], half_sizes=[(hi - lo) / 2],
-                                            colors=[(200, 200, 200, 255)]), static=True)
+        rec.log(
+            "cspace/domain",
+            rr.Boxes3D(centers=[(lo + hi) / 2], half_sizes=[(hi - lo) / 2], colors=[(200, 200, 200, 255)]),
+            static=True,
+        )
         for stage, color in zip(_STAGES, palette(len(_STAGES))):
             rec.log(f"metrics/stage_time_s/{stage}", rr.SeriesLines(names=stage, colors=color), static=True)
-        rec.log("metrics/coverage", rr.SeriesLines(names="coverage", colors=(30, 120, 220), widths=2), static=True)
-        rec.log("metrics/coverage_lower_bound",
-                rr.SeriesLines(names="lower bound", colors=(120, 170, 230)), static=True)
-        rec.log("metrics/coverage_threshold",
-                rr.SeriesLines(names="alpha", colors=(220, 60, 60)), static=True)
+        rec.log(
+            "metrics/coverage", rr.SeriesLines(names="coverage", colors=(30, 120, 220), widths=2), static=True
+        )
+        rec.log(
+            "metrics/coverage_lower_bound",
+            rr.SeriesLines(names="lower bound", colors=(120, 170, 230)),
+            static=True,
+        )
+        rec.log(
+            "metrics/coverage_threshold", rr.SeriesLines(names="alpha", colors=(220, 60, 60)), static=True
+        )
         scene = getattr(checker, "scene", None)
         if self.params.rerun_obstacles and scene is not None and getattr(scene, "obstacles", None):
             self._log_obstacles(scene)
         self._at(ctx, 0)
         backends = ", ".join(f"{s}={c.backend}" for s, c in ctx.config.stages.items())
-        rec.log("log", rr.TextLog(
-            f"run {ctx.run_id} of {ctx.config.name}: {ctx.dimension}-D scene "
-            f"{ctx.config.scene_file}, seed {ctx.seed}, alpha {ctx.coverage_threshold}; {backends}",
-            level=rr.TextLogLevel.INFO))
+        rec.log(
+            "log",
+            rr.TextLog(
+                f"run {ctx.run_id} of {ctx.config.name}: {ctx.dimension}-D scene "
+                f"{ctx.config.scene_file}, seed {ctx.seed}, alpha {ctx.coverage_threshold}; {backends}",
+                level=rr.TextLogLevel.INFO,
+            ),
+        )
 
     def _log_obstacles(self, scene) -> None:
         verts, tris, outlines, offset = [], [], [], 0
@@ -208,12 +232,22 @@ class RerunTracer:
                 outlines.append(outline)
         if not verts:
             return
-        self.rec.log("cspace/obstacles", rr.Mesh3D(
-            vertex_positions=np.concatenate(verts), triangle_indices=np.concatenate(tris),
-            albedo_factor=_OBSTACLE_COLOR, face_rendering="DoubleSided"), static=True)
+        self.rec.log(
+            "cspace/obstacles",
+            rr.Mesh3D(
+                vertex_positions=np.concatenate(verts),
+                triangle_indices=np.concatenate(tris),
+                albedo_factor=_OBSTACLE_COLOR,
+                face_rendering="DoubleSided",
+            ),
+            static=True,
+        )
         if outlines:
-            self.rec.log("cspace/obstacles", rr.LineStrips3D(outlines, colors=(60, 45, 40, 255),
-                                                             radii=rr.Radius.ui_points(1.0)), static=True)
+            self.rec.log(
+                "cspace/obstacles",
+                rr.LineStrips3D(outlines, colors=(60, 45, 40, 255), radii=rr.Radius.ui_points(1.0)),
+                static=True,
+            )
 
     @hookimpl
     def vcc_iteration_end(self, ctx, record, regions):
@@ -261,8 +295,10 @@ class RerunTracer:
         cov = result.coverage
         cov_text = "n/a" if cov is None else f"{cov.fraction:.4f} (lower bound {cov.lower_bound:.4f})"
         level = rr.TextLogLevel.ERROR if result.terminated_by == "error" else rr.TextLogLevel.INFO
-        text = (f"stopped by {result.terminated_by} after {result.iterations} iterations, "
-                f"{result.wall_time_s:.2f} s: {len(result.regions)} regions, coverage {cov_text}")
+        text = (
+            f"stopped by {result.terminated_by} after {result.iterations} iterations, "
+            f"{result.wall_time_s:.2f} s: {len(result.regions)} regions, coverage {cov_text}"
+        )
         if result.error:
             text += f"; error: {result.error}"
         self.rec.log("log", rr.TextLog(text, level=level))
@@ -298,8 +334,9 @@ class RerunTracer:
     def _log_samples(self, ctx, points) -> None:
         self._points = lift(points, self.axes)
         self._at(ctx)
-        self.rec.log("cspace/samples", rr.Points3D(self._points, radii=self._radius * 0.6,
-                                                   colors=_SAMPLE_COLOR))
+        self.rec.log(
+            "cspace/samples", rr.Points3D(self._points, radii=self._radius * 0.6, colors=_SAMPLE_COLOR)
+        )
         self._flush_warnings(ctx)
 
     @hookimpl(wrapper=True)
@@ -320,8 +357,9 @@ class RerunTracer:
             keep = np.linspace(0, len(i) - 1, cap).astype(np.int64)
             i, j = i[keep], j[keep]
         strips = np.stack([self._points[i], self._points[j]], axis=1)
-        self.rec.log("cspace/edges", rr.LineStrips3D(strips, colors=_EDGE_COLOR,
-                                                     radii=rr.Radius.ui_points(0.5)))
+        self.rec.log(
+            "cspace/edges", rr.LineStrips3D(strips, colors=_EDGE_COLOR, radii=rr.Radius.ui_points(0.5))
+        )
 
     @hookimpl(wrapper=True)
     def vcc_clique_cover(self, ctx, graph, points):
@@ -338,8 +376,9 @@ class RerunTracer:
         else:
             members = np.concatenate([np.asarray(c, dtype=np.int64) for c in cliques])
             colors = np.repeat(self._colors[: len(cliques)], [len(c) for c in cliques], axis=0)
-            self.rec.log("cspace/cliques", rr.Points3D(self._points[members], colors=colors,
-                                                       radii=self._radius))
+            self.rec.log(
+                "cspace/cliques", rr.Points3D(self._points[members], colors=colors, radii=self._radius)
+            )
         self._flush_warnings(ctx)
 
     @hookimpl(wrapper=True)
@@ -357,15 +396,23 @@ class RerunTracer:
             return
         c, h, q = (np.array(x) for x in zip(*frames))
         colors = palette(len(frames))
-        self.rec.log("cspace/ellipsoids", rr.Ellipsoids3D(
-            centers=c, half_sizes=h, quaternions=q, colors=colors,
-            fill_mode="MajorWireframe", line_radii=rr.Radius.ui_points(1.0)))
+        self.rec.log(
+            "cspace/ellipsoids",
+            rr.Ellipsoids3D(
+                centers=c,
+                half_sizes=h,
+                quaternions=q,
+                colors=colors,
+                fill_mode="MajorWireframe",
+                line_radii=rr.Radius.ui_points(1.0),
+            ),
+        )
         self._flush_warnings(ctx)
 
     def _log_regions(self, ctx, regions) -> None:
         """Log ``regions[k:]`` for the regions not drawn yet (the runner's own list, so
         a region it rejected is never drawn and numbers match regions.yaml)."""
-        new = regions[self._region_count:]
+        new = regions[self._region_count :]
         if not new:
             return
         colors = palette(len(regions), alpha=110)
@@ -376,17 +423,29 @@ class RerunTracer:
                 continue
             mesh = polytope_mesh(r.A, r.b, self.axes, r.seed)
             if mesh is None:
-                self.rec.log("log", rr.TextLog(
-                    f"region {k} could not be drawn (empty, flat or unbounded)",
-                    level=rr.TextLogLevel.DEBUG))
+                self.rec.log(
+                    "log",
+                    rr.TextLog(
+                        f"region {k} could not be drawn (empty, flat or unbounded)",
+                        level=rr.TextLogLevel.DEBUG,
+                    ),
+                )
                 continue
             v, t, outline = mesh
             path = f"cspace/regions/r{k:04d}"
-            self.rec.log(path, rr.Mesh3D(vertex_positions=v, triangle_indices=t,
-                                         albedo_factor=colors[k], face_rendering="DoubleSided"))
+            self.rec.log(
+                path,
+                rr.Mesh3D(
+                    vertex_positions=v,
+                    triangle_indices=t,
+                    albedo_factor=colors[k],
+                    face_rendering="DoubleSided",
+                ),
+            )
             if outline is not None:
-                self.rec.log(path, rr.LineStrips3D([outline], colors=colors[k][:3],
-                                                   radii=rr.Radius.ui_points(1.0)))
+                self.rec.log(
+                    path, rr.LineStrips3D([outline], colors=colors[k][:3], radii=rr.Radius.ui_points(1.0))
+                )
 
     @hookimpl(wrapper=True)
     def vcc_check_coverage(self, ctx, regions):

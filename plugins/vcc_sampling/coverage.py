@@ -9,7 +9,6 @@ from typing import Literal
 import numpy as np
 
 from vcc_pipeline import CoverageEstimate, Region, StageError, in_any_region, param
-
 from vcc_pipeline.sampling import clopper_pearson_lower, draw_free_points
 
 __all__ = ["MonteCarloCoverage", "MonteCarloCoverageParams", "clopper_pearson_lower"]
@@ -60,8 +59,12 @@ class MonteCarloCoverage:
         m = self.params.num_samples
         max_draws = max(m, int(np.ceil(self.params.max_draws_factor * m)))
         pts, draws = draw_free_points(
-            ctx.checker, ctx.run_rng("coverage"), m, max_draws,
-            progress=lambda found, n: ctx.progress("coverage", found, m, f"free ({n:,} draws)"))
+            ctx.checker,
+            ctx.run_rng("coverage"),
+            m,
+            max_draws,
+            progress=lambda found, n: ctx.progress("coverage", found, m, f"free ({n:,} draws)"),
+        )
         if pts.shape[0] < m:
             raise StageError(
                 "coverage",
@@ -76,15 +79,16 @@ class MonteCarloCoverage:
     def estimate(self, ctx, regions: Sequence[Region]) -> CoverageEstimate:
         p = self.params
         samples = self.samples(ctx)
-        state = ctx.memo(("monte-carlo-covered", p),
-                         lambda: _CoveredSoFar(np.zeros(samples.shape[0], dtype=bool), []))
+        state = ctx.memo(
+            ("monte-carlo-covered", p), lambda: _CoveredSoFar(np.zeros(samples.shape[0], dtype=bool), [])
+        )
         regions = list(regions)
         seen = state.seen
         grows = len(regions) >= len(seen) and all(a is b for a, b in zip(seen, regions))
         if not grows:
             state.covered = np.zeros(samples.shape[0], dtype=bool)
             seen = []
-        new = regions[len(seen):]
+        new = regions[len(seen) :]
         covered = state.covered
         if new:
             todo = ~covered

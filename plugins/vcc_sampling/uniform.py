@@ -25,13 +25,12 @@ class UniformSamplerParams:
         "hit the sampler warns and returns the points it found",
         ge=1,
     )
-    max_batch: int = param(
-        65536, "largest number of configurations drawn and checked in one batch", ge=1
-    )
+    max_batch: int = param(65536, "largest number of configurations drawn and checked in one batch", ge=1)
     seeds_file: Path | None = param(
-        None, "configurations that must be covered (CSV, .npy or YAML, one per row): the "
+        None,
+        "configurations that must be covered (CSV, .npy or YAML, one per row): the "
         "free ones enter the first iteration's samples, and summary.json says which "
-        "region holds each, or why none does"
+        "region holds each, or why none does",
     )
 
 
@@ -56,8 +55,9 @@ class UniformSampler:
 
         def read():
             names, rows = read_seeds(path)
-            return names, check_seeds(path, names, rows, np.asarray(ctx.checker.lower),
-                                      np.asarray(ctx.checker.upper))
+            return names, check_seeds(
+                path, names, rows, np.asarray(ctx.checker.lower), np.asarray(ctx.checker.upper)
+            )
 
         return ctx.memo(("uniform-seeds", str(path)), read)
 
@@ -90,8 +90,7 @@ class UniformSampler:
             max_draws,
             regions=list(regions),
             max_batch=p.max_batch,
-            progress=lambda found, draws: ctx.progress(
-                "sampler", found, k, f"free ({draws:,} draws)"),
+            progress=lambda found, draws: ctx.progress("sampler", found, k, f"free ({draws:,} draws)"),
         )
         if points.shape[0] < k:
             ctx.warn(

@@ -61,8 +61,11 @@ def _urdf_joint(file: Path, el: ET.Element) -> JointInfo:
     if kind != "continuous" and limit is not None:
         lo, hi = _float(limit.get("lower"), 0.0), _float(limit.get("upper"), 0.0)
     m = el.find("mimic")
-    mimic = None if m is None else Mimic(m.get("joint", ""), _float(m.get("multiplier"), 1.0),
-                                         _float(m.get("offset"), 0.0))
+    mimic = (
+        None
+        if m is None
+        else Mimic(m.get("joint", ""), _float(m.get("multiplier"), 1.0), _float(m.get("offset"), 0.0))
+    )
     return JointInfo(name, kind, parent.get("link", ""), child.get("link", ""), lo, hi, mimic)
 
 

@@ -74,11 +74,16 @@ def plan_welds(joints: list[JointInfo], options) -> dict[str, float]:
     for i, name in enumerate(options.weld_joints):
         joint = by_name.get(name)
         if joint is None:
-            raise ConfigError("no joint of that name in the model", key="scene.weld_joints",
-                              value=name, allowed=movable)
+            raise ConfigError(
+                "no joint of that name in the model", key="scene.weld_joints", value=name, allowed=movable
+            )
         if not joint.movable:
-            raise ConfigError(f"is a {joint.kind} joint; only revolute and prismatic joints "
-                              "can be welded", key="scene.weld_joints", value=name, allowed=movable)
+            raise ConfigError(
+                f"is a {joint.kind} joint; only revolute and prismatic joints can be welded",
+                key="scene.weld_joints",
+                value=name,
+                allowed=movable,
+            )
         welds[name] = float(np.clip(options.weld_position(i), joint.lower, joint.upper))
     for leader, followers in _followers(joints).items():
         for f in followers:
@@ -94,14 +99,17 @@ def _weld_follower(f: JointInfo, leader: str, welds: dict[str, float], by_name) 
         raise ConfigError(
             f"joint {f.name!r} mimics joint {leader!r} and {what}; the robot checkers do "
             f"not couple joints: weld the leader (weld_joints = [{leader!r}]) and its "
-            "follower is welded with it", key="scene.weld_joints", value=sorted(welds),
+            "follower is welded with it",
+            key="scene.weld_joints",
+            value=sorted(welds),
         )
     q = f.mimic.multiplier * welds[leader] + f.mimic.offset
     if f.name in welds and abs(welds[f.name] - q) > 1e-9:
         raise ConfigError(
             f"joint {f.name!r} mimics joint {leader!r}: welded at {welds[f.name]}, it must "
             f"be at {q} ({f.mimic.multiplier} * {welds[leader]} + {f.mimic.offset}); leave "
-            "it out and it is welded with its leader", key="scene.weld_positions",
+            "it out and it is welded with its leader",
+            key="scene.weld_positions",
         )
     if not f.lower - 1e-9 <= q <= f.upper + 1e-9:
         raise ConfigError(
@@ -118,13 +126,15 @@ def check_base_link(joints: list[JointInfo], links: list[str], options) -> None:
     if name is None:
         return
     if name not in links and name != "world":
-        raise ConfigError("no link of that name in the model", key="scene.base_link",
-                          value=name, allowed=links)
+        raise ConfigError(
+            "no link of that name in the model", key="scene.base_link", value=name, allowed=links
+        )
     welds = plan_welds(joints, options)
     for j in joints:
         if j.child == name and j.movable and j.name not in welds:
-            raise ConfigError("is the child of a movable joint, not the robot's base",
-                              key="scene.base_link", value=name)
+            raise ConfigError(
+                "is the child of a movable joint, not the robot's base", key="scene.base_link", value=name
+            )
 
 
 def dof_order(joints: list[JointInfo], links: list[str], welded=()) -> list[JointInfo]:
@@ -135,7 +145,8 @@ def dof_order(joints: list[JointInfo], links: list[str], welded=()) -> list[Join
         children.setdefault(j.parent, []).append(j)
     child_links = {j.child for j in joints}
     roots = (["world"] if "world" in links else []) + [
-        name for name in links if name != "world" and name not in child_links]
+        name for name in links if name != "world" and name not in child_links
+    ]
     out: list[JointInfo] = []
     stack = [j for r in reversed(roots) for j in reversed(children.get(r, []))]
     while stack:
@@ -156,15 +167,20 @@ def joint_limits(file, dof_names: list[str], lower, upper, options):
             if len(given) != n:
                 raise ConfigError(
                     f"has {len(given)} entries; the model has {n} DOFs ({', '.join(dof_names)})",
-                    key=f"scene.{key}", value=list(given),
+                    key=f"scene.{key}",
+                    value=list(given),
                 )
             target[:] = given
     bad = [dof_names[i] for i in range(n) if not (np.isfinite(lower[i]) and np.isfinite(upper[i]))]
     if bad:
-        raise SceneError(f"{file}: joint limits are unbounded for {', '.join(bad)}; give them in "
-                         "the model or override them with [scene] lower / upper")
+        raise SceneError(
+            f"{file}: joint limits are unbounded for {', '.join(bad)}; give them in "
+            "the model or override them with [scene] lower / upper"
+        )
     if np.any(lower >= upper):
         i = int(np.flatnonzero(lower >= upper)[0])
-        raise ConfigError(f"lower limit {lower[i]} is not below upper limit {upper[i]} for {dof_names[i]}",
-                          key="scene.lower" if options.lower is not None else "scene.upper")
+        raise ConfigError(
+            f"lower limit {lower[i]} is not below upper limit {upper[i]} for {dof_names[i]}",
+            key="scene.lower" if options.lower is not None else "scene.upper",
+        )
     return lower, upper

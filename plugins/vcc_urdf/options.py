@@ -41,33 +41,29 @@ class RobotSceneOptions:
         "welding a <mimic> leader welds its followers with it",
     )
     weld_positions: tuple[float, ...] | None = param(
-        None, "positions of the welded joints, one per weld_joints entry (default 0, "
+        None,
+        "positions of the welded joints, one per weld_joints entry (default 0, "
         "clipped to the joint's limits)",
     )
     lower: tuple[float, ...] | None = param(
         None, "joint lower limits overriding the file's, one per DOF (radians / metres)"
     )
-    upper: tuple[float, ...] | None = param(
-        None, "joint upper limits overriding the file's, one per DOF"
-    )
+    upper: tuple[float, ...] | None = param(None, "joint upper limits overriding the file's, one per DOF")
     boxes: tuple[tuple[float, ...], ...] = param(
         (),
         "extra obstacle boxes welded to the world, each [x, y, z, size_x, size_y, "
         "size_z] or [x, y, z, size_x, size_y, size_z, roll, pitch, yaw] (metres, radians)",
     )
-    padding: float = param(
-        0.0, "collision padding (metres) between the robot and the environment", ge=0
-    )
-    self_padding: float | None = param(
-        None, "collision padding between robot links; default: padding", ge=0
-    )
+    padding: float = param(0.0, "collision padding (metres) between the robot and the environment", ge=0)
+    self_padding: float | None = param(None, "collision padding between robot links; default: padding", ge=0)
     package_paths: tuple[Path, ...] = param(
         (),
         "folders searched first for package://NAME/ (a folder holding a package.xml "
         "named NAME, a folder NAME, or a folder holding either)",
     )
     mesh_cache: Path | None = param(
-        None, "folder for .obj conversions of .stl meshes (drake; default: user cache "
+        None,
+        "folder for .obj conversions of .stl meshes (drake; default: user cache "
         "folder); the other checkers read meshes directly",
     )
 
@@ -75,13 +71,15 @@ class RobotSceneOptions:
         for i, box in enumerate(self.boxes):
             if len(box) not in (6, 9) or min(box[3:6]) <= 0:
                 raise ConfigError(
-                    "each box is [x, y, z, size_x, size_y, size_z] (+ roll, pitch, yaw) "
-                    "with positive sizes", key=f"scene.boxes[{i}]", value=list(box),
+                    "each box is [x, y, z, size_x, size_y, size_z] (+ roll, pitch, yaw) with positive sizes",
+                    key=f"scene.boxes[{i}]",
+                    value=list(box),
                 )
         if self.weld_positions is not None and len(self.weld_positions) != len(self.weld_joints):
             raise ConfigError(
-                f"has {len(self.weld_positions)} entries for {len(self.weld_joints)} "
-                "weld_joints", key="scene.weld_positions", value=list(self.weld_positions),
+                f"has {len(self.weld_positions)} entries for {len(self.weld_joints)} weld_joints",
+                key="scene.weld_positions",
+                value=list(self.weld_positions),
             )
 
     def weld_position(self, i: int) -> float:

@@ -36,7 +36,7 @@ def package_of(uri: str) -> str | None:
     uri = uri.strip()
     if not uri.startswith("package://"):
         return None
-    return uri[len("package://"):].partition("/")[0]
+    return uri[len("package://") :].partition("/")[0]
 
 
 def _manifest_name(folder: Path) -> str | None:
@@ -85,8 +85,9 @@ def _ros_package_path(name: str) -> tuple[Path | None, list[str]]:
                 return Path(folder), []
             if depth >= 3:
                 dirs[:] = []
-    return None, [f"ROS_PACKAGE_PATH ({', '.join(map(str, roots))})" if roots else
-                  "ROS_PACKAGE_PATH (not set)"]
+    return None, [
+        f"ROS_PACKAGE_PATH ({', '.join(map(str, roots))})" if roots else "ROS_PACKAGE_PATH (not set)"
+    ]
 
 
 def _python_share(name: str) -> Path | None:
@@ -117,11 +118,15 @@ def find_package(name: str, model_file: Path, package_paths=()) -> tuple[Path | 
     python = _python_share(name)
     if python is not None:
         return python.resolve(), []
-    looked = [f"[scene] package_paths ({', '.join(map(str, package_paths))})" if package_paths
-              else "[scene] package_paths (none given)",
-              f"package.xml files above {model_file.resolve().parent}", *ros_looked,
-              f"installed Python packages (import {name}, site-packages/cmeel.prefix/share/"
-              f"{name}, {sys.prefix}/share/{name})"]
+    looked = [
+        f"[scene] package_paths ({', '.join(map(str, package_paths))})"
+        if package_paths
+        else "[scene] package_paths (none given)",
+        f"package.xml files above {model_file.resolve().parent}",
+        *ros_looked,
+        f"installed Python packages (import {name}, site-packages/cmeel.prefix/share/"
+        f"{name}, {sys.prefix}/share/{name})",
+    ]
     return None, looked
 
 
@@ -137,7 +142,8 @@ def resolve_packages(file: Path, uses, package_paths=()) -> dict[str, Path]:
         if folder is None:
             raise SceneError(
                 f"{file}: link {link!r}: unknown package {name!r} in {uri}; looked in "
-                + "; ".join(looked) + ". Add its folder to [scene] package_paths"
+                + "; ".join(looked)
+                + ". Add its folder to [scene] package_paths"
             )
         out[name] = folder
     return out
@@ -150,9 +156,9 @@ def resolve_uri(uri: str, model_file: Path, packages: dict[str, Path]) -> Path |
     name = package_of(uri)
     if name is not None:
         folder = packages.get(name)
-        return None if folder is None else Path(folder) / uri[len("package://") + len(name) + 1:]
+        return None if folder is None else Path(folder) / uri[len("package://") + len(name) + 1 :]
     if uri.startswith("file://"):
-        return Path(uri[len("file://"):])
+        return Path(uri[len("file://") :])
     if "://" in uri:
         return None
     p = Path(uri)

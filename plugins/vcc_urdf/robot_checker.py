@@ -68,9 +68,15 @@ def segment_schedule(steps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
 class RobotChecker(CollisionChecker):
     """A checker on a URDF scene; subclasses implement :meth:`_setup` and :meth:`_narrow`."""
 
-    def __init__(self, scene: RobotSceneData | Path | str, options: RobotSceneOptions | None = None,
-                 *, edge_step: float = 0.05, num_threads: int = 0,
-                 model: UrdfModel | None = None) -> None:
+    def __init__(
+        self,
+        scene: RobotSceneData | Path | str,
+        options: RobotSceneOptions | None = None,
+        *,
+        edge_step: float = 0.05,
+        num_threads: int = 0,
+        model: UrdfModel | None = None,
+    ) -> None:
         super().__init__()
         self.scene = as_robot_scene(scene, options)
         self.file = Path(self.scene.file)
@@ -125,7 +131,7 @@ class RobotChecker(CollisionChecker):
         if self._gpairs.shape[0] == 0:
             return free
         for s in range(0, points.shape[0], _BATCH):
-            q = points[s:s + _BATCH]
+            q = points[s : s + _BATCH]
             poses = self.model.geometry_poses(q)
             cfg, pair = self._candidates(poses)
             if cfg.size:
@@ -147,8 +153,8 @@ class RobotChecker(CollisionChecker):
     def _segments_free(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
         free = np.ones(starts.shape[0], dtype=bool)
         for s in range(0, starts.shape[0], _PAIR_CHUNK):
-            a, b = starts[s:s + _PAIR_CHUNK], ends[s:s + _PAIR_CHUNK]
-            free[s:s + a.shape[0]] = self._segment_block(a, b)
+            a, b = starts[s : s + _PAIR_CHUNK], ends[s : s + _PAIR_CHUNK]
+            free[s : s + a.shape[0]] = self._segment_block(a, b)
         return free
 
     def _segment_block(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -25,8 +25,14 @@ from .joints import check_base_link, dof_order, joint_limits, plan_welds
 from .options import RobotSceneOptions
 from .packages import find_package, package_of, resolve_packages, resolve_uri
 
-__all__ = ["RobotSceneData", "RobotSceneLoader", "as_robot_scene", "load_robot_scene",
-           "missing_mesh", "naming_file"]
+__all__ = [
+    "RobotSceneData",
+    "RobotSceneLoader",
+    "as_robot_scene",
+    "load_robot_scene",
+    "missing_mesh",
+    "naming_file",
+]
 
 
 @dataclass(frozen=True)
@@ -90,8 +96,12 @@ def _check_meshes(desc: RobotDescription, packages: dict[str, Path]) -> None:
 def _check_models(desc: RobotDescription, options: RobotSceneOptions) -> None:
     for name in options.robot_models:
         if name not in desc.names:
-            raise ConfigError("no model instance of that name", key="scene.robot_models",
-                              value=name, allowed=list(desc.names))
+            raise ConfigError(
+                "no model instance of that name",
+                key="scene.robot_models",
+                value=name,
+                allowed=list(desc.names),
+            )
 
 
 def load_robot_scene(file: Path, options: RobotSceneOptions | None = None) -> RobotSceneData:
@@ -101,8 +111,10 @@ def load_robot_scene(file: Path, options: RobotSceneOptions | None = None) -> Ro
     options = options if options is not None else RobotSceneOptions()
     file = Path(file)
     if file.suffix.lower() not in (".urdf", ".sdf", ".xml"):
-        raise SceneError(f"{file}: robot scenes are URDF (.urdf) or SDF (.sdf) files; for a "
-                         "polytope scene (.toml) use scene backend 'polytope'")
+        raise SceneError(
+            f"{file}: robot scenes are URDF (.urdf) or SDF (.sdf) files; for a "
+            "polytope scene (.toml) use scene backend 'polytope'"
+        )
     desc = describe(file)
     uses = [(link, uri) for link, uri, _ in desc.meshes if package_of(uri) is not None]
     packages = resolve_packages(file, uses, options.package_paths)
@@ -126,9 +138,17 @@ def _urdf_scene(desc: RobotDescription, options: RobotSceneOptions, packages) ->
         raise SceneError(f"{file}: the model has no movable joint (nothing to plan for)")
     names = [j.name for j in dofs]
     lower, upper = joint_limits(file, names, [j.lower for j in dofs], [j.upper for j in dofs], options)
-    return RobotSceneData(file, options, "urdf", packages, welds, tuple(names),
-                          tuple(float(v) for v in lower), tuple(float(v) for v in upper),
-                          tuple(links))
+    return RobotSceneData(
+        file,
+        options,
+        "urdf",
+        packages,
+        welds,
+        tuple(names),
+        tuple(float(v) for v in lower),
+        tuple(float(v) for v in upper),
+        tuple(links),
+    )
 
 
 def as_robot_scene(scene, options: RobotSceneOptions | None = None) -> RobotSceneData:
@@ -164,4 +184,4 @@ class RobotSceneLoader:
         folder, looked = find_package(name, Path(base_dir) / "pipeline.toml", self.params.package_paths)
         if folder is None:
             raise ValueError(f"package {name!r} not found; looked in: {'; '.join(looked)}")
-        return folder / uri[len("package://") + len(name):].lstrip("/")
+        return folder / uri[len("package://") + len(name) :].lstrip("/")

@@ -48,8 +48,15 @@ from .scene import RobotSceneData, load_robot_scene, missing_mesh
 
 log = logging.getLogger("vcc_pipeline")
 
-__all__ = ["UrdfSceneOptions", "RobotSceneOptions", "UrdfModel", "Geometry",
-           "load_urdf_model", "urdf_model", "joint_limits"]
+__all__ = [
+    "UrdfSceneOptions",
+    "RobotSceneOptions",
+    "UrdfModel",
+    "Geometry",
+    "load_urdf_model",
+    "urdf_model",
+    "joint_limits",
+]
 
 #: The former name of :class:`~vcc_urdf.options.RobotSceneOptions` (same keys).
 UrdfSceneOptions = RobotSceneOptions
@@ -223,17 +230,30 @@ def urdf_model(scene: RobotSceneData) -> UrdfModel:
     order = tree.order(file)
     dof, dof_names = tree.dofs(order)
     if tuple(dof_names) != tuple(scene.dof_names):  # both follow joints.dof_order's rule
-        raise SceneError(f"{file}: internal error: DOFs {dof_names} differ from the scene's "
-                         f"{list(scene.dof_names)}")
+        raise SceneError(
+            f"{file}: internal error: DOFs {dof_names} differ from the scene's {list(scene.dof_names)}"
+        )
     geometries, is_extra = _geometries(robot, tree.index, scene)
     group = tree.welded_groups()
     pairs, pads = _checked_pairs(geometries, group, tree.parent, options)
     return UrdfModel(
-        file=file, name=robot.name, link_names=tree.link_names, parent=tree.parent,
-        origin=tree.origin, joint_type=tree.joint_type, axis=tree.axis, dof=dof, order=order,
-        dof_names=dof_names, lower=np.array(scene.lower, dtype=float),
-        upper=np.array(scene.upper, dtype=float), geometries=geometries, group=group,
-        pairs=pairs, pair_padding=pads, is_extra=np.array(is_extra, dtype=bool),
+        file=file,
+        name=robot.name,
+        link_names=tree.link_names,
+        parent=tree.parent,
+        origin=tree.origin,
+        joint_type=tree.joint_type,
+        axis=tree.axis,
+        dof=dof,
+        order=order,
+        dof_names=dof_names,
+        lower=np.array(scene.lower, dtype=float),
+        upper=np.array(scene.upper, dtype=float),
+        geometries=geometries,
+        group=group,
+        pairs=pairs,
+        pair_padding=pads,
+        is_extra=np.array(is_extra, dtype=bool),
     )
 
 
@@ -242,8 +262,11 @@ def _read_urdf(file: Path):
 
     try:
         urdf = yourdfpy.URDF.load(
-            str(file), build_scene_graph=False, build_collision_scene_graph=False,
-            load_meshes=False, load_collision_meshes=False,
+            str(file),
+            build_scene_graph=False,
+            build_collision_scene_graph=False,
+            load_meshes=False,
+            load_collision_meshes=False,
         )
     except Exception as exc:
         raise SceneError(f"{file}: could not parse the URDF: {_first_line(exc)}") from None
@@ -274,9 +297,17 @@ class _Tree:
             raise SceneError(f"{file}: duplicate link names")
         link_names = ["world"] + [n for n in names if n != "world"]
         L = len(link_names)
-        t = cls(link_names, {n: i for i, n in enumerate(link_names)}, np.full(L, -1, dtype=int),
-                np.broadcast_to(np.eye(4), (L, 4, 4)).copy(), ["world"] + ["fixed"] * (L - 1),
-                np.zeros((L, 3)), {}, {i: [] for i in range(L)}, {})
+        t = cls(
+            link_names,
+            {n: i for i, n in enumerate(link_names)},
+            np.full(L, -1, dtype=int),
+            np.broadcast_to(np.eye(4), (L, 4, 4)).copy(),
+            ["world"] + ["fixed"] * (L - 1),
+            np.zeros((L, 3)),
+            {},
+            {i: [] for i in range(L)},
+            {},
+        )
         for k, j in enumerate(robot.joints):
             t._add_joint(file, j, k)
         # Roots (other than the world) are welded to the world at their default pose.
@@ -292,8 +323,10 @@ class _Tree:
         if self.parent[c] != -1 or c == 0:
             raise SceneError(f"{file}: link {j.child!r} is the child of two joints")
         if j.type not in _KINDS:
-            raise SceneError(f"{file}: joint {j.name!r} is a {j.type} joint; only revolute, "
-                             "continuous, prismatic and fixed joints are supported")
+            raise SceneError(
+                f"{file}: joint {j.name!r} is a {j.type} joint; only revolute, "
+                "continuous, prismatic and fixed joints are supported"
+            )
         self.parent[c] = p
         self.children[p].append(c)
         self.joint_of[c] = j
@@ -368,8 +401,11 @@ def _geometries(robot, index: dict[str, int], scene: RobotSceneData) -> tuple[li
                 geometries.append(g)
     is_extra = [False] * len(geometries)
     for i, box in enumerate(scene.options.boxes):
-        geometries.append(Geometry(0, "box", tuple(float(v) for v in box[3:6]),
-                                   box_transform(box), source=f"scene.boxes[{i}]"))
+        geometries.append(
+            Geometry(
+                0, "box", tuple(float(v) for v in box[3:6]), box_transform(box), source=f"scene.boxes[{i}]"
+            )
+        )
         is_extra.append(True)
     return geometries, is_extra
 
@@ -382,7 +418,7 @@ def _checked_pairs(geometries, group, parent, options) -> tuple[np.ndarray, np.n
     pad, self_pad = float(options.padding), options.robot_padding
     pairs, pads = [], []
     for a_i, a in enumerate(with_geometry):
-        for b in with_geometry[a_i + 1:]:
+        for b in with_geometry[a_i + 1 :]:
             if group[a] == group[b] or parent[a] == b or parent[b] == a:
                 continue
             pairs.append((a, b))
@@ -411,8 +447,9 @@ def _geometry(link: int, col, scene: RobotSceneData, link_name: str) -> Geometry
         scale = tuple(float(s) for s in np.broadcast_to(np.asarray(scale, dtype=float), (3,)))
         v, f = convex_hull(path, scale)
         return Geometry(link, "convex", (), T, vertices=v, faces=f, source=str(path))
-    log.warning("%s: link %r has a collision element with no supported geometry; ignored",
-                scene.file, link_name)
+    log.warning(
+        "%s: link %r has a collision element with no supported geometry; ignored", scene.file, link_name
+    )
     return None
 
 

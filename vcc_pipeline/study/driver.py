@@ -60,7 +60,8 @@ def _reporter(say: Say, todo: int, summaries: dict, ran: list, failed: dict):
         tag = f"[{count[0]}/{todo}] {task.run_id}"
         summary = result.get("summary")
         if summary is None or summary.get("terminated_by") not in FINISHED:
-            why = result.get("error") or f"stopped by {summary.get('terminated_by')}"
+            stopped = summary.get("terminated_by") if summary is not None else "no summary"
+            why = result.get("error") or f"stopped by {stopped}"
             if summary is not None and summary.get("error"):
                 why = summary["error"]
             failed[task.run_id] = why
@@ -68,18 +69,27 @@ def _reporter(say: Say, todo: int, summaries: dict, ran: list, failed: dict):
             return
         summaries[task.run_id] = summary
         ran.append(task.run_id)
-        say(f"{tag}: {summary['num_regions']} regions, coverage {summary['coverage']:.3f}, "
+        say(
+            f"{tag}: {summary['num_regions']} regions, coverage {summary['coverage']:.3f}, "
             f"{summary['iterations']} iterations, {summary['wall_time_s']:.1f} s "
-            f"(stopped by {summary['terminated_by']})")
+            f"(stopped by {summary['terminated_by']})"
+        )
 
     return done
 
 
 def _finished_runs(study: Study, tasks: list[RunTask], runs_dir: Path, summaries: dict) -> list[StudyRun]:
     return [
-        StudyRun(t.variant, t.seed, t.run_id, runs_dir / t.run_id, summaries[t.run_id],
-                 runs_dir / t.run_id / t.trace_file if t.trace_file else None)
-        for t in tasks if t.run_id in summaries
+        StudyRun(
+            t.variant,
+            t.seed,
+            t.run_id,
+            runs_dir / t.run_id,
+            summaries[t.run_id],
+            runs_dir / t.run_id / t.trace_file if t.trace_file else None,
+        )
+        for t in tasks
+        if t.run_id in summaries
     ]
 
 
@@ -140,9 +150,11 @@ def run_study(
     def say(text: str) -> None:
         print(f"vcc ablate: {text}", file=stream, flush=True)
 
-    say(f"study {study.name}: {len(study.variants)} variants x {len(study.seeds)} seeds = "
+    say(
+        f"study {study.name}: {len(study.variants)} variants x {len(study.seeds)} seeds = "
         f"{len(tasks)} runs; {len(skipped)} finished earlier, {len(todo)} to run "
-        f"({executor} executor, {workers} workers)")
+        f"({executor} executor, {workers} workers)"
+    )
     if not study.traced:
         say("no tracer is installed or chosen (the study's tracer = ...): no traces")
     for name in skipped:
@@ -151,18 +163,28 @@ def run_study(
     failed: dict[str, str] = {}
     ran: list[str] = []
     if todo:
-        run_tasks(executor, todo, runs_dir, workers, _reporter(say, len(todo), summaries, ran, failed),
-                  address=address)
+        run_tasks(
+            executor,
+            todo,
+            runs_dir,
+            workers,
+            _reporter(say, len(todo), summaries, ran, failed),
+            address=address,
+        )
 
     rows = summarize(study, summaries)
     atomic_write_text(out / "results.csv", csv_text(rows))
     atomic_write_text(out / "results.md", markdown(study, rows))
     outputs = study_end(study, _finished_runs(study, tasks, runs_dir, summaries), out, say)
-    say(f"results in {out / 'results.md'} and {out / 'results.csv'}"
-        + "".join(f"; combined trace {p}" for p in outputs))
+    say(
+        f"results in {out / 'results.md'} and {out / 'results.csv'}"
+        + "".join(f"; combined trace {p}" for p in outputs)
+    )
     if failed:
-        say(f"{len(failed)} of {len(tasks)} runs failed: {', '.join(sorted(failed))}; "
-            "run the study again to retry them")
+        say(
+            f"{len(failed)} of {len(tasks)} runs failed: {', '.join(sorted(failed))}; "
+            "run the study again to retry them"
+        )
     return StudyResult(rows, ran, skipped, failed, out, outputs[0] if outputs else None, tuple(outputs))
 
 
@@ -174,12 +196,15 @@ def main(args) -> int:
         raise ConfigError("must be at least 1", key="--workers", value=args.workers, allowed=">= 1")
     address = getattr(args, "address", None)
     if address is not None and args.executor != "ray":
-        raise ConfigError("is the Ray cluster's address: it needs --executor ray", key="--address",
-                          value=address, allowed="--executor ray --address HOST:PORT")
+        raise ConfigError(
+            "is the Ray cluster's address: it needs --executor ray",
+            key="--address",
+            value=address,
+            allowed="--executor ray --address HOST:PORT",
+        )
     study = load_study(args.study)
     try:
-        result = run_study(study, args.out, executor=args.executor, workers=args.workers,
-                           address=address)
+        result = run_study(study, args.out, executor=args.executor, workers=args.workers, address=address)
     except KeyboardInterrupt:
         print("vcc ablate: interrupted; run the study again to resume it", file=sys.stderr)
         return 1

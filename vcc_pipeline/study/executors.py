@@ -3,6 +3,7 @@ imported only when that executor is chosen)."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import multiprocessing
 import shutil
@@ -15,8 +16,7 @@ from ..errors import InputError
 from ..workers import ClusterError, connect_ray, exit_with_parent
 from .plan import RunTask
 
-__all__ = ["EXECUTORS", "Done", "ClusterError", "execute_run", "warm_up", "run_local", "run_ray",
-           "run_tasks"]
+__all__ = ["EXECUTORS", "Done", "ClusterError", "execute_run", "warm_up", "run_local", "run_ray", "run_tasks"]
 
 #: Called in the driver with each task and its outcome (``{"summary": ...}`` or
 #: ``{"error": ...}``) as runs finish.
@@ -33,7 +33,7 @@ def execute_run(task: RunTask, run_dir: str | Path) -> dict:
     run_dir = Path(run_dir)
     try:
         values: dict = {"pipeline.seed": task.seed}
-        if task.tracer is not None:
+        if task.tracer is not None and task.trace_file is not None:
             values[f"trace.{task.tracer}"] = str((run_dir / task.trace_file).resolve())
         data = apply_overrides(task.data, values, file=Path(task.base))
         config = validate_pipeline(data, file=Path(task.base))
@@ -59,8 +59,11 @@ def _execute_collect(task: RunTask) -> dict:
         run_dir = Path(tmp) / task.run_id
         out = execute_run(task, run_dir)
         if run_dir.is_dir():
-            out["files"] = {p.name: p.read_bytes() for p in run_dir.iterdir()
-                            if p.is_file() and not p.name.startswith(".")}
+            out["files"] = {
+                p.name: p.read_bytes()
+                for p in run_dir.iterdir()
+                if p.is_file() and not p.name.startswith(".")
+            }
         return out
 
 
@@ -82,10 +85,8 @@ def warm_up() -> None:
 
     exit_with_parent()
     for rt in load_registry().tracers.values():
-        try:
+        with contextlib.suppress(Exception):  # a tracer that cannot be built with its defaults
             rt.spec.factory(rt.spec.params())
-        except Exception:  # a tracer that cannot be built with its defaults: no warm-up
-            pass
 
 
 def run_local(tasks: list[RunTask], runs_dir: Path, workers: int, done: Done) -> None:
@@ -126,8 +127,9 @@ def _unpack(runs_dir: Path, task: RunTask, files: dict[str, bytes]) -> None:
 RAY_TASK_RETRIES = 3
 
 
-def run_ray(tasks: list[RunTask], runs_dir: Path, workers: int | None, done: Done,
-            address: str | None = None) -> None:
+def run_ray(
+    tasks: list[RunTask], runs_dir: Path, workers: int | None, done: Done, address: str | None = None
+) -> None:
     """Run the tasks as Ray tasks on the cluster at ``address`` (else ``RAY_ADDRESS``,
     else a Ray started here). Each worker runs into a temporary folder of its own node
     and sends the run's files back as the task's result: no shared disk is assumed. A
@@ -158,8 +160,9 @@ def run_ray(tasks: list[RunTask], runs_dir: Path, workers: int | None, done: Don
 EXECUTORS = {"local": run_local, "ray": run_ray}
 
 
-def run_tasks(executor: str, tasks: list[RunTask], runs_dir: Path, workers: int, done: Done,
-              address: str | None = None) -> None:
+def run_tasks(
+    executor: str, tasks: list[RunTask], runs_dir: Path, workers: int, done: Done, address: str | None = None
+) -> None:
     """Run ``tasks`` with the named executor (``address``: the Ray cluster's); raises
     InputError for an unknown executor, ClusterError for an unreachable cluster."""
     if executor not in EXECUTORS:

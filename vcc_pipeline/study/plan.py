@@ -100,8 +100,15 @@ def plan_runs(study: Study) -> list[RunTask]:
     """Every variant x seed, in order."""
     data = {v.name: apply_overrides(study.base_data, v.overrides, file=study.base) for v in study.variants}
     return [
-        RunTask(v.name, seed, run_name(v.name, seed), str(study.base), data[v.name],
-                study.tracer, study.trace_file)
+        RunTask(
+            v.name,
+            seed,
+            run_name(v.name, seed),
+            str(study.base),
+            data[v.name],
+            study.tracer,
+            study.trace_file,
+        )
         for v in study.variants
         for seed in study.seeds
     ]
@@ -150,8 +157,14 @@ def _schema(data: dict, section: str, name: str, registry) -> type | None:
             backend = table.get("backend", DEFAULT_BACKENDS.get(section))
             return registry.get(section, backend).spec.params if isinstance(backend, str) else None
         if section == "trace":
-            return next((t.spec.params for t in registry.tracers.values()
-                         if name in typing.get_type_hints(t.spec.params)), None)
+            return next(
+                (
+                    t.spec.params
+                    for t in registry.tracers.values()
+                    if name in typing.get_type_hints(t.spec.params)
+                ),
+                None,
+            )
     except (PluginError, AttributeError):
         return None  # validation reports it
     return None
@@ -173,8 +186,12 @@ def _anchored(data: dict, values: dict[str, Any], folder: Path, registry) -> dic
     against ``folder``."""
     out = dict(values)
     for key, value in values.items():
-        if (isinstance(value, str) and value and not Path(value).expanduser().is_absolute()
-                and _is_path(data, key, registry)):
+        if (
+            isinstance(value, str)
+            and value
+            and not Path(value).expanduser().is_absolute()
+            and _is_path(data, key, registry)
+        ):
             out[key] = str((folder / Path(value).expanduser()).resolve())
     return out
 
@@ -198,8 +215,9 @@ def _study_error(exc: ConfigError, spec: StudyFile, variant: str) -> ConfigError
     elif exc.key in spec.set:
         key = f'set."{exc.key}"'
     where = "the base pipeline" if variant == "base" else f"variant {variant}"
-    return ConfigError(f"{where} is invalid: {exc}", file=spec.file, key=key,
-                       value=exc.value if key else None)
+    return ConfigError(
+        f"{where} is invalid: {exc}", file=spec.file, key=key, value=exc.value if key else None
+    )
 
 
 def comparable(resolved: dict, seed: int) -> dict:
@@ -232,8 +250,13 @@ class _Pipelines:
         if not self.check_scenes:
             return
         vis = config.stages["visibility"]
-        key = (str(config.scene_file), config.scene.backend, repr(config.scene.params),
-               vis.backend, repr(vis.params))
+        key = (
+            str(config.scene_file),
+            config.scene.backend,
+            repr(config.scene.params),
+            vis.backend,
+            repr(vis.params),
+        )
         if key not in self.scenes:
             from ..scenes import load
 
@@ -278,6 +301,17 @@ def load_study(path: Path | str, *, registry=None, check_scenes: bool = True) ->
     trace_file = None
     if spec.tracer is not None:
         trace_file = "trace" + getattr(registry.tracers[spec.tracer].spec, "suffix", "")
-    return Study(file=spec.file, name=spec.name, base=spec.base, seeds=seeds, set=spec.set,
-                 grid=spec.grid, variants=variants, resolved=resolved, tracer=spec.tracer,
-                 trace_file=trace_file, base_data=copy.deepcopy(base_data), registry=registry)
+    return Study(
+        file=spec.file,
+        name=spec.name,
+        base=spec.base,
+        seeds=seeds,
+        set=spec.set,
+        grid=spec.grid,
+        variants=variants,
+        resolved=resolved,
+        tracer=spec.tracer,
+        trace_file=trace_file,
+        base_data=copy.deepcopy(base_data),
+        registry=registry,
+    )

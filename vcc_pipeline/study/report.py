@@ -14,8 +14,13 @@ from .plan import Study, label, run_name
 __all__ = ["summarize", "csv_text", "markdown"]
 
 #: (column prefix, summary.json key) of the per-variant statistics
-METRICS = (("regions", "num_regions"), ("runtime_s", "wall_time_s"), ("coverage", "coverage"),
-           ("coverage_lower_bound", "coverage_lower_bound"), ("iterations", "iterations"))
+METRICS = (
+    ("regions", "num_regions"),
+    ("runtime_s", "wall_time_s"),
+    ("coverage", "coverage"),
+    ("coverage_lower_bound", "coverage_lower_bound"),
+    ("iterations", "iterations"),
+)
 
 
 def _mean_std(values: list[float]) -> tuple[float, float]:
@@ -53,8 +58,18 @@ def csv_text(rows: list[dict]) -> str:
         writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
         writer.writeheader()
         for r in rows:
-            writer.writerow({k: (repr(v) if isinstance(v, float) and not math.isnan(v) else
-                                 "" if isinstance(v, float) else v) for k, v in r.items()})
+            writer.writerow(
+                {
+                    k: (
+                        repr(v)
+                        if isinstance(v, float) and not math.isnan(v)
+                        else ""
+                        if isinstance(v, float)
+                        else v
+                    )
+                    for k, v in r.items()
+                }
+            )
     return buf.getvalue()
 
 
@@ -74,15 +89,25 @@ def markdown(study: Study, rows: list[dict]) -> str:
         "",
     ]
     if study.set:
-        lines += ["Set for every variant: " + ", ".join(f"`{k} = {label(v)}`" for k, v in study.set.items()), ""]
+        lines += [
+            "Set for every variant: " + ", ".join(f"`{k} = {label(v)}`" for k, v in study.set.items()),
+            "",
+        ]
     grid_keys = list(study.grid)
     head = ["variant", *grid_keys, "alpha", "K", "s_min", "regions", "runtime (s)", "coverage", "runs"]
     lines.append("| " + " | ".join(head) + " |")
     lines.append("|" + "|".join(["---"] * len(head)) + "|")
     for r in rows:
-        cells = [r["variant"], *(str(r[k]) for k in grid_keys), f"{r['alpha']:g}",
-                 str(r["K"]), str(r["s_min"]), _pm(r["regions_mean"], r["regions_std"], 1),
-                 _pm(r["runtime_s_mean"], r["runtime_s_std"], 1),
-                 _pm(r["coverage_mean"], r["coverage_std"], 3), f"{r['runs']}/{len(study.seeds)}"]
+        cells = [
+            r["variant"],
+            *(str(r[k]) for k in grid_keys),
+            f"{r['alpha']:g}",
+            str(r["K"]),
+            str(r["s_min"]),
+            _pm(r["regions_mean"], r["regions_std"], 1),
+            _pm(r["runtime_s_mean"], r["runtime_s_std"], 1),
+            _pm(r["coverage_mean"], r["coverage_std"], 3),
+            f"{r['runs']}/{len(study.seeds)}",
+        ]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -62,8 +62,10 @@ def reserved_keys(tracers) -> dict[str, str]:
     """Keys a study may not set (``vcc ablate`` sets them per run), with the reason."""
     out = {"pipeline.seed": "use the study's seeds = [...]"}
     for name in sorted(tracers):
-        out[f"trace.{name}"] = ("vcc ablate writes each run's trace into its run folder "
-                                "(choose the tracer with the study's tracer = ...)")
+        out[f"trace.{name}"] = (
+            "vcc ablate writes each run's trace into its run folder "
+            "(choose the tracer with the study's tracer = ...)"
+        )
     return out
 
 
@@ -77,8 +79,13 @@ def _flatten(table: dict, file: Path, section: str, prefix: str = "") -> dict[st
             continue
         parts = path.split(".")
         if len(parts) < 2 or not all(parts):
-            raise fail("expected a key path SECTION.KEY", file, f"{section}.{path}", value,
-                       "e.g. \"clique_cover.backend\"")
+            raise fail(
+                "expected a key path SECTION.KEY",
+                file,
+                f"{section}.{path}",
+                value,
+                'e.g. "clique_cover.backend"',
+            )
         out[path] = value
     return out
 
@@ -106,8 +113,13 @@ def _base(data: dict, file: Path) -> Path:
     base = Path(data["base"]).expanduser()
     base = base if base.is_absolute() else (file.resolve().parent / base).resolve()
     if not base.is_file():
-        raise fail("pipeline file not found" if not base.exists() else "not a file",
-                   file, "base", str(base), f"{allowed}, relative to the study file")
+        raise fail(
+            "pipeline file not found" if not base.exists() else "not a file",
+            file,
+            "base",
+            str(base),
+            f"{allowed}, relative to the study file",
+        )
     return base
 
 
@@ -115,8 +127,11 @@ def _seeds(data: dict, file: Path) -> tuple[int, ...] | None:
     if "seeds" not in data:
         return None
     seeds = data["seeds"]
-    if (not isinstance(seeds, list) or not seeds
-            or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds)):
+    if (
+        not isinstance(seeds, list)
+        or not seeds
+        or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds)
+    ):
         raise fail("expected a non-empty array of integers >= 0", file, "seeds", seeds, "e.g. [0, 1, 2]")
     if len(set(seeds)) != len(seeds):
         raise fail("a seed is listed twice", file, "seeds", seeds)
@@ -151,8 +166,13 @@ def _tables(data: dict, file: Path, tracers) -> tuple[dict[str, Any], dict[str, 
                 raise fail(f"may not be set in a study: {reserved[key]}", file, f'{section}."{key}"')
     for key, values in grid.items():
         if not isinstance(values, list) or not values:
-            raise fail("expected a non-empty array of values", file, f'grid."{key}"', values,
-                       "an array, e.g. [\"greedy\", \"cpsat\"]")
+            raise fail(
+                "expected a non-empty array of values",
+                file,
+                f'grid."{key}"',
+                values,
+                'an array, e.g. ["greedy", "cpsat"]',
+            )
         shown = [json.dumps(v, sort_keys=True, default=str) for v in values]
         if len(set(shown)) != len(shown):
             raise fail("the same value is listed twice", file, f'grid."{key}"', values)
@@ -174,5 +194,12 @@ def read_study(path: Path | str, tracers) -> StudyFile:
         raise fail("expected a non-empty string", file, "name", name, "a study name")
     base = _base(data, file)
     settings, grid = _tables(data, file, tracers)
-    return StudyFile(file=file, name=name, base=base, seeds=_seeds(data, file),
-                     tracer=_tracer(data, file, tracers), set=settings, grid=grid)
+    return StudyFile(
+        file=file,
+        name=name,
+        base=base,
+        seeds=_seeds(data, file),
+        tracer=_tracer(data, file, tracers),
+        set=settings,
+        grid=grid,
+    )

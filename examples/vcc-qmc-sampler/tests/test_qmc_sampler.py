@@ -1,7 +1,6 @@
 """Tests of the qmc sampler, with the fixture vcc-pipeline gives plugin authors."""
 
 import numpy as np
-
 from vcc_qmc_sampler import plugin
 
 

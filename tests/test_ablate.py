@@ -11,9 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from vcc_pipeline.ablate import load_study, plan_runs, run_study
 from vcc_pipeline.cli import main as vcc
 from vcc_pipeline.errors import ConfigError, InputError
+from vcc_pipeline.study import load_study, plan_runs, run_study
 
 from .conftest import PIPELINE_2D, SCENE_2D, write
 

@@ -181,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
 
             return plan_main(args)
         if args.command == "ablate":
-            from .ablate import main as ablate_main
+            from .study import main as ablate_main
 
             return ablate_main(args)
         return _plugins(args)

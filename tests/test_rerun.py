@@ -170,7 +170,7 @@ def test_geometry_helpers():
 
 def test_listing_plugins_does_not_import_rerun():
     code = (
-        "import sys; from vcc_pipeline.registry import load_registry; import vcc_pipeline.ablate; "
+        "import sys; from vcc_pipeline.registry import load_registry; import vcc_pipeline.study; "
         "reg = load_registry(); assert 'rerun' in reg.tracers, reg.tracers; "
         "bad = sorted(m for m in sys.modules if m == 'rerun' or m.startswith('rerun.') or m == 'ray'); "
         "assert not bad, bad"

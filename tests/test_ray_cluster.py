@@ -229,17 +229,23 @@ def test_a_killed_worker_is_retried(cluster, study_dir, local_regions):
     assert killed not in cluster.processes()
 
 
+def _written_runs(out: Path) -> set[str]:
+    """Runs whose folder the driver has put in place (not its hidden temporary folders,
+    which a kill can leave half-written)."""
+    return {p.parent.name for p in (out / "runs").glob("*/summary.json") if not p.parent.name.startswith(".")}
+
+
 def test_a_killed_driver_resumes_with_the_missing_runs(cluster, study_dir, local_regions):
     out = study_dir / "driver-killed"
     env = {**cluster.env, "RAY_ADDRESS": cluster.address}  # RAY_ADDRESS is honoured
     proc = _ablate(cluster, study_dir, out, env=env)
     deadline = time.monotonic() + 120
-    while not list((out / "runs").glob("*/summary.json")):
+    while not _written_runs(out):
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
         time.sleep(0.005)
     proc.kill()
     proc.communicate()
-    kept = {p.parent.name for p in (out / "runs").glob("*/summary.json")}
+    kept = _written_runs(out)
     assert 1 <= len(kept) < 4, kept
 
     again = _ablate(cluster, study_dir, out, env=env)

@@ -4,6 +4,11 @@ The cluster is started once for this module, bound to 127.0.0.1 with 2 CPUs, its
 temporary folder, a free port and a token of its own, and stopped at teardown (its own
 processes only: ``ray stop`` would stop every Ray on the machine). Each study's regions
 are compared with those of the local executor.
+
+No disk is shared with the workers, for inputs either: the studies and big runs of
+:func:`_vanishing` run in a driver whose input folder is renamed as soon as the inputs
+are packed, before any task is submitted, so a worker that read a path of the driver's
+would fail.
 """
 
 from __future__ import annotations
@@ -41,12 +46,40 @@ base = "pipeline.toml"
 seeds = [0, 1]
 [set]
 "pipeline.coverage_threshold" = 0.99
+"sampler.seeds_file" = "seeds.csv"
 [grid]
 "sampler.num_samples" = [60, 120]
 """
+#: the files of the study's folder that it reads
+INPUTS = {"study.toml", "pipeline.toml", "scene.toml", "seeds.csv"}
 RUNS = ["num_samples=120-seed0", "num_samples=120-seed1", "num_samples=60-seed0", "num_samples=60-seed1"]
 #: what a worker process is called while it runs one of our tasks
-TASK_TITLE = "ray::_execute_collect_warm"
+TASK_TITLE = "ray::_execute_remote"
+#: configurations that must be covered (free in SCENE_2D): an input file besides the scene
+SEEDS = "0.5,0.5\n3.5,0.5\n"
+#: a driver (``vcc`` with these arguments) whose input folder (argv[1]) is renamed to
+#: FOLDER-gone once the inputs are packed: workers can read only what travelled
+VANISHING = """
+import json, sys
+from pathlib import Path
+from vcc_pipeline import inputs
+from vcc_pipeline.cli import main
+
+folder, packed, real = Path(sys.argv[1]), [], inputs.pack
+
+def pack(ray, files):
+    files = list(files)
+    bundle = real(ray, files)
+    if folder.exists():
+        folder.rename(folder.with_name(folder.name + "-gone"))
+    packed.append(sorted(map(str, files)))
+    return bundle
+
+inputs.pack = pack
+code = main(sys.argv[2:])
+print(json.dumps(packed))
+sys.exit(code)
+"""
 
 
 def _free_port() -> int:
@@ -153,6 +186,7 @@ def study_dir(tmp_path_factory) -> Path:
     write(d / "scene.toml", SCENE_2D)
     write(d / "pipeline.toml", PIPELINE_2D)
     write(d / "study.toml", STUDY)
+    write(d / "seeds.csv", SEEDS)
     return d
 
 
@@ -192,19 +226,51 @@ def _ablate(cluster: Cluster, study_dir: Path, out: Path, *extra: str, env=None)
     )
 
 
-def test_study_on_the_cluster_equals_the_local_executor(cluster, study_dir, local_regions):
-    out = study_dir / "ray"
+def _vanishing(cluster: Cluster, folder: Path, *args: str) -> tuple[str, list[list[str]]]:
+    """Run ``vcc ARGS`` in a driver that renames ``folder`` once the inputs are packed;
+    its stderr and the files it packed, each time it packed."""
+    proc = subprocess.run(
+        [sys.executable, "-c", VANISHING, str(folder), *args],
+        env=cluster.env,
+        text=True,
+        capture_output=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert not folder.exists() and folder.with_name(folder.name + "-gone").is_dir()
+    return proc.stderr, json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def test_study_on_the_cluster_equals_the_local_executor(cluster, study_dir, local_regions, tmp_path):
+    """The study's inputs (pipeline, scene, seeds file) travel with the tasks: the
+    driver's copies are gone before the first task starts."""
+    inputs = tmp_path / "inputs"
+    shutil.copytree(study_dir, inputs, ignore=lambda d, names: [n for n in names if n not in INPUTS])
+    out = tmp_path / "ray"
     t0 = time.monotonic()
-    proc = _ablate(cluster, study_dir, out, "--address", cluster.address)
-    _, err = proc.communicate(timeout=300)
+    err, packed = _vanishing(
+        cluster,
+        inputs,
+        "ablate",
+        str(inputs / "study.toml"),
+        "--out",
+        str(out),
+        "--executor",
+        "ray",
+        "--address",
+        cluster.address,
+    )
     print(f"study of 4 runs on the cluster: {time.monotonic() - t0:.1f} s")
-    assert proc.returncode == 0, err
+    assert packed == [[str(inputs / "scene.toml"), str(inputs / "seeds.csv")]]
     assert "4 runs; 0 finished earlier, 4 to run (ray executor" in err and "FAILED" not in err, err
     assert _regions(out) == local_regions
     traced = load_study(study_dir / "study.toml").traced
-    for name in RUNS:  # every output came back to the driver's folder
+    for name in RUNS:  # every output came back to the driver's folder, naming its paths
         summary = json.loads((out / "runs" / name / "summary.json").read_text())
         assert summary["terminated_by"] == "coverage" and summary["run_id"] == name
+        assert summary["pipeline"]["scene"]["file"] == str(inputs / "scene.toml")
+        assert summary["pipeline"]["sampler"]["seeds_file"] == str(inputs / "seeds.csv")
+        assert summary["required_points"]["count"] == 2, summary["required_points"]
         assert (out / "runs" / name / "checkpoint.json").is_file()
         assert (out / "runs" / name / "trace.rrd").is_file() == traced
     assert not [p for p in (out / "runs").iterdir() if p.name.startswith(".")]
@@ -305,43 +371,69 @@ BIG_RUN = [
 ]
 
 
-def test_a_big_run_across_the_cluster_equals_the_local_run(cluster, study_dir, capsys):
-    """``[pipeline] executor = "ray"``: the visibility graph's pairs and the per-clique
-    inflation run as Ray tasks on the cluster; the regions are those of the local run."""
-    pipe = study_dir / "pipeline.toml"
-    local = study_dir / "big-local"
-    assert vcc(["run", str(pipe), "--out", str(local), *BIG_RUN]) == 0
-    out = study_dir / "big-ray"
+def _titles(cluster: Cluster, proc: subprocess.Popen) -> set[str]:
+    """What the cluster's workers ran (process titles) while ``proc`` ran."""
+    titles = set()
+    while proc.poll() is None:
+        titles |= {cmd.split()[0] for cmd in cluster.processes().values() if cmd.startswith("ray::_")}
+        time.sleep(0.01)
+    return titles
+
+
+def _big_run(cluster: Cluster, folder: Path, out: Path, *args: str) -> tuple[set[str], list[list[str]]]:
+    """``vcc run folder/pipeline.toml`` with ``executor = "ray"`` in a driver whose
+    ``folder`` vanishes once the inputs are packed; the workers' titles, what it packed."""
+    ray = ["--set", "pipeline.executor=ray", "--set", f"pipeline.address={cluster.address}"]
     proc = subprocess.Popen(
         [
-            str(BIN / "vcc"),
+            sys.executable,
+            "-c",
+            VANISHING,
+            str(folder),
             "run",
-            str(pipe),
+            str(folder / "pipeline.toml"),
             "--out",
             str(out),
-            *BIG_RUN,
-            "--set",
-            "pipeline.executor=ray",
-            "--set",
-            f"pipeline.address={cluster.address}",
-        ],
+        ]
+        + [*args, *ray],
         env=cluster.env,
         text=True,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )
-    titles = set()
-    while proc.poll() is None:  # what the cluster's workers run
-        titles |= {cmd.split()[0] for cmd in cluster.processes().values() if cmd.startswith("ray::_")}
-        time.sleep(0.01)
-    _, err = proc.communicate()
+    titles = _titles(cluster, proc)
+    stdout, err = proc.communicate()
     assert proc.returncode == 0, err
-    assert "ray::_ray_call" in titles, titles
-    assert (out / "regions.yaml").read_text() == (local / "regions.yaml").read_text()
-    ours, theirs = (json.loads((d / "summary.json").read_text()) for d in (out, local))
-    edges = [[r["num_edges"] for r in s["iteration_records"]] for s in (ours, theirs)]
+    assert not folder.exists() and folder.with_name(folder.name + "-gone").is_dir()
+    return titles, json.loads(stdout.strip().splitlines()[-1])
+
+
+def _same_run(ours: Path, theirs: Path) -> None:
+    """The same regions and graphs, and no warnings, in two run folders."""
+    assert (ours / "regions.yaml").read_text() == (theirs / "regions.yaml").read_text()
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (ours, theirs))
+    edges = [[r["num_edges"] for r in s["iteration_records"]] for s in (a, b)]
     assert edges[0] == edges[1]
-    assert ours["pipeline"]["pipeline"]["executor"] == "ray" and ours["warnings"] == theirs["warnings"] == []
+    assert a["warnings"] == b["warnings"] == [], a["warnings"]
+
+
+def test_a_big_run_across_the_cluster_equals_the_local_run(cluster, study_dir, tmp_path, capsys):
+    """``[pipeline] executor = "ray"``: the visibility graph's pairs and the per-clique
+    inflation run as Ray tasks on the cluster, reading the scene that travelled with
+    them; the regions are those of the local run."""
+    local = tmp_path / "big-local"
+    assert vcc(["run", str(study_dir / "pipeline.toml"), "--out", str(local), *BIG_RUN]) == 0
+    folder = tmp_path / "big"
+    folder.mkdir()
+    for name in ("pipeline.toml", "scene.toml"):
+        shutil.copy(study_dir / name, folder / name)
+    out = tmp_path / "big-ray"
+    titles, packed = _big_run(cluster, folder, out, *BIG_RUN)
+    assert "ray::_ray_call" in titles, titles
+    assert packed == [[str(folder / "scene.toml")]]  # once for the run's pools
+    _same_run(out, local)
+    ours = json.loads((out / "summary.json").read_text())
+    assert ours["pipeline"]["pipeline"]["executor"] == "ray"
 
 
 def test_a_task_returns_its_files_and_keeps_none(study_dir, tmp_path, monkeypatch):
@@ -378,3 +470,117 @@ def test_address_needs_the_ray_executor(study_dir, capsys):
     )
     err = capsys.readouterr().err
     assert "--address" in err and "needs --executor ray" in err and "(allowed: --executor ray" in err, err
+
+
+# -- a robot scene: the Drake checker and IRIS-NP on the cluster ----------------------------
+REPO = Path(__file__).resolve().parents[1]
+ROBOT_PIPELINE = """
+[pipeline]
+name = "flipper-post"
+seed = 0
+coverage_threshold = 0.9
+max_iterations = 1
+fresh_coverage_samples = 500
+
+[scene]
+file = "flipper3_post.urdf"
+
+[sampler]
+num_samples = 60
+
+[visibility]
+backend = "drake"
+num_threads = 1
+
+[clique_cover]
+min_clique_size = 6
+
+[inflator]
+backend = "iris-np"
+num_workers = 2
+
+[coverage]
+num_samples = 500
+"""
+#: one run of the robot pipeline, its inflation in the Ray worker's own process
+ROBOT_STUDY = """
+base = "pipeline.toml"
+seeds = [0]
+[set]
+"inflator.num_workers" = 1
+"""
+#: a post between the arm and the flipper, as a mesh beside the URDF (a 6 cm cube)
+POST = """<link name="post">
+    <inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+    <collision><origin xyz="0.05 -0.15 0.05"/><geometry><mesh filename="meshes/post.obj"/></geometry></collision>
+  </link>
+  <joint name="post_weld" type="fixed"><parent link="world"/><child link="post"/></joint>
+</robot>"""
+CUBE_OBJ = "".join(
+    f"v {x} {y} {z}\n" for x in (-0.03, 0.03) for y in (-0.03, 0.03) for z in (-0.15, 0.15)
+) + ("f 1 3 4 2\nf 5 6 8 7\nf 1 2 6 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n")
+
+
+@pytest.fixture(scope="module")
+def robot_dir(tmp_path_factory) -> Path:
+    """flipper3 with a mesh obstacle (a URDF and the mesh it names, relative to it)."""
+    d = tmp_path_factory.mktemp("robot")
+    urdf = (REPO / "scenes" / "flipper3.urdf").read_text()
+    write(d / "flipper3_post.urdf", urdf.replace("</robot>", POST))
+    write(d / "meshes" / "post.obj", CUBE_OBJ)
+    write(d / "pipeline.toml", ROBOT_PIPELINE)
+    write(d / "study.toml", ROBOT_STUDY)
+    return d
+
+
+@pytest.fixture(scope="module")
+def robot_local(robot_dir, tmp_path_factory) -> Path:
+    """The robot pipeline run locally (two inflation worker processes)."""
+    out = tmp_path_factory.mktemp("robot-local")
+    assert vcc(["run", str(robot_dir / "pipeline.toml"), "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["num_regions"] >= 2 and summary["backends"]["inflator"]["name"] == "iris-np", summary
+    return out
+
+
+def _robot_files(folder: Path) -> list[str]:
+    return [str(folder / "flipper3_post.urdf"), str(folder / "meshes" / "post.obj")]
+
+
+def test_a_robot_study_on_the_cluster_equals_the_local_run(cluster, robot_dir, robot_local, tmp_path):
+    """A study of the Drake checker and IRIS-NP: the URDF and its mesh travel to the
+    worker, which rebuilds the Drake scene from the pipeline's configuration."""
+    folder = tmp_path / "robot"
+    shutil.copytree(robot_dir, folder)
+    out = tmp_path / "robot-study"
+    t0 = time.monotonic()
+    err, packed = _vanishing(
+        cluster,
+        folder,
+        "ablate",
+        str(folder / "study.toml"),
+        "--out",
+        str(out),
+        "--executor",
+        "ray",
+        "--address",
+        cluster.address,
+    )
+    print(f"robot study on the cluster: {time.monotonic() - t0:.1f} s")
+    assert packed == [_robot_files(folder)]
+    assert "1 runs; 0 finished earlier, 1 to run (ray executor" in err and "FAILED" not in err, err
+    _same_run(out / "runs" / "base-seed0", robot_local)
+
+
+def test_a_robot_big_run_across_the_cluster_equals_the_local_run(cluster, robot_dir, robot_local, tmp_path):
+    """``executor = "ray"`` on the robot: Drake's checker rebuilt in each Ray worker for
+    the graph's pairs, and IRIS-NP's cliques in two Ray workers."""
+    folder = tmp_path / "robot"
+    shutil.copytree(robot_dir, folder)
+    out = tmp_path / "robot-ray"
+    t0 = time.monotonic()
+    titles, packed = _big_run(cluster, folder, out)
+    print(f"robot big run on the cluster: {time.monotonic() - t0:.1f} s")
+    assert "ray::_ray_call" in titles, titles
+    assert packed == [_robot_files(folder)]
+    _same_run(out, robot_local)

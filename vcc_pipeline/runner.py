@@ -210,7 +210,8 @@ class Run:
 
     def execute(self) -> RunResult:
         # the backends' worker pools run where [pipeline] executor says (local or Ray)
-        with executor_scope(self.config.pipeline.executor, self.config.pipeline.address):
+        pipeline = self.config.pipeline
+        with executor_scope(pipeline.executor, pipeline.address, config=self.config, scene=self.scene):
             return self._execute()
 
     def _execute(self) -> RunResult:

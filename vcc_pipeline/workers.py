@@ -6,9 +6,10 @@ when its set-up changes, shut down at interpreter exit; its workers end when the
 parent dies (after ``kill -9`` they would otherwise wait for work forever).
 
 One executor abstraction, two places to run: local spawned processes, or, with
-``[pipeline] executor = "ray"`` (the runner sets :func:`executor_scope`), Ray actors on
-a cluster (:class:`RayPool`, the same ``concurrent.futures`` interface), each running the
-same initializer once. Ray is imported only then.
+``[pipeline] executor = "ray"`` (the runner sets :func:`executor_scope`), Ray tasks on
+a cluster (:class:`RayPool`, the same ``concurrent.futures`` interface), each worker
+process running the same initializer once; the run's input files travel with the tasks
+(:mod:`vcc_pipeline.inputs`). Ray is imported only then.
 """
 
 from __future__ import annotations
@@ -26,10 +27,15 @@ import time
 import weakref
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .errors import InputError, VccError
+
+if TYPE_CHECKING:
+    from .inputs import InputBundle
 
 __all__ = [
     "WorkerPool",
@@ -42,16 +48,37 @@ __all__ = [
     "sharded_visibility_graph",
 ]
 
-#: (executor, Ray address) of the pools started now: set by the runner for one run
-_EXECUTOR: contextvars.ContextVar[tuple[str, str | None]] = contextvars.ContextVar(
-    "vcc_executor", default=("local", None)
-)
+
+class _Scope:
+    """Where the pools started now run, and the run whose input files their tasks need."""
+
+    def __init__(self, executor: str, address: str | None, config: Any = None, scene: Any = None) -> None:
+        self.executor, self.address = executor, address
+        self._config, self._scene = config, scene
+        self._bundle: InputBundle | None = None
+
+    def inputs(self, ray) -> InputBundle:
+        """The files the run reads, packed once per run (none without a run)."""
+        if self._bundle is None:
+            from . import inputs
+
+            files = [] if self._config is None else inputs.input_files(self._config, self._scene)
+            self._bundle = inputs.pack(ray, files)
+        return self._bundle
+
+
+#: set by the runner for one run
+_EXECUTOR: contextvars.ContextVar[_Scope | None] = contextvars.ContextVar("vcc_executor", default=None)
 
 
 @contextlib.contextmanager
-def executor_scope(executor: str, address: str | None = None) -> Iterator[None]:
-    """Pools started inside run on ``executor`` ("local" or "ray", at ``address``)."""
-    token = _EXECUTOR.set((executor, address))
+def executor_scope(
+    executor: str, address: str | None = None, *, config: Any = None, scene: Any = None
+) -> Iterator[None]:
+    """Pools started inside run on ``executor`` ("local" or "ray", at ``address``). With
+    Ray, the files the run of ``config`` reads (its ``scene`` object, if loaded, names
+    those it refers to) travel with the tasks (:mod:`vcc_pipeline.inputs`)."""
+    token = _EXECUTOR.set(_Scope(executor, address, config, scene))
     try:
         yield
     finally:
@@ -107,14 +134,25 @@ _READY: dict[str, str] = {}  # in a Ray worker: initializer -> the pool it last 
 
 
 def _ray_call(
-    pool_id: str, initializer: Callable | None, initargs: tuple, fn: Callable, args: tuple, kwargs: dict
+    pool_id: str,
+    bundle: InputBundle,
+    initializer: Callable | None,
+    initargs: tuple,
+    fn: Callable,
+    args: tuple,
+    kwargs: dict,
 ):
     """One call of a :class:`RayPool`, in whichever Ray worker process runs it: the pool's
-    initializer first, unless this process last ran it for this pool."""
+    initializer first, unless this process last ran it for this pool, with the paths of
+    its arguments pointed at this node's copies of the run's input files."""
     if initializer is not None:
         name = f"{initializer.__module__}.{initializer.__qualname__}"
         if _READY.get(name) != pool_id:
-            initializer(*initargs)
+            import ray
+
+            from .inputs import localize, materialise
+
+            initializer(*localize(initargs, bundle, materialise(ray, bundle)))
             _READY[name] = pool_id
     return fn(*args, **kwargs)
 
@@ -126,19 +164,27 @@ class RayPool(Executor):
     pools never wait for each other's idle workers; a task whose process dies is retried."""
 
     def __init__(
-        self, workers: int, initializer: Callable | None, initargs: tuple, address: str | None = None
+        self,
+        workers: int,
+        initializer: Callable | None,
+        initargs: tuple,
+        address: str | None = None,
+        inputs: Callable[[Any], InputBundle] | None = None,
     ) -> None:
         import uuid
 
+        from .inputs import InputBundle
+
         self._ray = connect_ray(address, num_cpus=workers)
         self._call = self._ray.remote(num_cpus=1, max_retries=3)(_ray_call)
+        self._bundle = inputs(self._ray) if inputs is not None else InputBundle(())
         self._init = (uuid.uuid4().hex, initializer, self._ray.put(initargs))
         self._slots = threading.BoundedSemaphore(workers)
 
     def submit(self, fn, /, *args, **kwargs) -> Future:
         pool_id, initializer, initargs = self._init
         self._slots.acquire()  # released when a call ends: `workers` calls in flight at most
-        future = self._call.remote(pool_id, initializer, initargs, fn, args, kwargs).future()
+        future = self._call.remote(pool_id, self._bundle, initializer, initargs, fn, args, kwargs).future()
         future.add_done_callback(lambda _: self._slots.release())
         return future
 
@@ -165,7 +211,7 @@ def _bootstrap(initializer: Callable | None, initargs: tuple) -> None:
 
 
 class WorkerPool:
-    """A lazily started pool of spawned worker processes (or Ray actors, inside
+    """A lazily started pool of spawned worker processes (or Ray tasks, inside
     ``executor_scope("ray")``).
 
     ``get(workers, initializer, initargs)`` returns the running pool, or starts one
@@ -179,12 +225,13 @@ class WorkerPool:
         _LIVE.add(self)
 
     def get(self, workers: int, initializer: Callable | None = None, initargs: tuple = ()) -> Executor:
-        executor, address = _EXECUTOR.get()
+        scope = _EXECUTOR.get() or _Scope("local", None)
+        executor, address = scope.executor, scope.address
         key = (executor, address, workers, initializer, initargs)
         if self._pool is not None and self._key != key:
             self.close()
         if self._pool is None and executor == "ray":
-            self._pool = RayPool(workers, initializer, initargs, address)
+            self._pool = RayPool(workers, initializer, initargs, address, scope.inputs)
             self._key = key
         if self._pool is None:
             self._pool = ProcessPoolExecutor(
@@ -228,8 +275,6 @@ _CHECKER = None  # the checker a worker rebuilt from the pipeline configuration
 def _rebuild_checker(resolved: dict, source: str | None) -> None:
     """Worker initializer: the run's checker, built from its resolved configuration."""
     global _CHECKER
-    from pathlib import Path
-
     from .config import load_pipeline_data
     from .scenes import load
 

@@ -13,6 +13,7 @@ for an SDF the joint checks run when the ``drake`` checker builds its plant.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -173,6 +174,27 @@ class RobotSceneLoader:
 
     def load(self, file: Path) -> RobotSceneData:
         return load_robot_scene(file, self.params)
+
+    def inputs(self, scene: RobotSceneData) -> list[Path]:
+        """The files besides the model file that the checkers read, for runs whose tasks
+        carry their inputs (a Ray cluster): every mesh the file names that exists, and
+        the ``package.xml`` of each package it uses; packages installed with Python or on
+        ``ROS_PACKAGE_PATH`` are left out (each node resolves those itself)."""
+        from vcc_pipeline.inputs import installed
+
+        ros = [Path(p) for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
+        local = {
+            name: folder
+            for name, folder in scene.packages.items()
+            if not installed(folder) and not any(Path(folder).is_relative_to(r) for r in ros)
+        }
+        out = [folder / "package.xml" for folder in local.values() if (folder / "package.xml").is_file()]
+        for _, uri, _ in describe(scene.file).meshes:
+            name = package_of(uri)
+            path = scene.resolve(uri) if name is None or name in local else None
+            if path is not None and path.is_file():
+                out.append(path)
+        return out
 
     def resolve_file(self, uri: str, base_dir: Path) -> Path:
         """The model file of a ``package://NAME/path`` URI (``[scene] file``), found by

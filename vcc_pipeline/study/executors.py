@@ -10,9 +10,12 @@ import shutil
 import tempfile
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import replace
 from pathlib import Path
 
+from .. import inputs
 from ..errors import InputError
+from ..inputs import InputBundle, input_files, localize, materialise, restore
 from ..workers import ClusterError, connect_ray, exit_with_parent
 from .plan import RunTask
 
@@ -70,12 +73,37 @@ def _execute_collect(task: RunTask) -> dict:
 _WARM = False
 
 
-def _execute_collect_warm(task: RunTask) -> dict:
+def _execute_remote(task: RunTask, bundle: InputBundle) -> dict:
+    """A study's task on a Ray worker: its input files materialised on this node, the
+    pipeline's paths pointed at them, the run's files returned with the driver's paths."""
     global _WARM
     if not _WARM:
         warm_up()
         _WARM = True
-    return _execute_collect(task)
+    import ray
+
+    root = materialise(ray, bundle)
+    out = _execute_collect(replace(task, data=localize(task.data, bundle, root)))
+    files = out.get("files", {})
+    for name, blob in files.items():
+        if name.endswith(".json"):
+            files[name] = restore(blob.decode("utf-8"), root).encode("utf-8")
+    if "summary.json" in files:
+        out["summary"] = json.loads(files["summary.json"])
+    if "error" in out:
+        out["error"] = restore(out["error"], root)
+    return out
+
+
+def _resolved(task: RunTask) -> tuple[RunTask, list[Path]]:
+    """The task with its variant's pipeline fully resolved (every path absolute, so a
+    worker can point each at its copy), and the files the run reads."""
+    from ..config import apply_overrides, validate_pipeline
+
+    base = Path(task.base)
+    config = validate_pipeline(apply_overrides(task.data, {"pipeline.seed": task.seed}, file=base), file=base)
+    data = {k: v for k, v in config.resolved().items() if k != "trace"}
+    return replace(task, data=data), input_files(config)
 
 
 def warm_up() -> None:
@@ -131,12 +159,15 @@ def run_ray(
     tasks: list[RunTask], runs_dir: Path, workers: int | None, done: Done, address: str | None = None
 ) -> None:
     """Run the tasks as Ray tasks on the cluster at ``address`` (else ``RAY_ADDRESS``,
-    else a Ray started here). Each worker runs into a temporary folder of its own node
-    and sends the run's files back as the task's result: no shared disk is assumed. A
-    task whose worker dies is retried (``RAY_TASK_RETRIES``)."""
+    else a Ray started here). The files the runs read travel through Ray's object store
+    (:mod:`vcc_pipeline.inputs`); each worker runs into a temporary folder of its own
+    node and sends the run's files back as the task's result: no shared disk is assumed.
+    A task whose worker dies is retried (``RAY_TASK_RETRIES``)."""
     ray = connect_ray(address, workers)
-    remote = ray.remote(num_cpus=1, max_retries=RAY_TASK_RETRIES)(_execute_collect_warm)
-    refs = {remote.remote(t): t for t in tasks}
+    resolved = [_resolved(t) for t in tasks]
+    bundle = inputs.pack(ray, sorted({f for _, files in resolved for f in files}))
+    remote = ray.remote(num_cpus=1, max_retries=RAY_TASK_RETRIES)(_execute_remote)
+    refs = {remote.remote(r, bundle): t for t, (r, _) in zip(tasks, resolved)}
     pending = list(refs)
     try:
         while pending:

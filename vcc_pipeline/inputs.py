@@ -16,6 +16,7 @@ driver's.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import os
@@ -25,12 +26,22 @@ import sysconfig
 import tempfile
 import typing
 import uuid
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from typing import Any
 
-__all__ = ["InputBundle", "input_files", "installed", "pack", "materialise", "localize", "restore"]
+__all__ = [
+    "InputBundle",
+    "input_files",
+    "installed",
+    "pack",
+    "materialise",
+    "localize",
+    "active",
+    "here",
+    "restore",
+]
 
 
 @dataclass(frozen=True)
@@ -143,7 +154,7 @@ def materialise(ray, bundle: InputBundle) -> Path:
     (written once per node: concurrent workers race to an atomic rename)."""
     if not bundle.files:
         return _cache()
-    if bundle.key in _ROOTS:
+    if bundle.key in _ROOTS and _ROOTS[bundle.key].is_dir():
         return _ROOTS[bundle.key]
     blobs, bundles = _cache() / "blobs", _cache() / "bundles"
     blobs.mkdir(parents=True, exist_ok=True)
@@ -189,6 +200,26 @@ def localize(obj: Any, bundle: InputBundle, root: Path) -> Any:
         return value
 
     return walk(obj)
+
+
+_ACTIVE: list[tuple[InputBundle, Path]] = []  # the bundle of the Ray call running here
+
+
+@contextlib.contextmanager
+def active(bundle: InputBundle, root: Path) -> Iterator[None]:
+    """Inside: :func:`here` points paths at ``root``'s copies (a worker's initializer runs so)."""
+    _ACTIVE.append((bundle, root))
+    try:
+        yield
+    finally:
+        _ACTIVE.pop()
+
+
+def here(obj: Any) -> Any:
+    """``obj`` localized to the inputs of the Ray call running in this process, else
+    ``obj`` itself. For objects whose paths travel inside a pickle a backend made itself
+    (a checker pickled whole): call it where they are unpickled."""
+    return localize(obj, *_ACTIVE[-1]) if _ACTIVE else obj
 
 
 def restore(text: str, root: Path) -> str:

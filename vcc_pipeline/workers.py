@@ -150,9 +150,11 @@ def _ray_call(
         if _READY.get(name) != pool_id:
             import ray
 
-            from .inputs import localize, materialise
+            from .inputs import active, localize, materialise
 
-            initializer(*localize(initargs, bundle, materialise(ray, bundle)))
+            root = materialise(ray, bundle)
+            with active(bundle, root):
+                initializer(*localize(initargs, bundle, root))
             _READY[name] = pool_id
     return fn(*args, **kwargs)
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from vcc_pipeline import ConfigError, SceneError
@@ -63,6 +63,16 @@ class RobotSceneData:
     def resolve(self, uri: str) -> Path | None:
         """A mesh URI of the file as a path (None for unknown schemes)."""
         return resolve_uri(uri, self.file, self.packages)
+
+    def __reduce__(self):
+        # unpickled inside a Ray call, the paths point at the node's copies of the inputs
+        return (_unpickle_scene, (tuple(getattr(self, f.name) for f in fields(self)),))
+
+
+def _unpickle_scene(values: tuple) -> RobotSceneData:
+    from vcc_pipeline.inputs import here
+
+    return here(RobotSceneData(*values))
 
 
 def missing_mesh(file: Path, link: str, uri: str, path: Path | None) -> SceneError:

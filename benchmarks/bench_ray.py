@@ -8,18 +8,24 @@ their K (K - 1) / 2 pairs sharded over the workers (4 shards per worker) by
 from the pipeline configuration once (not timed: a warm-up call first). The graph is
 checked against the single-process one. Without ``--address`` a Ray with 2 CPUs is
 started in this process. Overhead per task: sequential round trips of a call that does
-nothing, through the same pool.
+nothing, through the same pool. Input files (:mod:`vcc_pipeline.inputs`): ``--inputs-mb``
+MB of fresh random files packed into the object store, materialised by a Ray task
+(fetched), then again under other paths with the same contents (nothing fetched).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
 import statistics
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+from vcc_pipeline import inputs
 from vcc_pipeline.config import load_pipeline
 from vcc_pipeline.context import RunContext
 from vcc_pipeline.sampling import draw_free_points
@@ -42,12 +48,49 @@ def _best(call, repeat: int) -> tuple[float, object]:
     return min(times), out
 
 
+def _materialise(bundle) -> float:
+    import ray
+
+    t0 = time.perf_counter()
+    inputs.materialise(ray, bundle)
+    return time.perf_counter() - t0
+
+
+def _inputs(ray, megabytes: int) -> None:
+    """Pack ``megabytes`` MB of fresh files (1 MB each); materialise them in a Ray task,
+    then the same contents under other paths."""
+    remote = ray.remote(num_cpus=1)(_materialise)
+    times = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for copy in ("a", "b"):
+            folder = Path(tmp) / copy
+            if copy == "a":
+                folder.mkdir()
+                for i in range(megabytes):
+                    (folder / f"mesh{i}.obj").write_bytes(os.urandom(2**20))
+            else:  # the same contents as a/, other paths
+                shutil.copytree(Path(tmp) / "a", folder)
+            t0 = time.perf_counter()
+            bundle = inputs.pack(ray, sorted(folder.iterdir()))
+            packed = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            inside = ray.get(remote.remote(bundle))
+            times.append((packed, time.perf_counter() - t0, inside))
+    (p1, r1, m1), (p2, r2, m2) = times
+    print(
+        f"inputs, {megabytes} files of 1 MB: pack {p1:.3f} s; a task materialising them "
+        f"{r1:.3f} s (materialise {m1:.3f} s, fetched); the same contents under other paths: "
+        f"pack {p2:.3f} s, task {r2:.3f} s (materialise {m2:.3f} s, nothing fetched)"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--address", default=None, help="a Ray cluster (default: a Ray started here, 2 CPUs)")
     ap.add_argument("--samples", type=int, default=1500, help="K (default 1500)")
     ap.add_argument("--repeat", type=int, default=3, help="timed repeats, best kept (default 3)")
     ap.add_argument("--tasks", type=int, default=200, help="no-op round trips for the overhead (default 200)")
+    ap.add_argument("--inputs-mb", type=int, default=20, help="MB of input files to send (default 20)")
     args = ap.parse_args()
 
     sets = ["pipeline.executor=ray"] + ([f"pipeline.address={args.address}"] if args.address else [])
@@ -97,6 +140,7 @@ def main() -> None:
         f"mean {1e3 * statistics.fmean(trips):.2f} ms over {args.tasks}"
     )
     print(f"(for scale: {args.samples - 1} segments checked in one call here in {t_pairs:.4f} s)")
+    _inputs(ray, args.inputs_mb)
 
 
 if __name__ == "__main__":

@@ -58,26 +58,32 @@ TASK_TITLE = "ray::_execute_remote"
 #: configurations that must be covered (free in SCENE_2D): an input file besides the scene
 SEEDS = "0.5,0.5\n3.5,0.5\n"
 #: a driver (``vcc`` with these arguments) whose input folder (argv[1]) is renamed to
-#: FOLDER-gone once the inputs are packed: workers can read only what travelled
+#: FOLDER-gone once the inputs are packed: workers can read only what travelled. It
+#: prints what it packed and the initializers of the Ray pools it started.
 VANISHING = """
 import json, sys
 from pathlib import Path
-from vcc_pipeline import inputs
+from vcc_pipeline import inputs, workers
 from vcc_pipeline.cli import main
 
-folder, packed, real = Path(sys.argv[1]), [], inputs.pack
+folder, packed, pools = Path(sys.argv[1]), [], set()
+real_pack, real_pool = inputs.pack, workers.RayPool.__init__
 
 def pack(ray, files):
     files = list(files)
-    bundle = real(ray, files)
+    bundle = real_pack(ray, files)
     if folder.exists():
         folder.rename(folder.with_name(folder.name + "-gone"))
     packed.append(sorted(map(str, files)))
     return bundle
 
-inputs.pack = pack
+def pool(self, workers, initializer, *args, **kwargs):
+    pools.add(f"{initializer.__module__}.{initializer.__qualname__}")
+    real_pool(self, workers, initializer, *args, **kwargs)
+
+inputs.pack, workers.RayPool.__init__ = pack, pool
 code = main(sys.argv[2:])
-print(json.dumps(packed))
+print(json.dumps({"packed": packed, "pools": sorted(pools)}))
 sys.exit(code)
 """
 
@@ -238,7 +244,7 @@ def _vanishing(cluster: Cluster, folder: Path, *args: str) -> tuple[str, list[li
     )
     assert proc.returncode == 0, proc.stderr
     assert not folder.exists() and folder.with_name(folder.name + "-gone").is_dir()
-    return proc.stderr, json.loads(proc.stdout.strip().splitlines()[-1])
+    return proc.stderr, json.loads(proc.stdout.strip().splitlines()[-1])["packed"]
 
 
 def test_study_on_the_cluster_equals_the_local_executor(cluster, study_dir, local_regions, tmp_path):
@@ -380,9 +386,10 @@ def _titles(cluster: Cluster, proc: subprocess.Popen) -> set[str]:
     return titles
 
 
-def _big_run(cluster: Cluster, folder: Path, out: Path, *args: str) -> tuple[set[str], list[list[str]]]:
+def _big_run(cluster: Cluster, folder: Path, out: Path, *args: str) -> tuple[set[str], dict]:
     """``vcc run folder/pipeline.toml`` with ``executor = "ray"`` in a driver whose
-    ``folder`` vanishes once the inputs are packed; the workers' titles, what it packed."""
+    ``folder`` vanishes once the inputs are packed; the workers' titles, and what it
+    packed and the initializers of its Ray pools."""
     ray = ["--set", "pipeline.executor=ray", "--set", f"pipeline.address={cluster.address}"]
     proc = subprocess.Popen(
         [
@@ -428,9 +435,10 @@ def test_a_big_run_across_the_cluster_equals_the_local_run(cluster, study_dir, t
     for name in ("pipeline.toml", "scene.toml"):
         shutil.copy(study_dir / name, folder / name)
     out = tmp_path / "big-ray"
-    titles, packed = _big_run(cluster, folder, out, *BIG_RUN)
+    titles, driver = _big_run(cluster, folder, out, *BIG_RUN)
     assert "ray::_ray_call" in titles, titles
-    assert packed == [[str(folder / "scene.toml")]]  # once for the run's pools
+    assert driver["packed"] == [[str(folder / "scene.toml")]]  # once for the run's pools
+    assert driver["pools"] == ["vcc_oracle.zo._worker_init", "vcc_pipeline.workers._rebuild_checker"]
     _same_run(out, local)
     ours = json.loads((out / "summary.json").read_text())
     assert ours["pipeline"]["pipeline"]["executor"] == "ray"
@@ -579,8 +587,9 @@ def test_a_robot_big_run_across_the_cluster_equals_the_local_run(cluster, robot_
     shutil.copytree(robot_dir, folder)
     out = tmp_path / "robot-ray"
     t0 = time.monotonic()
-    titles, packed = _big_run(cluster, folder, out)
+    titles, driver = _big_run(cluster, folder, out)
     print(f"robot big run on the cluster: {time.monotonic() - t0:.1f} s")
     assert "ray::_ray_call" in titles, titles
-    assert packed == [_robot_files(folder)]
+    assert driver["packed"] == [_robot_files(folder)]
+    assert driver["pools"] == ["vcc_drake.inflators._worker_init", "vcc_pipeline.workers._rebuild_checker"]
     _same_run(out, robot_local)

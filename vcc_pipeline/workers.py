@@ -163,7 +163,9 @@ class RayPool(Executor):
     """A process pool's ``concurrent.futures`` interface over Ray tasks of one CPU each,
     at most ``workers`` at a time. Ray reuses its worker processes; each runs the
     initializer once per pool. Tasks (not actors) hold a CPU only while they run, so
-    pools never wait for each other's idle workers; a task whose process dies is retried."""
+    pools never wait for each other's idle workers; a task whose process dies is retried.
+    ``inputs(ray)`` gives the run's input files (:mod:`vcc_pipeline.inputs`), which the
+    initializer's arguments may name."""
 
     def __init__(
         self,
@@ -179,7 +181,7 @@ class RayPool(Executor):
 
         self._ray = connect_ray(address, num_cpus=workers)
         self._call = self._ray.remote(num_cpus=1, max_retries=3)(_ray_call)
-        self._bundle = inputs(self._ray) if inputs is not None else InputBundle(())
+        self._bundle = self._ray.put(inputs(self._ray) if inputs is not None else InputBundle(()))
         self._init = (uuid.uuid4().hex, initializer, self._ray.put(initargs))
         self._slots = threading.BoundedSemaphore(workers)
 

@@ -95,15 +95,19 @@ def _execute_remote(task: RunTask, bundle: InputBundle) -> dict:
     return out
 
 
-def _resolved(task: RunTask) -> tuple[RunTask, list[Path]]:
+def _resolved(task: RunTask, known: dict[str, list[Path]]) -> tuple[RunTask, list[Path]]:
     """The task with its variant's pipeline fully resolved (every path absolute, so a
-    worker can point each at its copy), and the files the run reads."""
+    worker can point each at its copy), and the files the run reads (``known``: those
+    of each pipeline seen, seeds aside)."""
     from ..config import apply_overrides, validate_pipeline
 
     base = Path(task.base)
     config = validate_pipeline(apply_overrides(task.data, {"pipeline.seed": task.seed}, file=base), file=base)
     data = {k: v for k, v in config.resolved().items() if k != "trace"}
-    return replace(task, data=data), input_files(config)
+    key = json.dumps({k: v for k, v in data.items() if k != "pipeline"}, sort_keys=True, default=str)
+    if key not in known:
+        known[key] = input_files(config)
+    return replace(task, data=data), known[key]
 
 
 def warm_up() -> None:
@@ -164,7 +168,8 @@ def run_ray(
     node and sends the run's files back as the task's result: no shared disk is assumed.
     A task whose worker dies is retried (``RAY_TASK_RETRIES``)."""
     ray = connect_ray(address, workers)
-    resolved = [_resolved(t) for t in tasks]
+    known: dict[str, list[Path]] = {}
+    resolved = [_resolved(t, known) for t in tasks]
     bundle = inputs.pack(ray, sorted({f for _, files in resolved for f in files}))
     remote = ray.remote(num_cpus=1, max_retries=RAY_TASK_RETRIES)(_execute_remote)
     refs = {remote.remote(r, bundle): t for t, (r, _) in zip(tasks, resolved)}

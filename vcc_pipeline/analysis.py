@@ -64,10 +64,23 @@ class FreshCoverage:
         }
 
 
-def fresh_samples(ctx: RunContext, count: int, stream: int = FRESH_STREAM) -> np.ndarray:
-    """Up to ``count`` free uniform samples from ``ctx.run_rng("coverage", stream)``."""
-    pts, _ = draw_free_points(ctx.checker, ctx.run_rng("coverage", stream), count, 1000 * count)
+def fresh_samples(ctx: RunContext, count: int, stream: int = FRESH_STREAM, checker=None) -> np.ndarray:
+    """Up to ``count`` free uniform samples from ``ctx.run_rng("coverage", stream)``,
+    free for ``checker`` (default: the run's checker)."""
+    checker = ctx.checker if checker is None else checker
+    pts, _ = draw_free_points(checker, ctx.run_rng("coverage", stream), count, 1000 * count)
     return pts
+
+
+@runtime_checkable
+class CoverageOracle(Protocol):
+    """A coverage backend that samples with a checker of its choice (``monte-carlo``: the
+    exact view where the run's checker is conservative) and measures the free space
+    the run's checker gives up (None when it does not apply)."""
+
+    def coverage_checker(self, ctx) -> Any: ...
+
+    def free_space_loss(self, ctx) -> dict | None: ...
 
 
 def fresh_coverage(
@@ -105,6 +118,9 @@ def after_run(
     ``sampler`` and ``coverage_backend`` are the run's backends of those stages.
     """
     out: dict[str, Any] = {"stopping_rule": stopping_rule(ctx)}
+    oracle = coverage_backend if isinstance(coverage_backend, CoverageOracle) else None
+    out["free_space_loss"] = oracle.free_space_loss(ctx) if oracle is not None else None
+    checker = _checker_of(ctx, coverage_backend)
     conn = None
     names, required = (
         sampler.required_points(ctx)
@@ -120,7 +136,7 @@ def after_run(
     count = ctx.config.pipeline.fresh_coverage_samples
     if count == 0:
         return regions, coverage, out
-    samples = fresh_samples(ctx, count)
+    samples = fresh_samples(ctx, count, checker=checker)
     member = membership(regions, samples)
     fresh = fresh_coverage(samples, regions, count)
     out["fresh_coverage"] = fresh.as_dict()
@@ -217,7 +233,7 @@ def prune_regions(
     source = "the coverage backend's samples"
     if samples is None:
         samples, source = (
-            fresh_samples(ctx, PRUNE_SAMPLES, PRUNE_STREAM),
+            fresh_samples(ctx, PRUNE_SAMPLES, PRUNE_STREAM, _checker_of(ctx, coverage_backend)),
             (f"{PRUNE_SAMPLES} samples of run_rng('coverage', {PRUNE_STREAM})"),
         )
     member = membership(regions, samples)
@@ -240,6 +256,10 @@ def prune_regions(
         "kept": kept,
     }
     return new_regions, coverage_of(new_regions), entry, conn
+
+
+def _checker_of(ctx: RunContext, backend: object):
+    return backend.coverage_checker(ctx) if isinstance(backend, CoverageOracle) else ctx.checker
 
 
 def coverage_samples(ctx: RunContext, backend: object) -> np.ndarray | None:

@@ -196,7 +196,13 @@ class Backend:
     default for, e.g. ``(".urdf", ".sdf")``. ``needs`` names the Python modules the
     backend imports when it works (e.g. ``("pydrake",)``) and ``extra`` the optional
     dependency group that installs them, so choosing a backend whose library is missing
-    is one input error naming the ``pip install`` command.
+    is one input error naming the ``pip install`` command. ``exact_view`` (visibility
+    backends only) is set by a backend whose checker is *conservative* (it never calls a
+    colliding configuration free, but may call free ones colliding, e.g. ``spheres``): it
+    names the visibility backend whose checker answers exactly on the same scene (e.g.
+    ``"drake"``), so stages that measure the real free space (the coverage samples, the
+    run's final check) use that view (:meth:`RunContext.exact_checker`). None: the
+    checker is exact itself.
     """
 
     stage: str
@@ -209,6 +215,7 @@ class Backend:
     suffixes: tuple[str, ...] = ()
     needs: tuple[str, ...] = ()
     extra: str | None = None
+    exact_view: str | None = None
 
     def __post_init__(self) -> None:
         if self.stage not in ALL_STAGES:
@@ -222,6 +229,12 @@ class Backend:
         if self.suffixes and self.stage != SCENE_STAGE:
             raise ValueError(f"backend {self.stage}.{self.name!r}: only scene backends have suffixes")
         object.__setattr__(self, "suffixes", tuple(s.lower() for s in self.suffixes))
+        exact = self.exact_view
+        if exact is not None and (self.stage != "visibility" or not isinstance(exact, str)):
+            raise ValueError(
+                f"backend {self.stage}.{self.name!r}: exact_view is the name of a visibility "
+                "backend, declared by visibility backends only"
+            )
 
     def missing_modules(self) -> list[str]:
         """The modules of ``needs`` that cannot be imported here."""

@@ -139,6 +139,19 @@ class RunContext:
         )
 
     @property
+    def exact_view_name(self) -> str | None:
+        """The visibility backend that answers exactly where the run's checker is
+        conservative (its backend's ``Backend.exact_view``, e.g. ``spheres`` ->
+        ``drake``); None when the run's checker is exact itself."""
+        return self.config.stages["visibility"].registered.spec.exact_view
+
+    def exact_checker(self) -> CollisionChecker:
+        """The checker of the real geometry: the exact view when the run's checker is
+        conservative, else the run's checker (so exact pipelines are unchanged)."""
+        name = self.exact_view_name
+        return self.checker if name is None else self.view(name)
+
+    @property
     def seed(self) -> int:
         return self.config.seed
 

@@ -106,6 +106,7 @@ ANALYSIS_KEYS = (
     "fresh_coverage",
     "stopped_short",
     "connectivity",
+    "free_space_loss",
 )
 
 

@@ -9,6 +9,7 @@ stops, ``vcc_run_end`` is called with everything computed so far.
 
 from __future__ import annotations
 
+import contextlib
 import uuid
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -315,8 +316,15 @@ class Run:
 
     @staticmethod
     def _final_check(ctx: RunContext, regions: list[Region]) -> dict | None:
+        """The final check, on the real geometry: the exact view where the run's checker
+        is conservative (a conservative checker would report collisions that are not
+        there), the run's checker where that view cannot be built."""
+        name, checker = ctx.config.stages["visibility"].backend, ctx.checker
+        if ctx.exact_view_name is not None:
+            with contextlib.suppress(InputError):  # e.g. its library missing: the run's
+                name, checker = ctx.exact_view_name, ctx.exact_checker()
         try:
-            return final_collision_check(regions, ctx.checker, ctx.seed)
+            return {**final_collision_check(regions, checker, ctx.seed), "checker": name}
         except Exception as exc:  # a report, not part of the result: never fail the run
             ctx.warn("coverage", f"final collision check failed: {type(exc).__name__}: {exc}")
             return None

@@ -26,6 +26,12 @@ the starting ellipsoid (a least-distance program). A seed that lies in an earlie
 region gets no region. With this option the cliques of one call are inflated one
 after another in this process (each needs the regions before it).
 
+The Drake scene. The inflators need a Drake plant (capability ``DrakePlant``): the run's
+checker when it has one (visibility ``drake``), else ``ctx.view("drake")``, a Drake
+checker built from the same robot scene (:func:`drake_checker_of`), so the graph can
+come from a fast checker (``spheres``) while regions grow on the exact geometry. They
+require only that the scene is a robot scene (``RobotScene``).
+
 Failures. A clique whose inflation throws (seed in collision or within the
 configuration-space margin of an obstacle, solver failure) or whose region misses its
 seed is reported with ``ctx.warn("inflator", ...)`` and skipped.
@@ -260,6 +266,16 @@ def _interiors_overlap(A1, b1, A2, b2, tol: float = 1e-9) -> bool:
     return ball is not None and ball[1] > tol
 
 
+def drake_checker_of(ctx):
+    """The Drake checker the inflators work on: the run's checker when it provides
+    ``DrakePlant``, else the ``drake`` view of the run's (robot) scene."""
+    checker = ctx.checker if isinstance(ctx.checker, DrakePlant) else ctx.view("drake")
+    if not isinstance(checker, DrakePlant):  # a third-party 'drake' backend, say
+        what = type(checker).__name__
+        raise StageError("inflator", "drake", f"the 'drake' view is a {what}, not a DrakePlant")
+    return checker
+
+
 # -- worker processes -------------------------------------------------------------------
 _WORKER_CHECKER: DrakeChecker | None = None
 
@@ -293,16 +309,15 @@ class DrakeInflator:
         self._pool = WorkerPool()
 
     # ---------------------------------------------------------------------------------
+    def check_inputs(self, ctx) -> None:
+        """Build the Drake scene now (a view when the run's checker is not Drake's), so a
+        scene Drake cannot load is an input error before any work."""
+        drake_checker_of(ctx)
+
     def inflate(
         self, ctx, ellipsoids: list[Ellipsoid], points: np.ndarray, regions: list[Region]
     ) -> list[Region]:
-        checker = ctx.checker
-        if not isinstance(checker, DrakePlant):
-            raise StageError(
-                "inflator",
-                self.kind,
-                f"needs a Drake scene (visibility backend 'drake'), got {type(checker).__name__}",
-            )
+        checker = drake_checker_of(ctx)
         if not ellipsoids:
             return []
         p = self.params

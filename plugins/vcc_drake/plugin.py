@@ -2,7 +2,8 @@
 
 - visibility ``drake``: robot scenes (the ``robot`` scene backend's, URDF/SDF) on Drake's
   SceneGraphCollisionChecker; its checkers provide :class:`~vcc_pipeline.capabilities.DrakePlant`;
-- inflators ``iris-np``, ``iris-zo``, ``iris-np2`` (require ``DrakePlant``).
+- inflators ``iris-np``, ``iris-zo``, ``iris-np2`` (require a ``RobotScene``; they work on
+  the run's checker when it is Drake's, else on ``ctx.view("drake")`` of the same scene).
 
 pydrake is imported only when a checker is built or a region inflated, so listing the
 plugins stays cheap.
@@ -88,7 +89,7 @@ def vcc_register_backends() -> list[Backend]:
             needs=("pydrake",),
             extra="drake",
             params=IrisNpParams,
-            requires=(DrakePlant,),
+            requires=(RobotScene,),
             description="Drake's IrisNp seeded with each clique's ellipsoid, one iteration "
             "(the paper's inflator); cliques in parallel worker processes",
         ),
@@ -99,7 +100,7 @@ def vcc_register_backends() -> list[Backend]:
             needs=("pydrake",),
             extra="drake",
             params=IrisZoParams,
-            requires=(DrakePlant,),
+            requires=(RobotScene,),
             description="Drake's IrisZo (zero-order, collision checks only) seeded with "
             "each clique's ellipsoid, one iteration by default",
         ),
@@ -110,7 +111,7 @@ def vcc_register_backends() -> list[Backend]:
             needs=("pydrake",),
             extra="drake",
             params=IrisNp2Params,
-            requires=(DrakePlant,),
+            requires=(RobotScene,),
             description="Drake's IrisNp2 seeded with each clique's ellipsoid, one iteration by default",
         ),
     ]

@@ -60,6 +60,19 @@ class OracleZoParams:
         0.0, "move each plane this far (configuration-space units) towards the centre", ge=0
     )
     containment: bool = param(True, "keep the clique's own points inside the region")
+    remove_all_collisions: bool = param(
+        True,
+        "after the test passes, cut off every colliding particle seen in any round (as "
+        "Drake's remove_all_collisions_possible), then check the region on fresh particles",
+    )
+    final_check_samples: int | None = param(
+        None,
+        "fresh particles of that final check (None: as many as a round; 0: no check)",
+        ge=0,
+    )
+    repair_rounds: int = param(
+        3, "times the final check may cut off what it found colliding and check again", ge=0
+    )
     num_workers: int = param(
         1,
         "worker processes growing cliques in parallel (0: one per core; 1: in this "
@@ -96,7 +109,9 @@ def grow_region(
 ) -> tuple[np.ndarray, np.ndarray, dict]:
     """Grow one region around ``center``; ``check_points`` is the batched point query.
     Returns ``(A, b, info)`` with ``info`` = rounds, passed, colliding fraction of the
-    last round."""
+    last round, and (after the test passed) ``unseparated``: colliding particles seen
+    that no plane could cut off, ``final_collisions`` / ``final_samples``: the last
+    fresh check of the final region (see the module docstring)."""
     c = np.asarray(center, dtype=float)
     E = 0.5 * (np.asarray(matrix, dtype=float) + np.asarray(matrix, dtype=float).T)
     n = c.shape[0]
@@ -106,62 +121,128 @@ def grow_region(
     # Fewest particles with which the test can pass at the last round's confidence.
     need = math.ceil(math.log(6 * p.delta / (math.pi**2 * p.max_iterations**2)) / math.log(1 - p.epsilon))
     count = max(p.num_particles, need)
-    info = {"rounds": 0, "passed": False, "fraction": 1.0}
+    info: dict = {"rounds": 0, "passed": False, "fraction": 1.0}
+    seen = []
     for k in range(1, p.max_iterations + 1):
         info["rounds"] = k
         x = hit_and_run(A, b, c, p.mixing_steps, rng, chains=count)
-        free = check_points(x)
-        bad = x[~free]
+        bad = x[~check_points(x)]
+        seen.append(bad)
         info["fraction"] = bad.shape[0] / count
         confidence = 1.0 - 6 * p.delta / (math.pi**2 * k * k)
         if clopper_pearson_upper(bad.shape[0], count, confidence) <= p.epsilon:
             info["passed"] = True
             break
-        # Bisection towards the centre: lo is free (t = 0 is c), hi collides (t = 1).
-        lo = np.zeros(bad.shape[0])
-        hi = np.ones(bad.shape[0])
-        d = bad - c
-        for _ in range(p.bisection_steps):
-            mid = 0.5 * (lo + hi)
-            ok = check_points(c + mid[:, None] * d)
-            lo = np.where(ok, mid, lo)
-            hi = np.where(ok, hi, mid)
-        boundary = c + hi[:, None] * d
-        dist = np.einsum("ij,jk,ik->i", boundary - c, E, boundary - c)
-        order = np.argsort(dist, kind="stable")
-        alive = np.ones(boundary.shape[0], dtype=bool)
-        added = 0
-        new_A, new_b = [], []
-        for j in order:
-            if not alive[j]:
-                continue
-            if p.max_planes_per_iteration >= 0 and added >= p.max_planes_per_iteration:
-                break
-            xs = boundary[j]
-            a = E @ (xs - c)
-            norm = np.linalg.norm(a)
-            if norm <= 0:
-                alive[j] = False
-                continue
-            a = a / norm
-            bb = float(a @ xs)
-            if inside is not None and np.any(inside @ a > bb + 1e-12):
-                plane = _separating_plane(xs, inside, c)
-                if plane is None:
-                    alive[j] = False
-                    continue
-                a, bb = plane
-            bb -= p.margin
-            if a @ c >= bb:  # the margin would cut the centre off
-                bb = float(a @ xs)
-            new_A.append(a)
-            new_b.append(bb)
-            added += 1
-            alive &= boundary @ a < bb
-        if new_A:
-            A = np.vstack([A, np.array(new_A)])
-            b = np.r_[b, np.array(new_b)]
+        A, b = _cut(check_points, A, b, c, E, bad, inside, p, p.max_planes_per_iteration)
+    if info["passed"] and p.remove_all_collisions:
+        seen_all = np.vstack(seen)
+        A, b = _cut(check_points, A, b, c, E, seen_all[_strictly_inside(A, b, seen_all)], inside, p, -1)
+        info["unseparated"] = int(_strictly_inside(A, b, seen_all).sum())
+        A, b = _final_check(check_points, A, b, c, E, inside, p, rng, count, info)
     return A, b, info
+
+
+def _strictly_inside(A: np.ndarray, b: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Mask of the points of ``x`` in the interior of ``{A y <= b}``."""
+    if x.shape[0] == 0:
+        return np.zeros(0, dtype=bool)
+    return np.all(x @ A.T < b - 1e-12, axis=1)
+
+
+def _final_check(check_points, A, b, c, E, inside, p: OracleZoParams, rng, count: int, info: dict):
+    """Check the region on fresh particles; cut off what collides (up to
+    ``repair_rounds`` times) and record the last check in ``info``."""
+    m = count if p.final_check_samples is None else p.final_check_samples
+    info["final_samples"], info["final_collisions"], info["repairs"] = m, 0, 0
+    if m == 0:
+        return A, b
+    for r in range(p.repair_rounds + 1):
+        x = hit_and_run(A, b, c, p.mixing_steps, rng, chains=m)
+        bad = x[~check_points(x)]
+        info["final_collisions"] = int(bad.shape[0])
+        if bad.shape[0] == 0 or r == p.repair_rounds:
+            break
+        info["repairs"] = r + 1
+        A, b = _cut(check_points, A, b, c, E, bad, inside, p, -1)
+    return A, b
+
+
+def _cut(check_points, A, b, c, E, bad, inside, p: OracleZoParams, limit: int):
+    """``{A x <= b}`` with planes that cut off the colliding points ``bad``: bisection
+    of each towards ``c`` to a point ``x*`` next to the collision boundary, then, nearest
+    first in the metric ``E``, the plane through ``x*`` tangent to the scaled ellipsoid
+    (or, with ``inside``, the LP's separating plane); at most ``limit`` planes (-1: all)."""
+    if bad.shape[0] == 0:
+        return A, b
+    # Bisection towards the centre: lo is free (t = 0 is c), hi collides (t = 1).
+    lo = np.zeros(bad.shape[0])
+    hi = np.ones(bad.shape[0])
+    d = bad - c
+    for _ in range(p.bisection_steps):
+        mid = 0.5 * (lo + hi)
+        ok = check_points(c + mid[:, None] * d)
+        lo = np.where(ok, mid, lo)
+        hi = np.where(ok, hi, mid)
+    boundary = c + hi[:, None] * d
+    dist = np.einsum("ij,jk,ik->i", boundary - c, E, boundary - c)
+    order = np.argsort(dist, kind="stable")
+    alive = np.ones(boundary.shape[0], dtype=bool)
+    new_A, new_b = [], []
+    for j in order:
+        if not alive[j]:
+            continue
+        if limit >= 0 and len(new_A) >= limit:
+            break
+        plane = _plane(boundary[j], c, E, inside, p.margin)
+        if plane is None:
+            alive[j] = False
+            continue
+        a, bb = plane
+        new_A.append(a)
+        new_b.append(bb)
+        alive &= boundary @ a < bb
+    if not new_A:
+        return A, b
+    return np.vstack([A, np.array(new_A)]), np.r_[b, np.array(new_b)]
+
+
+def _plane(xs, c, E, inside, margin: float):
+    """The plane ``a . x <= bb`` through the boundary point ``xs`` (see :func:`_cut`),
+    moved ``margin`` towards ``c`` unless that cuts ``c`` off; None when there is none."""
+    a = E @ (xs - c)
+    norm = np.linalg.norm(a)
+    if norm <= 0:
+        return None
+    a = a / norm
+    bb = float(a @ xs)
+    if inside is not None and np.any(inside @ a > bb + 1e-12):
+        plane = _separating_plane(xs, inside, c)
+        if plane is None:
+            return None
+        a, bb = plane
+    shifted = bb - margin
+    return a, (shifted if a @ c < shifted else bb)
+
+
+def _problems(info: dict, p: OracleZoParams) -> list[str]:
+    """What a region's ``info`` says is wrong with it, in words (for warnings)."""
+    if not info["passed"]:
+        return [
+            f"stopped after {info['rounds']} rounds with {info['fraction']:.3%} of the "
+            f"particles in collision (epsilon {p.epsilon})"
+        ]
+    out = []
+    if info.get("unseparated"):
+        out.append(
+            f"could not cut off {info['unseparated']} colliding particles "
+            "(containment of the clique's points)"
+        )
+    if info.get("final_collisions"):
+        out.append(
+            f"final check: {info['final_collisions']} of {info['final_samples']} fresh particles "
+            f"in collision after {info['repairs']} repairs"
+        )
+    return out
 
 
 # -- the backend ------------------------------------------------------------------------
@@ -249,13 +330,8 @@ class OracleZoInflator:
                 ctx.warn("inflator", f"clique {i}: oracle-zo failed: {err}")
                 continue
             A, b, info = res
-            if not info["passed"]:
-                ctx.warn(
-                    "inflator",
-                    f"clique {i}: oracle-zo stopped after {info['rounds']} rounds "
-                    f"with {info['fraction']:.3%} of the particles in collision (epsilon "
-                    f"{p.epsilon}); region kept",
-                )
+            for problem in _problems(info, p):
+                ctx.warn("inflator", f"clique {i}: oracle-zo {problem}; region kept")
             out.append(Region(A, b, seed=centers[i].copy(), iteration=ctx.iteration))
         return out
 

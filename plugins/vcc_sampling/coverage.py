@@ -1,4 +1,13 @@
-"""Coverage ``monte-carlo``: the share of M fixed free samples inside the regions."""
+"""Coverage ``monte-carlo``: the share of M fixed free samples inside the regions.
+
+Alpha means coverage of the real free space: when the run's visibility checker is
+conservative (its backend names an exact counterpart, ``Backend.exact_view``, e.g.
+``spheres`` -> ``drake``), the samples are drawn and labelled with that exact view by
+default (``checker = "exact"``); ``checker = "run"`` uses the run's own checker. With
+exact samples the backend also measures the share of the real free space the run's
+checker gives up (:meth:`MonteCarloCoverage.free_space_loss`, ``summary.json``'s
+``free_space_loss``).
+"""
 
 from __future__ import annotations
 
@@ -8,8 +17,8 @@ from typing import Literal
 
 import numpy as np
 
-from vcc_pipeline import CoverageEstimate, Region, StageError, in_any_region, param
-from vcc_pipeline.sampling import clopper_pearson_lower, draw_free_points
+from vcc_pipeline import ConfigError, CoverageEstimate, Region, StageError, in_any_region, param
+from vcc_pipeline.sampling import clopper_pearson, clopper_pearson_lower, draw_free_points
 
 __all__ = ["MonteCarloCoverage", "MonteCarloCoverageParams", "clopper_pearson_lower"]
 
@@ -29,6 +38,16 @@ class MonteCarloCoverageParams:
         "hitting it is a stage error (C-free too small to sample uniformly)",
         ge=1,
     )
+    checker: Literal["exact", "run"] = param(
+        "exact",
+        "which checker draws and labels the samples: exact: the exact geometry where the "
+        "run's visibility checker is conservative (spheres -> drake; the run's checker "
+        "where it is exact itself); run: always the run's own checker",
+    )
+
+
+#: Confidence of the two-sided interval of ``free_space_loss``.
+LOSS_CONFIDENCE = 0.95
 
 
 @dataclass
@@ -51,15 +70,75 @@ class MonteCarloCoverage:
     def __init__(self, params: MonteCarloCoverageParams) -> None:
         self.params = params
 
+    def coverage_checker(self, ctx):
+        """The checker that draws and labels the samples (``checker`` parameter)."""
+        return ctx.exact_checker() if self.params.checker == "exact" else ctx.checker
+
+    def check_inputs(self, ctx) -> None:
+        """With ``checker = "exact"`` and a conservative run checker, build the exact
+        view now, so a missing library is an input error before any work."""
+        name = ctx.exact_view_name
+        if self.params.checker != "exact" or name is None:
+            return
+        registered = ctx.config.choice("visibility", name).registered.spec
+        if registered.missing_modules():
+            raise ConfigError(
+                f"the run's visibility checker ({ctx.config.stages['visibility'].backend!r}) is "
+                f"conservative; coverage is measured with its exact counterpart {name!r}, "
+                f"which needs {', '.join(registered.missing_modules())}: "
+                f"{registered.install_hint()}, or set coverage.checker = 'run'",
+                file=ctx.config.source,
+                key="coverage.checker",
+                value=self.params.checker,
+                allowed=["exact", "run"],
+            )
+        self.coverage_checker(ctx)
+
     def samples(self, ctx) -> np.ndarray:
         """The run's M free coverage samples (drawn on first use)."""
         return ctx.memo(("monte-carlo-samples", self.params), lambda: self._draw(ctx))
+
+    def free_space_loss(self, ctx) -> dict | None:
+        """Among the samples (free for the exact geometry), the share the run's checker
+        calls colliding, with its two-sided interval; None when the samples are not
+        exact ones that differ from the run's checker (an exact run checker, or
+        ``checker = "run"``)."""
+        name = ctx.exact_view_name
+        if name is None or self.params.checker != "exact":
+            return None
+        return ctx.memo(("monte-carlo-loss", self.params), lambda: self._loss(ctx, name))
+
+    def _loss(self, ctx, name: str) -> dict:
+        samples = self.samples(ctx)
+        m = int(samples.shape[0])
+        lost = int((~ctx.checker.check_points(samples)).sum())
+        lo, hi = clopper_pearson(lost, m, LOSS_CONFIDENCE)
+        return {
+            "fraction": lost / m,
+            "interval": [lo, hi],
+            "confidence": LOSS_CONFIDENCE,
+            "num_samples": m,
+            "exact_checker": name,
+            "run_checker": ctx.config.stages["visibility"].backend,
+        }
+
+    def _warn_if_out_of_reach(self, ctx) -> None:
+        loss = self.free_space_loss(ctx)
+        if loss is None or ctx.coverage_threshold <= 1.0 - loss["fraction"]:
+            return
+        ctx.warn(
+            "coverage",
+            f"the {loss['run_checker']!r} checker calls {loss['fraction']:.1%} of the "
+            f"exact free space colliding, so regions that stay in its free space cover at "
+            f"most about {1 - loss['fraction']:.1%}: alpha {ctx.coverage_threshold} may be "
+            "out of reach (inflators on the exact geometry, e.g. iris-np, are not bound by it)",
+        )
 
     def _draw(self, ctx) -> np.ndarray:
         m = self.params.num_samples
         max_draws = max(m, int(np.ceil(self.params.max_draws_factor * m)))
         pts, draws = draw_free_points(
-            ctx.checker,
+            self.coverage_checker(ctx),
             ctx.run_rng("coverage"),
             m,
             max_draws,
@@ -79,9 +158,7 @@ class MonteCarloCoverage:
     def estimate(self, ctx, regions: Sequence[Region]) -> CoverageEstimate:
         p = self.params
         samples = self.samples(ctx)
-        state = ctx.memo(
-            ("monte-carlo-covered", p), lambda: _CoveredSoFar(np.zeros(samples.shape[0], dtype=bool), [])
-        )
+        state = ctx.memo(("monte-carlo-covered", p), lambda: self._start(ctx, samples.shape[0]))
         regions = list(regions)
         seen = state.seen
         grows = len(regions) >= len(seen) and all(a is b for a, b in zip(seen, regions))
@@ -106,3 +183,7 @@ class MonteCarloCoverage:
             num_samples=m,
             satisfied=bool(value >= ctx.coverage_threshold),
         )
+
+    def _start(self, ctx, m: int) -> _CoveredSoFar:
+        self._warn_if_out_of_reach(ctx)
+        return _CoveredSoFar(np.zeros(m, dtype=bool), [])

@@ -1,5 +1,12 @@
 """Registers the ``spheres`` visibility backend (entry point ``spheres = vcc_spheres.plugin``).
 
+Its checker is conservative (never calls a colliding configuration free, may call free
+ones colliding), so it declares ``exact_view="drake"``: the coverage stage and the run's
+final check measure the real free space with Drake's checker on the same scene.
+Input it cannot model (a shape the URDF model does not read, a mesh it cannot read, an
+unbounded joint, a sphere budget short of the protrusion) is one input error naming the
+model file, the link and the key, raised when the checker is built (before any work).
+
 numba is imported only when a checker is built, so listing the plugins stays cheap.
 """
 
@@ -10,7 +17,7 @@ from pathlib import Path
 from typing import Literal
 
 import vcc_pipeline
-from vcc_pipeline import Backend, VisibilityBackend, param
+from vcc_pipeline import Backend, ConfigError, VisibilityBackend, param
 from vcc_pipeline.capabilities import RobotScene
 
 __all__ = ["SpheresParams", "SpheresVisibility", "vcc_register_backends"]
@@ -63,10 +70,15 @@ class SpheresVisibility(VisibilityBackend):
     def checker(self, scene):
         from vcc_urdf.urdf import load_urdf_model
 
+        try:
+            return self._build(scene, load_urdf_model(Path(scene.file), scene.options))
+        except ConfigError as exc:  # a key the model does not fit: name the model too
+            raise exc.with_file(scene.file) from None
+
+    def _build(self, scene, model):
         from .checker import SphereChecker
 
         p = self.params
-        model = load_urdf_model(Path(scene.file), scene.options)
         return SphereChecker(
             model,
             options=scene.options,
@@ -91,6 +103,7 @@ def vcc_register_backends() -> list[Backend]:
             factory=SpheresVisibility,
             params=SpheresParams,
             requires=(RobotScene,),
+            exact_view="drake",
             needs=("numba",),
             extra="spheres",
             description="fixed-base URDF scenes, moving links as enclosing spheres (never "

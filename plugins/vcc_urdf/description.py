@@ -19,7 +19,9 @@ __all__ = ["RobotDescription", "describe"]
 
 @dataclass(frozen=True)
 class RobotDescription:
-    """A robot file's links, joints and mesh references (``(link, uri, collision)``)."""
+    """A robot file's links, joints, mesh references (``(link, uri, collision)``) and,
+    of a URDF, each collision element's shape (``(link, tag)``: the geometry's first
+    child element, e.g. ``box``; ``""`` when it has none)."""
 
     file: Path
     kind: str  # "urdf" or "sdf"
@@ -27,6 +29,7 @@ class RobotDescription:
     links: tuple[str, ...]
     joints: tuple[JointInfo, ...] = ()
     meshes: tuple[tuple[str, str, bool], ...] = field(default=())
+    collision_shapes: tuple[tuple[str, str], ...] = field(default=())
 
 
 def describe(file: Path) -> RobotDescription:
@@ -80,7 +83,15 @@ def _describe_urdf(file: Path, root: ET.Element) -> RobotDescription:
         for part in ("collision", "visual"):
             for el in link.findall(f"{part}/geometry/mesh"):
                 meshes.append((link.get("name", ""), el.get("filename", ""), part == "collision"))
-    return RobotDescription(file, "urdf", (root.get("name", ""),), links, joints, tuple(meshes))
+    shapes = []
+    for link in root.findall("link"):
+        for col in link.findall("collision"):
+            geometry = col.find("geometry")
+            tag = "" if geometry is None or len(geometry) == 0 else geometry[0].tag
+            shapes.append((link.get("name", ""), tag))
+    return RobotDescription(
+        file, "urdf", (root.get("name", ""),), links, joints, tuple(meshes), tuple(shapes)
+    )
 
 
 def _describe_sdf(file: Path, root: ET.Element) -> RobotDescription:

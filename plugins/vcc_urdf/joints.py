@@ -157,9 +157,11 @@ def dof_order(joints: list[JointInfo], links: list[str], welded=()) -> list[Join
     return out
 
 
-def joint_limits(file, dof_names: list[str], lower, upper, options):
+def joint_limits(file, dof_names: list[str], lower, upper, options, links=None):
     """The model's joint limits with ``[scene] lower / upper`` applied, checked: one
-    entry per DOF, finite, lower below upper. Shared by every robot checker."""
+    entry per DOF, finite, lower below upper. Shared by every robot checker: each
+    samples in the limits' box (and the sphere model bounds joint motion by them).
+    ``links`` (the child link of each DOF) names the link of an unbounded joint."""
     n = len(dof_names)
     lower, upper = np.array(lower, dtype=float), np.array(upper, dtype=float)
     for key, given, target in (("lower", options.lower, lower), ("upper", options.upper, upper)):
@@ -171,11 +173,13 @@ def joint_limits(file, dof_names: list[str], lower, upper, options):
                     value=list(given),
                 )
             target[:] = given
-    bad = [dof_names[i] for i in range(n) if not (np.isfinite(lower[i]) and np.isfinite(upper[i]))]
+    bad = [i for i in range(n) if not (np.isfinite(lower[i]) and np.isfinite(upper[i]))]
     if bad:
+        named = ", ".join(dof_names[i] + (f" (link {links[i]!r})" if links else "") for i in bad)
         raise SceneError(
-            f"{file}: joint limits are unbounded for {', '.join(bad)}; give them in "
-            "the model or override them with [scene] lower / upper"
+            f"{file}: joint limits are unbounded for {named}; give them in the model or "
+            "override them with [scene] lower / upper (keys scene.lower, scene.upper: one "
+            f"value per DOF, {', '.join(dof_names)})"
         )
     if np.any(lower >= upper):
         i = int(np.flatnonzero(lower >= upper)[0])

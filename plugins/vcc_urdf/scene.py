@@ -137,7 +137,9 @@ def _urdf_scene(desc: RobotDescription, options: RobotSceneOptions, packages) ->
     if not dofs:
         raise SceneError(f"{file}: the model has no movable joint (nothing to plan for)")
     names = [j.name for j in dofs]
-    lower, upper = joint_limits(file, names, [j.lower for j in dofs], [j.upper for j in dofs], options)
+    lower, upper = joint_limits(
+        file, names, [j.lower for j in dofs], [j.upper for j in dofs], options, [j.child for j in dofs]
+    )
     return RobotSceneData(
         file,
         options,

@@ -23,6 +23,10 @@ with trimesh), and the link pairs that are checked, following the same rules as 
 - meshes: the convex hull (Drake's collision geometry for meshes) of the mesh's
   vertices, scaled; ``package://NAME/...`` resolves as for every robot checker
   (:mod:`vcc_urdf.packages`);
+- a collision shape the model does not read (a capsule, an ellipsoid, an empty
+  ``<geometry>``) or a mesh it cannot read is an input error naming the link and the
+  key, never dropped: a checker without that shape would call colliding
+  configurations free;
 - welds, mimic joints, the base link and the limits are checked once, by the ``robot``
   scene backend (:mod:`vcc_urdf.scene`), whose :class:`RobotSceneData` this model is
   built from.
@@ -33,20 +37,18 @@ Kinematics is vectorised over many configurations: :meth:`UrdfModel.link_poses` 
 
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from vcc_pipeline import SceneError
+from vcc_pipeline import ConfigError, SceneError
 
+from .description import describe
 from .joints import joint_limits
 from .options import RobotSceneOptions, box_transform
 from .packages import find_package, package_of, resolve_uri
 from .scene import RobotSceneData, load_robot_scene, missing_mesh
-
-log = logging.getLogger("vcc_pipeline")
 
 __all__ = [
     "UrdfSceneOptions",
@@ -224,6 +226,7 @@ def urdf_model(scene: RobotSceneData) -> UrdfModel:
             f"{file}: the pybullet and fcl backends read URDF (.urdf) robot scenes; for an "
             "SDF use visibility backend 'drake', for a polytope scene (.toml) 'polytope'"
         )
+    check_collision_shapes(file)
     robot = _read_urdf(file)
     tree = _Tree.build(file, robot)
     tree.weld(scene.welds)
@@ -255,6 +258,36 @@ def urdf_model(scene: RobotSceneData) -> UrdfModel:
         pair_padding=pads,
         is_extra=np.array(is_extra, dtype=bool),
     )
+
+
+#: The collision shapes the URDF model reads (``Geometry.kind``: box, cylinder, sphere,
+#: convex from a mesh); Drake also reads these (``<drake:capsule>`` included).
+SHAPES = ("box", "cylinder", "sphere", "mesh")
+_DRAKE_READS = ("capsule", "{http://drake.mit.edu}capsule", "{http://drake.mit.edu}ellipsoid")
+
+
+def check_collision_shapes(file: Path) -> None:
+    """Every collision element of the URDF has a shape the model reads. A shape left
+    out would make a checker optimistic (call colliding configurations free, unlike
+    Drake on the same file), so it is an error naming the link, the shape and the key."""
+    for link, tag in describe(Path(file)).collision_shapes:
+        if tag in SHAPES:
+            continue
+        what = f"a <{_short(tag)}> collision geometry" if tag else "a collision element with no geometry"
+        drake = tag in _DRAKE_READS
+        raise ConfigError(
+            f"link {link!r} has {what}, which the pybullet, fcl and spheres checkers "
+            f"cannot read (they read {', '.join(SHAPES)}); leaving it out would let them "
+            "call colliding configurations free"
+            + ("; the drake checker reads it" if drake else "; give the link one of those shapes"),
+            file=file,
+            key="visibility.backend",
+            allowed=["drake"] if drake else None,
+        )
+
+
+def _short(tag: str) -> str:
+    return tag.replace("{http://drake.mit.edu}", "drake:")
 
 
 def _read_urdf(file: Path):
@@ -396,9 +429,7 @@ def _geometries(robot, index: dict[str, int], scene: RobotSceneData) -> tuple[li
     geometries: list[Geometry] = []
     for link in robot.links:
         for col in link.collisions:
-            g = _geometry(index[link.name], col, scene, link.name)
-            if g is not None:
-                geometries.append(g)
+            geometries.append(_geometry(index[link.name], col, scene, link.name))
     is_extra = [False] * len(geometries)
     for i, box in enumerate(scene.options.boxes):
         geometries.append(
@@ -426,7 +457,7 @@ def _checked_pairs(geometries, group, parent, options) -> tuple[np.ndarray, np.n
     return np.array(pairs, dtype=int).reshape(-1, 2), np.array(pads, dtype=float)
 
 
-def _geometry(link: int, col, scene: RobotSceneData, link_name: str) -> Geometry | None:
+def _geometry(link: int, col, scene: RobotSceneData, link_name: str) -> Geometry:
     T = np.eye(4) if col.origin is None else np.asarray(col.origin, dtype=float)
     geo = col.geometry
     if geo.box is not None:
@@ -445,12 +476,23 @@ def _geometry(link: int, col, scene: RobotSceneData, link_name: str) -> Geometry
         elif np.isscalar(scale):
             scale = (float(scale),) * 3
         scale = tuple(float(s) for s in np.broadcast_to(np.asarray(scale, dtype=float), (3,)))
-        v, f = convex_hull(path, scale)
+        try:
+            v, f = convex_hull(path, scale)
+        except SceneError as exc:
+            raise ConfigError(
+                f"link {link_name!r}: {exc}; a checker cannot enclose or test a shape it cannot "
+                "read (fix or replace the mesh)",
+                file=scene.file,
+                key="scene.file",
+            ) from None
         return Geometry(link, "convex", (), T, vertices=v, faces=f, source=str(path))
-    log.warning(
-        "%s: link %r has a collision element with no supported geometry; ignored", scene.file, link_name
+    raise ConfigError(
+        f"link {link_name!r} has a collision element with no geometry the model reads "
+        f"({', '.join(SHAPES)}); leaving it out would let a checker call colliding "
+        "configurations free",
+        file=scene.file,
+        key="visibility.backend",
     )
-    return None
 
 
 def _first_line(exc: BaseException) -> str:

@@ -37,7 +37,7 @@ import numpy as np
 from scipy.optimize import linprog
 
 from vcc_pipeline import Ellipsoid, Region, param
-from vcc_pipeline.polytope import clopper_pearson_upper, hit_and_run
+from vcc_pipeline.polytope import clopper_pearson_upper, hit_and_run, uniform_samples
 from vcc_pipeline.workers import WorkerPool
 
 __all__ = ["OracleZoParams", "OracleZoInflator", "grow_region"]
@@ -67,7 +67,8 @@ class OracleZoParams:
     )
     final_check_samples: int | None = param(
         None,
-        "fresh particles of that final check (None: as many as a round; 0: no check)",
+        "fresh particles of that final check (None: 4 rounds' worth, from as many chains "
+        "as a round, a point every n moves; 0: no check)",
         ge=0,
     )
     repair_rounds: int = param(
@@ -80,6 +81,10 @@ class OracleZoParams:
         "the cliques are grown in this process",
         ge=0,
     )
+
+
+#: The final check's particles, in rounds' worth (``final_check_samples = None``).
+FINAL_CHECK_ROUNDS = 4
 
 
 # -- one region -------------------------------------------------------------------------
@@ -152,12 +157,13 @@ def _strictly_inside(A: np.ndarray, b: np.ndarray, x: np.ndarray) -> np.ndarray:
 def _final_check(check_points, A, b, c, E, inside, p: OracleZoParams, rng, count: int, info: dict):
     """Check the region on fresh particles; cut off what collides (up to
     ``repair_rounds`` times) and record the last check in ``info``."""
-    m = count if p.final_check_samples is None else p.final_check_samples
+    m = FINAL_CHECK_ROUNDS * count if p.final_check_samples is None else p.final_check_samples
     info["final_samples"], info["final_collisions"], info["repairs"] = m, 0, 0
     if m == 0:
         return A, b
     for r in range(p.repair_rounds + 1):
-        x = hit_and_run(A, b, c, p.mixing_steps, rng, chains=m)
+        # ``count`` chains from c, each giving a point every n moves after the mixing steps
+        x = uniform_samples(A, b, m, rng, start=c, chains=count, burn=p.mixing_steps)
         bad = x[~check_points(x)]
         info["final_collisions"] = int(bad.shape[0])
         if bad.shape[0] == 0 or r == p.repair_rounds:

@@ -43,7 +43,14 @@ def test_every_colliding_particle_seen_ends_outside_the_region():
     query = _Counting(checker)
     p = replace(LOOSE, final_check_samples=0)
     A, b, info = grow_region(
-        query, checker.lower, checker.upper, np.array([2.0, 2.2]), np.eye(2), None, p, np.random.default_rng(0)
+        query,
+        checker.lower,
+        checker.upper,
+        np.array([2.0, 2.2]),
+        np.eye(2),
+        None,
+        p,
+        np.random.default_rng(0),
     )
     assert info["passed"] and info["unseparated"] == 0
     seen = np.vstack(query.colliding)

@@ -112,7 +112,9 @@ def test_an_unbounded_joint_names_the_joint_the_link_and_the_keys(tmp_path, caps
 
 def test_a_sphere_budget_short_of_the_protrusion_names_the_model_link_and_keys(tmp_path, capsys):
     urdf = _urdf(tmp_path)
-    code, err = _validate(tmp_path, capsys, urdf, "spheres", "visibility.protrusion=0.001", "visibility.max_spheres=3")
+    code, err = _validate(
+        tmp_path, capsys, urdf, "spheres", "visibility.protrusion=0.001", "visibility.max_spheres=3"
+    )
     _one_error(code, err, f"{urdf}: visibility.protrusion = 0.001: link 'l", "visibility.max_spheres = 3")
 
 

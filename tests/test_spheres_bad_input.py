@@ -125,3 +125,13 @@ def test_bad_input_stops_vcc_run_before_any_work(tmp_path, capsys):
     assert main(["run", str(FLIPPER), *args, "--out", str(out)]) == 2
     assert not (out / "summary.json").exists() and not (out / "regions.yaml").exists()
     assert "link 'l1'" in capsys.readouterr().err
+
+
+def test_a_flat_mesh_names_the_link_and_the_mesh(tmp_path, capsys):
+    flat = tmp_path / "flat.obj"
+    flat.write_text("v 0 0 0\nv 0.1 0 0\nv 0.1 0.1 0\nv 0 0.1 0\nf 1 2 3\nf 1 3 4\n")
+    urdf = _urdf(tmp_path, l1='<mesh filename="flat.obj"/>')
+    code, err = _validate(tmp_path, capsys, urdf, "spheres")
+    _one_error(
+        code, err, f"{urdf}: scene.file: link 'l1': the convex hull of the collision mesh {flat} is flat"
+    )

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
+
 import vcc_pipeline
 from vcc_pipeline import Backend, ConfigError, VisibilityBackend, param
 from vcc_pipeline.capabilities import RobotScene
@@ -60,6 +62,27 @@ class SpheresParams:
     export_urdf: Path | None = param(None, "write the sphere model as a URDF of spheres here")
 
 
+#: A mesh hull thinner than this (metres, its smallest principal extent) is flat.
+FLAT = 1e-9
+
+
+def check_solids(model) -> None:
+    """Every mesh hull of the model has a volume: the sphere model encloses solids and
+    tests obstacles as H-polytopes, neither of which a flat hull has."""
+    for g in model.geometries:
+        if g.kind != "convex":
+            continue
+        v = g.vertices - g.vertices.mean(axis=0)
+        thickness = np.ptp(v @ np.linalg.svd(v, full_matrices=False)[2].T, axis=0).min()
+        if thickness <= FLAT:
+            raise ConfigError(
+                f"link {model.link_names[g.link]!r}: the convex hull of the collision mesh "
+                f"{g.source} is flat (no volume), which the sphere model cannot enclose or "
+                "test; give the link a solid mesh or primitive",
+                key="scene.file",
+            )
+
+
 class SpheresVisibility(VisibilityBackend):
     """Visibility backend ``spheres``: a :class:`~vcc_spheres.checker.SphereChecker` on
     the robot scene's URDF (the same ``[scene]`` keys as the other URDF checkers)."""
@@ -71,7 +94,9 @@ class SpheresVisibility(VisibilityBackend):
         from vcc_urdf.urdf import load_urdf_model
 
         try:
-            return self._build(scene, load_urdf_model(Path(scene.file), scene.options))
+            model = load_urdf_model(Path(scene.file), scene.options)
+            check_solids(model)
+            return self._build(scene, model)
         except ConfigError as exc:  # a key the model does not fit: name the model too
             raise exc.with_file(scene.file) from None
 

@@ -194,7 +194,7 @@ def convex_hull(path: Path, scale: tuple[float, ...]) -> tuple[np.ndarray, np.nd
         pts = np.asarray(mesh.vertices, dtype=float) * np.asarray(scale, dtype=float)
         hull = trimesh.convex.convex_hull(pts)
     except Exception as exc:
-        raise SceneError(f"{path}: could not read the mesh: {exc}") from None
+        raise SceneError(f"{path}: could not read the mesh: {_first_line(exc)}") from None
     out = (np.ascontiguousarray(hull.vertices, dtype=float), np.ascontiguousarray(hull.faces, dtype=np.int64))
     _HULLS[key] = out
     return out

@@ -246,7 +246,8 @@ def _problems(info: dict, p: OracleZoParams) -> list[str]:
     if info.get("final_collisions"):
         out.append(
             f"final check: {info['final_collisions']} of {info['final_samples']} fresh particles "
-            f"in collision after {info['repairs']} repairs"
+            f"({info['final_collisions'] / info['final_samples']:.2%}) in collision after "
+            f"{info['repairs']} repairs"
         )
     return out
 

@@ -142,8 +142,10 @@ class RunContext:
     def exact_view_name(self) -> str | None:
         """The visibility backend that answers exactly where the run's checker is
         conservative (its backend's ``Backend.exact_view``, e.g. ``spheres`` ->
-        ``drake``); None when the run's checker is exact itself."""
-        return self.config.stages["visibility"].registered.spec.exact_view
+        ``drake``); None when the run's checker is exact itself (or the context has no
+        visibility choice: a hand-made context around a checker)."""
+        choice = self.config.stages.get("visibility")
+        return None if choice is None else choice.registered.spec.exact_view
 
     def exact_checker(self) -> CollisionChecker:
         """The checker of the real geometry: the exact view when the run's checker is

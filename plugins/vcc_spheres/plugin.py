@@ -1,5 +1,12 @@
 """Registers the ``spheres`` visibility backend (entry point ``spheres = vcc_spheres.plugin``).
 
+Its checker is conservative (never calls a colliding configuration free, may call free
+ones colliding), so it declares ``exact_view="drake"``: the coverage stage and the run's
+final check measure the real free space with Drake's checker on the same scene.
+Input it cannot model (a shape the URDF model does not read, a mesh it cannot read, an
+unbounded joint, a sphere budget short of the protrusion) is one input error naming the
+model file, the link and the key, raised when the checker is built (before any work).
+
 numba is imported only when a checker is built, so listing the plugins stays cheap.
 """
 
@@ -9,8 +16,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
+
 import vcc_pipeline
-from vcc_pipeline import Backend, VisibilityBackend, param
+from vcc_pipeline import Backend, ConfigError, VisibilityBackend, param
 from vcc_pipeline.capabilities import RobotScene
 
 __all__ = ["SpheresParams", "SpheresVisibility", "vcc_register_backends"]
@@ -53,6 +62,27 @@ class SpheresParams:
     export_urdf: Path | None = param(None, "write the sphere model as a URDF of spheres here")
 
 
+#: A mesh hull thinner than this (metres, its smallest principal extent) is flat.
+FLAT = 1e-9
+
+
+def check_solids(model) -> None:
+    """Every mesh hull of the model has a volume: the sphere model encloses solids and
+    tests obstacles as H-polytopes, neither of which a flat hull has."""
+    for g in model.geometries:
+        if g.kind != "convex":
+            continue
+        v = g.vertices - g.vertices.mean(axis=0)
+        thickness = np.ptp(v @ np.linalg.svd(v, full_matrices=False)[2].T, axis=0).min()
+        if thickness <= FLAT:
+            raise ConfigError(
+                f"link {model.link_names[g.link]!r}: the convex hull of the collision mesh "
+                f"{g.source} is flat (no volume), which the sphere model cannot enclose or "
+                "test; give the link a solid mesh or primitive",
+                key="scene.file",
+            )
+
+
 class SpheresVisibility(VisibilityBackend):
     """Visibility backend ``spheres``: a :class:`~vcc_spheres.checker.SphereChecker` on
     the robot scene's URDF (the same ``[scene]`` keys as the other URDF checkers)."""
@@ -63,10 +93,17 @@ class SpheresVisibility(VisibilityBackend):
     def checker(self, scene):
         from vcc_urdf.urdf import load_urdf_model
 
+        try:
+            model = load_urdf_model(Path(scene.file), scene.options)
+            check_solids(model)
+            return self._build(scene, model)
+        except ConfigError as exc:  # a key the model does not fit: name the model too
+            raise exc.with_file(scene.file) from None
+
+    def _build(self, scene, model):
         from .checker import SphereChecker
 
         p = self.params
-        model = load_urdf_model(Path(scene.file), scene.options)
         return SphereChecker(
             model,
             options=scene.options,
@@ -91,6 +128,7 @@ def vcc_register_backends() -> list[Backend]:
             factory=SpheresVisibility,
             params=SpheresParams,
             requires=(RobotScene,),
+            exact_view="drake",
             needs=("numba",),
             extra="spheres",
             description="fixed-base URDF scenes, moving links as enclosing spheres (never "

@@ -38,6 +38,19 @@ obstacles):
   earlier in the same call) are added as convex obstacles (their vertices by scipy's
   ``HalfspaceIntersection``), so new regions' interiors are disjoint from theirs. A seed
   inside one of them gets no region (warned).
+
+Containment (``containment = true``, issue 17): the region keeps the clique's points,
+and so their convex hull. An obstacle whose closest-point hyperplane would cut a clique
+point gets instead the hyperplane farthest from ``c`` (in the ellipsoid's metric) that
+has the obstacle on its far side and the clique's points on the near side: in y-space
+``min |w|`` s.t. ``w . v >= 1`` for the obstacle's vertices and ``w . p <= 1`` for the
+clique's points, a least-distance program (the plane ``w . y = 1`` is at distance
+``1 / |w|``; without the clique's rows its optimum is the closest-point plane, so this
+generalises it). With convex obstacles it is exact: such a plane exists whenever the
+clique's hull misses the obstacle. When it does not (a clique's pairwise-free segments
+can enclose a small obstacle), the closest-point plane is kept and the inflator warns
+how many clique points the region lost. Every IRIS iteration keeps the points, so the
+hull stays in every iterate: the hull is the starting set.
 """
 
 from __future__ import annotations
@@ -88,6 +101,12 @@ class IrisParams:
         "treat the regions found so far as obstacles (new regions' interiors are "
         "disjoint from theirs; the IOS baseline)",
     )
+    containment: bool = param(
+        False,
+        "keep each clique's points (and so their convex hull) inside its region: a "
+        "hyperplane that would cut one is replaced by the separating hyperplane farthest "
+        "from the centre that keeps them (exact for convex obstacles)",
+    )
     padded_obstacles: bool = param(
         True,
         "grow regions around the obstacles padded by visibility.padding (safe for a "
@@ -129,6 +148,7 @@ class IrisInflator:
                 ob = self._region_obstacle(ctx, r, scene)
                 if ob is not None:
                     extra.append(ob)
+        lost: list[int] = []  # containment: clique points each region could not keep
         centers = np.array([np.asarray(e.center, dtype=float) for e in ellipsoids])
         free = checker.check_points(centers)
         for k, (ell, ok) in enumerate(zip(ellipsoids, free)):
@@ -152,6 +172,7 @@ class IrisInflator:
                     )
                     continue
                 work = _with_obstacles(scene, extra)
+            keep = _clique_points(ell, points) if p.containment else None
             A, b = iris(
                 work,
                 c,
@@ -159,7 +180,10 @@ class IrisInflator:
                 order=p.order,
                 iterations=p.iterations,
                 termination_threshold=p.termination_threshold,
+                inside=keep,
             )
+            if keep is not None:
+                lost.append(_lost_points(A, b, keep, scene.scale))
             if not np.all(A @ c <= b):
                 raise StageError(
                     "inflator", "iris", f"ellipsoid {k}: the region misses its seed {c.tolist()}"
@@ -170,6 +194,12 @@ class IrisInflator:
                 ob = self._region_obstacle(ctx, region, scene)
                 if ob is not None:
                     extra.append(ob)
+        if any(lost):
+            ctx.warn(
+                "inflator",
+                f"containment: {sum(x > 0 for x in lost)} of {len(lost)} regions lost "
+                f"{sum(lost)} clique points in all: those cliques' convex hulls meet an obstacle",
+            )
         return out
 
     @staticmethod
@@ -177,6 +207,19 @@ class IrisInflator:
         """The region as an obstacle, once per run (regions never change)."""
         key = ("iris-region-obstacle", region.A.tobytes(), region.b.tobytes())
         return ctx.memo(key, lambda: region_obstacle(region.A, region.b, scene.lower, scene.upper))
+
+
+def _clique_points(ell: Ellipsoid, points: np.ndarray) -> np.ndarray | None:
+    """The points of the ellipsoid's clique (None when it names none)."""
+    idx = np.asarray(ell.clique, dtype=int)
+    if idx.size == 0 or points is None or len(points) == 0:
+        return None
+    return np.asarray(points, dtype=float)[idx]
+
+
+def _lost_points(A, b, inside: np.ndarray, scale: float) -> int:
+    """How many of the points ``inside`` lie outside ``{A x <= b}``."""
+    return int(np.count_nonzero(np.any(inside @ A.T > b[None, :] + 1e-9 * scale, axis=1)))
 
 
 def obstacle_scene(checker, padded: bool) -> PolytopeScene:
@@ -214,10 +257,12 @@ def inflate_region(
     center: np.ndarray,
     matrix: np.ndarray,
     order: str = "distance",
+    inside: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """One IRIS iteration: the H-polytope (A, b) around ``center`` (which must be
     outside every obstacle of ``scene``), grown in the metric of ``matrix``; ``order``
-    is ``"distance"`` or ``"vertex"`` (see the module docstring).
+    is ``"distance"`` or ``"vertex"`` (see the module docstring). ``inside`` (P, n):
+    points the region must keep where a separating plane allows (containment).
 
     Rows of ``A`` have unit length; the last 2n rows are the domain box.
     """
@@ -245,14 +290,18 @@ def inflate_region(
     excluded = np.zeros(nobs, dtype=bool)
     rows: list[np.ndarray] = []
     offsets: list[float] = []
+    keep = None if inside is None or len(inside) == 0 else np.asarray(inside, dtype=float)
 
     def add_hyperplane(o: int, y: np.ndarray | None) -> None:
         sl = slice(fstart[o], fstart[o + 1])
+        verts = VT[:, vstart[o] : scene.vertex_start[o + 1]]
         a = L @ y if y is not None else None
         ok = a is not None and np.all(np.isfinite(a)) and np.linalg.norm(a) > 0
         if ok:
             a = a / np.linalg.norm(a)
-            off = float(_project(VT[:, vstart[o] : scene.vertex_start[o + 1]], a).min())
+            off = float(_project(verts, a).min())
+            if keep is not None and np.any(keep @ a > off + 1e-9 * scene.scale):
+                a, off = _containing_plane(L, c, verts, keep, a, off, 1e-9 * scene.scale)
             ok = off - float(a @ c) > margin
         if not ok:
             # Fallback (never needed in exact arithmetic): the obstacle facet that
@@ -279,6 +328,27 @@ def inflate_region(
     A = np.vstack([np.array(rows), dom_A])
     b = np.concatenate([np.array(offsets), dom_b])
     return A, b
+
+
+def _containing_plane(L, c, verts, keep, a0, off0, tol) -> tuple[np.ndarray, float]:
+    """The plane farthest from ``c`` in the metric ``L L^T`` with the obstacle's vertices
+    ``verts`` (n, V) on its far side and the points ``keep`` (P, n) on its near side
+    (least distance: ``min |w|`` s.t. ``w . v_y >= 1``, ``w . p_y <= 1`` with
+    ``y = L^T (x - c)``), as a unit normal and the offset touching the obstacle; the
+    closest-point plane ``(a0, off0)`` when no plane separates them."""
+    vy = _rows_times(verts - c[:, None], L)  # (n, V)
+    py = (keep - c) @ L  # (P, n): rows L^T (p - c)
+    G = np.vstack([-vy.T, py])
+    h = np.concatenate([-np.ones(vy.shape[1]), np.ones(py.shape[0])])
+    w = least_distance(G, h)
+    if w is None or not np.all(np.isfinite(w)) or not np.linalg.norm(w) > 0:
+        return a0, off0
+    a = L @ w
+    a = a / np.linalg.norm(a)
+    off = float(_project(verts, a).min())
+    if np.any(keep @ a > off + tol) or off - float(a @ c) <= tol:
+        return a0, off0  # no separating plane (the hull meets the obstacle) or inexact
+    return a, off
 
 
 def _nearest_first(G, h, fstart, excluded, add_hyperplane) -> None:
@@ -314,6 +384,7 @@ def iris(
     order: str = "distance",
     iterations: int = 1,
     termination_threshold: float = 0.02,
+    inside: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """IRIS for ``iterations`` rounds from the ellipsoid (``center``, ``matrix``):
     :func:`inflate_region`, then the polytope's maximum-volume inscribed ellipsoid
@@ -321,9 +392,9 @@ def iris(
     inscribed ellipsoid's volume grows by less than ``termination_threshold`` (a
     fraction), when the MVIE cannot be computed, or when the next polytope would not
     contain ``center`` (the previous one is kept). ``iterations = 1`` is exactly
-    :func:`inflate_region`."""
+    :func:`inflate_region`. ``inside``: points every iterate keeps (containment)."""
     c0 = np.asarray(center, dtype=float)
-    A, b = inflate_region(scene, c0, matrix, order)
+    A, b = inflate_region(scene, c0, matrix, order, inside)
     prev = -np.inf
     for _ in range(iterations - 1):
         res = mvie(A, b)
@@ -336,7 +407,7 @@ def iris(
         if not np.all(A @ d < b):  # the MVIE centre must be inside (and so free)
             break
         E = np.linalg.inv(C @ C.T)
-        A2, b2 = inflate_region(scene, d, 0.5 * (E + E.T), order)
+        A2, b2 = inflate_region(scene, d, 0.5 * (E + E.T), order, inside)
         if not np.all(A2 @ c0 <= b2):
             break
         A, b = A2, b2

@@ -26,6 +26,13 @@ the starting ellipsoid (a least-distance program). A seed that lies in an earlie
 region gets no region. With this option the cliques of one call are inflated one
 after another in this process (each needs the regions before it).
 
+Containment (``containment = true``, ``iris-zo`` and ``iris-np2``): the clique's points
+become ``sampled_iris_options.containment_points``, so Drake keeps them, and their
+convex hull, in the region provided the hull is collision-free (Drake relaxes the
+configuration-space margin for them where needed, and throws when the seed is outside
+their hull; the MVEE's centre is inside it). IrisNp's options have no such field in
+pydrake 1.51, so ``iris-np`` offers no containment.
+
 Failures. A clique whose inflation throws (seed in collision or within the
 configuration-space margin of an obstacle, solver failure) or whose region misses its
 seed is reported with ``ctx.warn("inflator", ...)`` and skipped.
@@ -107,6 +114,11 @@ class _Sampled(_Common):
         0, "threads inside one region when num_workers = 1 (0: every core); workers use 1", ge=0
     )
     require_sample_point_is_contained: bool = param(True, "the region must contain the seed")
+    containment: bool = param(
+        False,
+        "keep each clique's points (and their convex hull, where it is collision-free) in "
+        "its region: Drake's sampled_iris_options.containment_points",
+    )
 
 
 @dataclass(frozen=True)
@@ -157,6 +169,25 @@ def _sampled_options(opts, p: _Sampled, seed: int, threads: int):
     return opts
 
 
+def with_containment(opts, points) -> object:
+    """``opts`` (IrisZoOptions / IrisNp2Options) with ``points`` (P, n) as the
+    containment points (None or empty: unchanged)."""
+    if points is None or len(points) == 0:
+        return opts
+    s = opts.sampled_iris_options
+    s.containment_points = np.asfortranarray(np.asarray(points, dtype=float).T)
+    opts.sampled_iris_options = s
+    return opts
+
+
+def containment_points(p, ellipsoid: Ellipsoid, points: np.ndarray) -> np.ndarray | None:
+    """The clique's points when ``p`` asks for containment (None otherwise)."""
+    idx = np.asarray(ellipsoid.clique, dtype=int)
+    if not getattr(p, "containment", False) or idx.size == 0 or points is None or len(points) == 0:
+        return None
+    return np.asarray(points, dtype=float)[idx]
+
+
 def drake_iris_options(kind: str, p, seed: int, threads: int = 1):
     """Drake's options object for inflator ``kind`` ("iris-np", "iris-zo", "iris-np2")
     with our parameters ``p`` (no starting ellipse, domain or obstacles yet)."""
@@ -188,10 +219,13 @@ def drake_iris_options(kind: str, p, seed: int, threads: int = 1):
     raise ValueError(f"unknown Drake inflator {kind!r}")
 
 
-def inflate_one(checker: DrakeChecker, kind: str, p, center, matrix, seed: int, threads: int, obstacles=()):
+def inflate_one(
+    checker: DrakeChecker, kind: str, p, center, matrix, seed: int, threads: int, obstacles=(), keep=None
+):
     """One region (A, b) around ``center`` in ``checker``'s scene; raises on failure.
     ``obstacles`` is a sequence of (A, b) H-polytopes the region must not overlap
-    (see the module docstring)."""
+    (see the module docstring); ``keep`` (P, n) the containment points (sampled
+    inflators only)."""
     from pydrake.geometry.optimization import HPolyhedron
 
     center = np.asarray(center, dtype=float)
@@ -213,12 +247,12 @@ def inflate_one(checker: DrakeChecker, kind: str, p, center, matrix, seed: int, 
     elif kind == "iris-zo":
         from pydrake.planning import IrisZo
 
-        opts = drake_iris_options(kind, p, seed, threads)
+        opts = with_containment(drake_iris_options(kind, p, seed, threads), keep)
         region = IrisZo(checker.drake_collision_checker(), ellipse, domain, opts)
     elif kind == "iris-np2":
         from pydrake.planning import IrisNp2
 
-        opts = drake_iris_options(kind, p, seed, threads)
+        opts = with_containment(drake_iris_options(kind, p, seed, threads), keep)
         region = IrisNp2(checker.drake_collision_checker(), ellipse, domain, opts)
     else:  # pragma: no cover
         raise ValueError(kind)
@@ -270,9 +304,9 @@ def _worker_init(file: str, options, edge_step: float) -> None:
 
 
 def _worker_task(args):
-    kind, p, index, center, matrix, seed = args
+    kind, p, index, center, matrix, seed, keep = args
     try:
-        return index, inflate_one(_WORKER_CHECKER, kind, p, center, matrix, seed, 1), None
+        return index, inflate_one(_WORKER_CHECKER, kind, p, center, matrix, seed, 1, (), keep), None
     except Exception as exc:  # reported by the parent, never fatal
         return index, None, f"{type(exc).__name__}: {_first_line(exc)}"
 
@@ -318,7 +352,8 @@ class DrakeInflator:
                     "collision or outside the joint limits; no region grown",
                 )
                 continue
-            tasks.append((self.kind, p, i, centers[i], np.asarray(e.matrix, dtype=float), seeds[i]))
+            keep = containment_points(p, e, points)
+            tasks.append((self.kind, p, i, centers[i], np.asarray(e.matrix, dtype=float), seeds[i], keep))
         if p.regions_as_obstacles:
             return self._inflate_sequential(ctx, checker, tasks, regions)
         workers = resolve_threads(p.num_workers) if p.num_workers != 1 else 1
@@ -326,10 +361,10 @@ class DrakeInflator:
         results: dict[int, tuple] = {}
         if workers <= 1:
             threads = resolve_threads(getattr(p, "num_threads", 1))
-            for kind, pp, i, c, m, s in tasks:
+            for kind, pp, i, c, m, s, keep in tasks:
                 ctx.progress("inflator", len(results), len(tasks), "cliques")
                 try:
-                    results[i] = (inflate_one(checker, kind, pp, c, m, s, threads), None)
+                    results[i] = (inflate_one(checker, kind, pp, c, m, s, threads, (), keep), None)
                 except Exception as exc:
                     results[i] = (None, f"{type(exc).__name__}: {_first_line(exc)}")
         else:
@@ -360,7 +395,7 @@ class DrakeInflator:
         threads = resolve_threads(getattr(p, "num_threads", 1))
         obstacles = [(np.asarray(r.A, dtype=float), np.asarray(r.b, dtype=float)) for r in regions]
         out: list[Region] = []
-        for done, (kind, pp, i, c, m, s) in enumerate(tasks):
+        for done, (kind, pp, i, c, m, s, keep) in enumerate(tasks):
             ctx.progress("inflator", done, len(tasks), "cliques")
             if any(np.all(oa @ c <= ob) for oa, ob in obstacles):
                 ctx.warn(
@@ -370,7 +405,7 @@ class DrakeInflator:
                 )
                 continue
             try:
-                A, b = inflate_one(checker, kind, pp, c, m, s, threads, obstacles)
+                A, b = inflate_one(checker, kind, pp, c, m, s, threads, obstacles, keep)
             except Exception as exc:
                 ctx.warn(
                     "inflator",

@@ -79,6 +79,19 @@ class PipelineParams:
         "greedy set cover that still satisfies the coverage backend and keeps each overlap "
         'component connected; "none" keeps every region',
     )
+    bridge: Literal["none", "segment"] = param(
+        "none",
+        'after the run, when the overlap graph has several components: "segment" grows a '
+        "region (the run's inflator) around a free segment from each smaller component "
+        "to the largest (with the inflator's containment on, the region contains it)",
+    )
+    overshoot: float = param(
+        0.0,
+        "keep iterating until the coverage estimate reaches alpha + overshoot, then let "
+        "prune cut back to alpha: a set cover over a larger pool of regions",
+        ge=0,
+        lt=1,
+    )
     fresh_coverage_samples: int = param(
         10000,
         "free samples drawn after the run, independent of the run's, to measure "

@@ -101,6 +101,7 @@ def load_regions_yaml(path: Path) -> dict[str, Region]:
 #: What the runner measures after the run (vcc_pipeline.analysis), in summary.json order.
 ANALYSIS_KEYS = (
     "stopping_rule",
+    "bridge",
     "prune",
     "required_points",
     "fresh_coverage",

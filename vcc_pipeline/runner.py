@@ -276,7 +276,7 @@ class Run:
     def _stop_reason(ctx: RunContext, coverage: CoverageEstimate) -> str | None:
         """Why the run stops before another iteration (a ``terminated_by``), or None."""
         p = ctx.config.pipeline
-        if coverage.satisfied:
+        if reached(ctx, coverage):
             return "coverage"
         if ctx.iteration >= p.max_iterations:
             return "iteration_limit"
@@ -295,7 +295,7 @@ class Run:
         regions.extend(new)
         coverage = self._coverage(hook, ctx, regions)
         trimmed = 0
-        if coverage.satisfied and ctx.config.pipeline.trim_last_iteration and len(new) > 1:
+        if reached(ctx, coverage) and ctx.config.pipeline.trim_last_iteration and len(new) > 1:
             coverage, trimmed = self._trim(hook, ctx, regions, before)
         done = IterationRecord(
             **{
@@ -372,10 +372,15 @@ class Run:
         check_backend_inputs(self._backends.values(), ctx)
 
     def _after_run(self, hook, ctx: RunContext, regions: list[Region], coverage):
-        """Pruning (``pipeline.prune``) and the fresh-sample measures of the final regions."""
+        """Bridging (``pipeline.bridge``), pruning (``pipeline.prune``) and the
+        fresh-sample measures of the final regions."""
         from .analysis import after_run
 
-        return after_run(
+        report = None
+        if ctx.config.pipeline.bridge != "none" and len(regions) > 1:
+            regions, report = self._bridge(hook, ctx, regions)
+            coverage = self._coverage(hook, ctx, regions) if report["bridges"] else coverage
+        regions, coverage, out = after_run(
             ctx,
             regions,
             coverage,
@@ -383,6 +388,31 @@ class Run:
             sampler=self._backends.get("sampler"),
             coverage_backend=self._backends.get("coverage"),
         )
+        if report is not None:
+            out["bridge"] = report
+        return regions, coverage, out
+
+    def _bridge(self, hook, ctx: RunContext, regions: list[Region]):
+        """``pipeline.bridge``: regions grown by the run's inflator around free segments
+        between components (:mod:`vcc_pipeline.bridge`)."""
+        from .analysis import PRUNE_SAMPLES, PRUNE_STREAM, coverage_samples, fresh_samples
+        from .bridge import bridge
+
+        samples = coverage_samples(ctx, self._backends.get("coverage"))
+        if samples is None:
+            samples = fresh_samples(ctx, PRUNE_SAMPLES, PRUNE_STREAM)
+
+        def inflate(ellipsoids, points, known):
+            try:
+                grown = hook.vcc_inflate(ctx=ctx, ellipsoids=ellipsoids, points=points, regions=known)
+            except (KeyboardInterrupt, InputError):
+                raise
+            except Exception as exc:  # a bridge is an extra: its failure is a warning
+                ctx.warn("inflator", f"bridge: {_who(self.config, 'inflator')} raised {type(exc).__name__}: {exc}")
+                return []
+            return _check_regions(ctx, list(grown or []))
+
+        return bridge(ctx, regions, samples, inflate)
 
     def _retrying(self, ctx: RunContext, stage: str, call):
         """``call()``, retried once when it raises; a second failure stops the run."""
@@ -440,7 +470,7 @@ class Run:
         lo, hi = before + 1, len(regions)  # hi satisfies
         while lo < hi:
             mid = (lo + hi) // 2
-            if self._coverage(hook, ctx, regions[:mid]).satisfied:
+            if reached(ctx, self._coverage(hook, ctx, regions[:mid])):
                 hi = mid
             else:
                 lo = mid + 1
@@ -454,6 +484,13 @@ class Run:
         if not isinstance(cov, CoverageEstimate):
             raise _fail(ctx.config, "coverage", f"returned {type(cov).__name__}, expected CoverageEstimate")
         return cov
+
+
+def reached(ctx: RunContext, coverage: CoverageEstimate) -> bool:
+    """Whether the loop may stop: the coverage backend is satisfied and, with
+    ``pipeline.overshoot``, the estimate reaches alpha + overshoot."""
+    extra = ctx.config.pipeline.overshoot
+    return coverage.satisfied and (extra <= 0 or coverage.fraction >= ctx.coverage_threshold + extra)
 
 
 def check_backend_inputs(backends: Iterable[object], ctx: RunContext) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import scipy.sparse as sp
 
 from vcc_pipeline.cli import main
@@ -154,3 +155,39 @@ def test_a_checkpoint_from_before_the_new_keys_resumes(tiny2d, tmp_path, capsys)
     assert main(["run", "--resume", str(out), "--set", "pipeline.max_iterations=2"]) == 0
     assert main(["run", "--resume", str(out), "--set", "pipeline.prune=greedy"]) == 2
     assert "changed: pipeline.prune" in capsys.readouterr().err
+
+
+def _greedy_trap() -> np.ndarray:
+    """Six samples: region 0 covers 4, regions 1 and 2 three each and together all six;
+    greedy takes region 0 first and then needs both others."""
+    member = np.zeros((6, 3), dtype=bool)
+    member[:4, 0] = True
+    member[[0, 1, 4], 1] = True
+    member[[2, 3, 5], 2] = True
+    return member
+
+
+def test_exact_cover_beats_greedy_where_greedy_is_not_optimal():
+    pytest.importorskip("ortools")
+    from vcc_pipeline.prune import exact_cover
+
+    member = _greedy_trap()
+    assert greedy_order(member)[:1] == [0]
+    chosen, optimal = exact_cover(member, 6, hint=[0, 1, 2])
+    assert sorted(chosen) == [1, 2] and optimal
+    # alpha 0.5 (3 samples): one region suffices, the largest or either other
+    chosen, optimal = exact_cover(member, 3)
+    assert len(chosen) == 1 and optimal
+
+
+def test_prune_cpsat_keeps_the_smaller_exact_cover():
+    pytest.importorskip("ortools")
+    member = _greedy_trap()
+    graph = _graph(3, [(0, 1), (0, 2), (1, 2)])
+    full = lambda idx: member[:, idx].any(axis=1).all()  # noqa: E731
+    labels = np.zeros(3, dtype=int)
+    assert prune_indices(member, graph, labels, full)[0] == [0, 1, 2]
+    assert prune_indices(member, graph, labels, full, method="cpsat", alpha=1.0)[0] == [1, 2]
+    # a coverage backend that rejects the exact set (a stricter rule) keeps greedy's
+    strict = lambda idx: full(idx) and 0 in idx  # noqa: E731
+    assert prune_indices(member, graph, labels, strict, method="cpsat", alpha=1.0)[0] == [0, 1, 2]

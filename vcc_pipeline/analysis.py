@@ -40,6 +40,7 @@ __all__ = [
 #: these streams are independent of its samples and of each other.
 FRESH_STREAM = 1
 PRUNE_STREAM = 2
+HOLDOUT_STREAM = 3
 FRESH_CONFIDENCE = 0.95
 
 
@@ -223,8 +224,22 @@ def prune_regions(
     member = membership(regions, samples)
     full = connectivity(regions, ctx.checker.lower, ctx.checker.upper, member)
     needed = membership(regions, required) if required is not None and len(required) else None
+    holdout = _holdout(ctx, regions)
+    alpha = ctx.coverage_threshold
+
+    def satisfied(idx: list[int]) -> bool:
+        if holdout is not None and holdout[:, idx].any(axis=1).mean() < alpha:
+            return False
+        return coverage_of([regions[i] for i in idx]).satisfied
+
     kept, added = prune_indices(
-        member, full.graph, full.labels, lambda idx: coverage_of([regions[i] for i in idx]).satisfied, needed
+        member,
+        full.graph,
+        full.labels,
+        satisfied,
+        needed,
+        method=method,
+        alpha=ctx.coverage_threshold,
     )
     graph = full.graph[kept][:, kept]
     conn = Connectivity(sp.csr_array(graph), components(graph), full.stats)
@@ -239,7 +254,27 @@ def prune_regions(
         "ordered_on": source,
         "kept": kept,
     }
+    if holdout is not None:
+        entry["holdout"] = {
+            "samples": int(holdout.shape[0]),
+            "stream": f"run_rng('coverage', {HOLDOUT_STREAM})",
+            "coverage_before": float(holdout.any(axis=1).mean()),
+            "coverage_after": float(holdout[:, kept].any(axis=1).mean()),
+        }
     return new_regions, coverage_of(new_regions), entry, conn
+
+
+def _holdout(ctx: RunContext, regions: list[Region]) -> np.ndarray | None:
+    """Membership (N, R) of ``pipeline.prune_holdout`` free samples of their own stream
+    (None when 0, or when the regions hold less than alpha of them: then the coverage
+    backend alone decides, as a holdout no subset can satisfy would keep everything)."""
+    count = ctx.config.pipeline.prune_holdout
+    if count <= 0:
+        return None
+    member = membership(regions, fresh_samples(ctx, count, HOLDOUT_STREAM))
+    if not member.shape[0] or member.any(axis=1).mean() < ctx.coverage_threshold:
+        return None
+    return member
 
 
 def coverage_samples(ctx: RunContext, backend: object) -> np.ndarray | None:

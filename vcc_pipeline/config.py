@@ -73,11 +73,19 @@ class PipelineParams:
     address: str | None = param(
         None, 'the Ray cluster of executor = "ray" (HOST:PORT; default RAY_ADDRESS, else a Ray started here)'
     )
-    prune: Literal["none", "greedy"] = param(
+    prune: Literal["none", "greedy", "cpsat"] = param(
         "none",
         'after the run, drop the regions alpha does not need: "greedy" keeps a '
         "greedy set cover that still satisfies the coverage backend and keeps each overlap "
-        'component connected; "none" keeps every region',
+        'component connected; "cpsat": the fewest such regions by CP-SAT (ortools); "none" '
+        "keeps every region",
+    )
+    prune_holdout: int = param(
+        0,
+        "free samples of an independent stream on which the pruned regions must also "
+        "cover alpha (guards against pruning to the coverage samples; 0: only the "
+        "coverage backend decides)",
+        ge=0,
     )
     bridge: Literal["none", "segment"] = param(
         "none",

@@ -8,6 +8,10 @@ coverage backend is kept (bisection: the covered share grows with the prefix), a
 regions are added back where the kept ones of an overlap component would otherwise
 fall apart (the fewest regions along shortest paths in the overlap graph). The kept
 regions stay in their original order.
+
+``prune = "cpsat"``: the same, with the greedy prefix replaced by the fewest regions that
+cover alpha's share of the samples, solved by CP-SAT from the greedy set (when that is
+smaller and satisfies the coverage backend; needs ``ortools``, the ``[cpsat]`` extra).
 """
 
 from __future__ import annotations
@@ -19,7 +23,14 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
-__all__ = ["CoverageSamples", "greedy_order", "shortest_satisfying_prefix", "reconnect", "prune_indices"]
+__all__ = [
+    "CoverageSamples",
+    "greedy_order",
+    "shortest_satisfying_prefix",
+    "reconnect",
+    "prune_indices",
+    "exact_cover",
+]
 
 
 @runtime_checkable
@@ -109,17 +120,63 @@ def prune_indices(
     labels: np.ndarray,
     satisfied: Callable[[list[int]], bool],
     required: np.ndarray | None = None,
+    method: str = "greedy",
+    alpha: float | None = None,
 ) -> tuple[list[int], int]:
     """The indices of the regions to keep (sorted) and how many of them were added back
     for connectivity. ``satisfied(indices)`` asks the coverage backend about a subset;
     ``required`` (P, R) marks the regions holding configurations the user needs: each
-    such configuration keeps one region that holds it (the first)."""
+    such configuration keeps one region that holds it (the first). ``method = "cpsat"``
+    replaces the greedy prefix by :func:`exact_cover` of ``alpha``'s share of the samples
+    when that set is smaller and satisfies the coverage backend."""
     order = greedy_order(member)
     k = shortest_satisfying_prefix(order, satisfied)
     cover = set(order[:k])
+    if method == "cpsat" and alpha is not None:
+        m = member.shape[0]
+        need = next(h for h in range(m + 1) if h / m >= alpha) if m else 0
+        exact, _ = exact_cover(member, need, sorted(cover))
+        if exact is not None and len(exact) < len(cover) and satisfied(sorted(exact)):
+            cover = set(exact)
     for row in required if required is not None else []:
         holders = np.flatnonzero(row)
         if holders.size and not cover.intersection(holders.tolist()):
             cover.add(int(holders[0]))
     kept = reconnect(cover, graph, labels)
     return sorted(kept), len(kept) - len(cover)
+
+
+def exact_cover(member: np.ndarray, need: int, hint: Sequence[int] = (), max_time: float = 10.0):
+    """The fewest regions whose union holds at least ``need`` of the samples of ``member``
+    (N, R), by CP-SAT (``ortools``, imported here), started from ``hint`` (a feasible
+    set, e.g. greedy's). One worker and a deterministic time limit (``max_time``, in
+    CP-SAT's deterministic seconds), so the answer does not depend on the machine.
+    Returns ``(indices, optimal)``; ``(None, False)`` when no solution was found."""
+    from ortools.sat.python import cp_model
+
+    n, r = member.shape
+    model = cp_model.CpModel()
+    x = [model.NewBoolVar(f"x{k}") for k in range(r)]
+    # samples covered by the same regions are one row, weighted by their count
+    rows, counts = np.unique(member, axis=0, return_counts=True)
+    y = []
+    for row, count in zip(rows, counts):
+        holders = np.flatnonzero(row)
+        if holders.size == 0:
+            continue
+        v = model.NewBoolVar("")
+        model.AddBoolOr([x[k] for k in holders]).OnlyEnforceIf(v)
+        y.append((v, int(count)))
+    model.Add(sum(c * v for v, c in y) >= int(need))
+    model.Minimize(sum(x))
+    chosen = set(int(k) for k in hint)
+    for k in range(r):
+        model.AddHint(x[k], k in chosen)
+    solver = cp_model.CpSolver()
+    solver.parameters.num_workers = 1
+    solver.parameters.max_deterministic_time = float(max_time)
+    solver.parameters.random_seed = 0
+    status = solver.Solve(model)
+    if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+        return None, False
+    return [k for k in range(r) if solver.Value(x[k])], status == cp_model.OPTIMAL

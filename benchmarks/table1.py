@@ -67,6 +67,12 @@ ZO_IOS = 'inflator={backend="iris-zo", num_workers=1, max_iterations=5, regions_
 # The VCC authors' Village setting (docs/results-discussion.md, "Village").
 AUTHORS_VILLAGE = ["visibility.padding=0.1", "inflator.padded_obstacles=false"]
 
+# The paper's algorithms, whatever the pipelines' defaults: no pruning or overshoot
+# (issue 17 made them the defaults) and, for VCC on the Village, one IRIS iteration.
+_PLAIN = ["pipeline.prune=none", "pipeline.overshoot=0"]
+PAPER_ALGORITHM = {env: {"vcc": _PLAIN, "ios": _PLAIN} for env in ("village", "flipper3", "ur3-5dof", "iiwa7")}
+PAPER_ALGORITHM["village"] = {"vcc": [*_PLAIN, "inflator.iterations=1"], "ios": _PLAIN}
+
 # Our settings. ``vcc`` / ``ios``: overrides of the pipelines (the reasons for each
 # reduction: DISCUSSION_DOC). ``verify``: free samples and samples per region of the
 # independent coverage / collision check.
@@ -132,7 +138,8 @@ def _region_checker(cfg, checker):
 def run_one(env: str, method: str, seed: int, budget: str | None, checkers: dict) -> dict:
     name = env if method == "vcc" else f"ios-{env}"
     overrides = merge_overrides(ENVS[env][method], BUDGETS.get(budget, []))
-    cfg = load_pipeline(ROOT / "pipelines" / f"{name}.toml", overrides, seed=seed)
+    paper = merge_overrides(PAPER_ALGORITHM[env][method], overrides)  # rows list only ours
+    cfg = load_pipeline(ROOT / "pipelines" / f"{name}.toml", paper, seed=seed)
     if env not in checkers:
         checkers[env] = load_checker(cfg)
     checker = checkers[env]

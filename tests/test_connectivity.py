@@ -114,9 +114,11 @@ def test_rerun_trace_has_components(tiny2d, tmp_path):
     conn = result.analysis["connectivity"]
     assert rec.scalars("metrics/components")[1] == [conn["num_components"]]
     assert rec.scalars("metrics/fresh_coverage")[1] == [result.analysis["fresh_coverage"]["fraction"]]
+    # pruned (the default since issue 17): entities keep the drawn regions' indices
+    kept = (result.analysis.get("prune") or {}).get("kept") or range(len(result.regions))
     logged = [
         r["component"][0]
-        for k in range(len(result.regions))
+        for k in kept
         for r in rec.rows[f"cspace/regions/r{k:04d}"]
         if r.get("component") is not None
     ]

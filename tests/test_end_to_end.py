@@ -166,6 +166,7 @@ def test_last_iteration_trimmed_to_the_regions_alpha_needs(tiny2d, tmp_path):
             tiny2d,
             [
                 f"pipeline.trim_last_iteration={str(trim).lower()}",
+                "pipeline.prune=none",  # trimming alone (pruning, the default, would cut further)
                 "sampler.num_samples=200",
                 "clique_cover.min_clique_size=3",
             ],

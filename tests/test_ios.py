@@ -166,9 +166,11 @@ def test_regions_as_obstacles_interiors_disjoint():
     assert ctx.warnings
 
 
-def test_defaults_keep_one_iteration_without_region_obstacles():
+def test_defaults_are_two_iterations_without_region_obstacles():
+    # two IRIS iterations since issue 17's study (docs/planning.md); the IOS pipelines
+    # set their own iterations
     p = IrisParams()
-    assert p.iterations == 1 and p.regions_as_obstacles is False
+    assert p.iterations == 2 and p.regions_as_obstacles is False
 
 
 # -- the comparison, tiny -----------------------------------------------------------

@@ -36,7 +36,7 @@ def test_holdout_keeps_alpha_on_independent_samples(tiny2d):
     assert hold["samples"] == 4000 and hold["stream"] == "run_rng('coverage', 3)"
     assert hold["coverage_after"] >= 0.85 and hold["coverage_before"] >= hold["coverage_after"]
     # without the holdout the same pool is cut at least as far
-    free = _run(tiny2d, "pipeline.prune=greedy", "pipeline.overshoot=0.1")
+    free = _run(tiny2d, "pipeline.prune=greedy", "pipeline.overshoot=0.1", "pipeline.prune_holdout=0")
     assert free.analysis["prune"]["regions_before"] == entry["regions_before"]
     assert len(free.regions) <= len(over.regions)
     assert "holdout" not in free.analysis["prune"]

@@ -74,7 +74,7 @@ def _tiny(tiny2d, *overrides):
 
 
 def test_pruned_run_keeps_a_satisfying_connected_subset(tiny2d):
-    config, full = _tiny(tiny2d)
+    config, full = _tiny(tiny2d, "pipeline.prune=none")
     _, pruned = _tiny(tiny2d, "pipeline.prune=greedy")
     entry = pruned.analysis["prune"]
     assert entry["method"] == "greedy" and entry["regions_before"] == len(full.regions)
@@ -101,7 +101,7 @@ def test_pruned_run_keeps_a_satisfying_connected_subset(tiny2d):
 
 
 def test_prune_none_keeps_every_region_and_an_unfinished_run_is_not_pruned(tiny2d):
-    _, full = _tiny(tiny2d)
+    _, full = _tiny(tiny2d, "pipeline.prune=none")
     assert "prune" not in full.analysis
     _, short = _tiny(
         tiny2d, "pipeline.prune=greedy", "pipeline.max_iterations=1", "pipeline.coverage_threshold=0.999"
@@ -153,7 +153,8 @@ def test_a_checkpoint_from_before_the_new_keys_resumes(tiny2d, tmp_path, capsys)
         del data["pipeline"]["pipeline"][key]
     path.write_text(json.dumps(data))
     assert main(["run", "--resume", str(out), "--set", "pipeline.max_iterations=2"]) == 0
-    assert main(["run", "--resume", str(out), "--set", "pipeline.prune=greedy"]) == 2
+    # the default is "greedy" since issue 17: switching pruning off is the change here
+    assert main(["run", "--resume", str(out), "--set", "pipeline.prune=none"]) == 2
     assert "changed: pipeline.prune" in capsys.readouterr().err
 
 

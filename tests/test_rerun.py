@@ -30,6 +30,9 @@ def _texts(rec) -> list[tuple[str, str]]:
 
 
 def _traced_run(path: Path, out: Path, overrides=(), run_id="run-a"):
+    # without pruning (the default since issue 17): its coverage evaluations after the
+    # last iteration are logged at the last step too, and these tests count the steps
+    overrides = ["pipeline.prune=none", *overrides]
     cfg = load_pipeline(path, [f"trace.rerun={json.dumps(str(out / 'trace.rrd'))}", *overrides])
     result = Run(cfg, [ResultsWriter(out)], run_id=run_id).execute()
     summary = json.loads((out / "summary.json").read_text())
@@ -37,7 +40,11 @@ def _traced_run(path: Path, out: Path, overrides=(), run_id="run-a"):
 
 
 def test_trace_of_a_2d_run(tiny2d, tmp_path):
-    cfg, result, summary, rec = _traced_run(tiny2d, tmp_path / "out", ["trace.rerun_max_edges=40"])
+    # one IRIS iteration (the default is 2 since issue 17): then this run's last
+    # iteration is trimmed, which the trace must show
+    cfg, result, summary, rec = _traced_run(
+        tiny2d, tmp_path / "out", ["trace.rerun_max_edges=40", "inflator.iterations=1"]
+    )
     assert (rec.application_id, rec.recording_id) == ("tiny2d", "run-a")
     assert rec.num_blueprints == 1  # the default blueprint travels with the recording
     its = result.iterations
@@ -208,6 +215,7 @@ def test_trace_of_a_resumed_run(tiny2d, tmp_path):
             f"trace.rerun={json.dumps(str(out / 'trace.rrd'))}",
             "pipeline.max_iterations=2",
             "pipeline.coverage_threshold=0.99",
+            "pipeline.prune=none",  # as _traced_run
         ],
     )
     result = Run(cfg, [ResultsWriter(out)], run_id="run-a", resume=state).execute()

@@ -12,7 +12,11 @@ from vcc_pipeline.runner import Run
 
 def test_interrupted_summary_has_the_keys_of_a_finished_one(tiny2d, tmp_path):
     out = tmp_path / "run"
-    cfg = load_pipeline(tiny2d, ["pipeline.max_iterations=2", "pipeline.coverage_threshold=0.99"])
+    # without pruning (the default since issue 17): the checkpoint holds the unpruned
+    # regions, so a pruned run's values would differ from the checkpoint's
+    cfg = load_pipeline(
+        tiny2d, ["pipeline.max_iterations=2", "pipeline.coverage_threshold=0.99", "pipeline.prune=none"]
+    )
     Run(cfg, [ResultsWriter(out)], run_id="run-a").execute()
     finished = json.loads((out / "summary.json").read_text())
     assert finished["iterations"] == 2 and "error" not in finished

@@ -74,14 +74,14 @@ class PipelineParams:
         None, 'the Ray cluster of executor = "ray" (HOST:PORT; default RAY_ADDRESS, else a Ray started here)'
     )
     prune: Literal["none", "greedy", "cpsat"] = param(
-        "none",
+        "greedy",
         'after the run, drop the regions alpha does not need: "greedy" keeps a '
         "greedy set cover that still satisfies the coverage backend and keeps each overlap "
         'component connected; "cpsat": the fewest such regions by CP-SAT (ortools); "none" '
         "keeps every region",
     )
     prune_holdout: int = param(
-        0,
+        10000,
         "free samples of an independent stream on which the pruned regions must also "
         "cover alpha (guards against pruning to the coverage samples; 0: only the "
         "coverage backend decides)",

@@ -24,10 +24,11 @@ the domain box; it contains ``c``.
   hyperplane. On the Village, ``"distance"`` gives regions about 8% larger on average
   (larger for 40% of seeds, smaller for 3%) at about the same cost.
 
-Options for the paper's IOS baseline (defaults keep VCC's one iteration, no extra
-obstacles):
+Options (the paper's VCC runs one iteration; its IOS baseline several, with the
+regions as obstacles):
 
-- ``iterations`` (default 1): full IRIS. After the hyperplanes, the maximum-volume
+- ``iterations`` (default 2, issue 17: fewer regions on the Village, docs/planning.md):
+  full IRIS. After the hyperplanes, the maximum-volume
   ellipsoid inscribed in the polytope (MVIE: ``max log det C`` s.t.
   ``||C a_i|| + a_i . d <= b_i``, CVXPY with Clarabel) becomes the next metric and
   centre, and the hyperplanes are found again, until ``iterations`` rounds are done or
@@ -86,9 +87,10 @@ class IrisParams:
         "(iris-distro's order)",
     )
     iterations: int = param(
-        1,
+        2,
         "IRIS iterations (hyperplanes, then the polytope's maximum-volume inscribed "
-        "ellipsoid as the next metric); the paper's VCC: 1, its IOS baseline: about 5",
+        "ellipsoid as the next metric); 2 gives fewer regions on the Village "
+        "(docs/planning.md); the paper's VCC: 1, its IOS baseline: about 5",
         ge=1,
     )
     termination_threshold: float = param(

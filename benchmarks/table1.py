@@ -70,7 +70,9 @@ AUTHORS_VILLAGE = ["visibility.padding=0.1", "inflator.padded_obstacles=false"]
 # The paper's algorithms, whatever the pipelines' defaults: no pruning or overshoot
 # (issue 17 made them the defaults) and, for VCC on the Village, one IRIS iteration.
 _PLAIN = ["pipeline.prune=none", "pipeline.overshoot=0"]
-PAPER_ALGORITHM = {env: {"vcc": _PLAIN, "ios": _PLAIN} for env in ("village", "flipper3", "ur3-5dof", "iiwa7")}
+PAPER_ALGORITHM = {
+    env: {"vcc": _PLAIN, "ios": _PLAIN} for env in ("village", "flipper3", "ur3-5dof", "iiwa7")
+}
 PAPER_ALGORITHM["village"] = {"vcc": [*_PLAIN, "inflator.iterations=1"], "ios": _PLAIN}
 
 # Our settings. ``vcc`` / ``ios``: overrides of the pipelines (the reasons for each

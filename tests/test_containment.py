@@ -13,16 +13,19 @@ from vcc_polytope.iris import IrisInflator, IrisParams, inflate_region, iris
 from vcc_polytope.scene import scene_from_dict
 
 # One box to the right of the seed (0, 0); a clique point above its far end.
-SCENE = {"domain": {"lower": [-5, -5], "upper": [5, 5]}, "obstacles": [{"lower": [1, -0.2], "upper": [2, 0.2]}]}
+SCENE = {
+    "domain": {"lower": [-5, -5], "upper": [5, 5]},
+    "obstacles": [{"lower": [1, -0.2], "upper": [2, 0.2]}],
+}
 CLIQUE = np.array([[0.0, 0.0], [1.5, 1.0], [-0.5, 0.5], [0.0, -0.5]])
 
 
 def test_the_closest_point_plane_cuts_a_clique_point_and_containment_keeps_it():
     scene = scene_from_dict(SCENE)
     A, b = inflate_region(scene, np.zeros(2), np.eye(2))
-    assert not np.all(CLIQUE @ A.T <= b + 1e-9, axis=1).all()  # x <= 1 cuts (1.5, 1)
+    assert not np.all(b + 1e-9 >= CLIQUE @ A.T, axis=1).all()  # x <= 1 cuts (1.5, 1)
     A, b = inflate_region(scene, np.zeros(2), np.eye(2), inside=CLIQUE)
-    assert np.all(CLIQUE @ A.T <= b + 1e-9)
+    assert np.all(b + 1e-9 >= CLIQUE @ A.T)
     # the obstacle is still on the far side of one plane (all four of its corners)
     corners = np.array([[1, -0.2], [2, -0.2], [1, 0.2], [2, 0.2]])
     assert np.any(np.all(corners @ A.T >= b - 1e-9, axis=0))
@@ -41,7 +44,7 @@ def test_the_closest_point_plane_cuts_a_clique_point_and_containment_keeps_it():
 def test_every_iris_iterate_keeps_the_clique():
     scene = scene_from_dict(SCENE)
     A, b = iris(scene, np.zeros(2), np.eye(2), iterations=3, inside=CLIQUE)
-    assert np.all(CLIQUE @ A.T <= b + 1e-9)
+    assert np.all(b + 1e-9 >= CLIQUE @ A.T)
 
 
 def test_inflator_option_keeps_the_clique_and_stays_free():
@@ -59,7 +62,10 @@ def test_inflator_option_keeps_the_clique_and_stays_free():
 
 def test_a_hull_around_an_obstacle_is_a_warning_naming_the_lost_points():
     # four mutually visible points around a small box: no plane keeps all of them
-    scene = {"domain": {"lower": [-5, -5], "upper": [5, 5]}, "obstacles": [{"lower": [-0.1, -0.1], "upper": [0.1, 0.1]}]}
+    scene = {
+        "domain": {"lower": [-5, -5], "upper": [5, 5]},
+        "obstacles": [{"lower": [-0.1, -0.1], "upper": [0.1, 0.1]}],
+    }
     checker = PolytopeChecker(scene_from_dict(scene))
     pts = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0], [0.5, -0.8]])
     assert checker.check_points(pts).all()
@@ -83,7 +89,9 @@ def test_drake_sampled_inflators_keep_the_clique(name):
     from vcc_pipeline.config import load_pipeline
     from vcc_pipeline.context import RunContext
 
-    cls, params = {"iris-zo": (IrisZoInflator, IrisZoParams), "iris-np2": (IrisNp2Inflator, IrisNp2Params)}[name]
+    cls, params = {"iris-zo": (IrisZoInflator, IrisZoParams), "iris-np2": (IrisNp2Inflator, IrisNp2Params)}[
+        name
+    ]
     checker = DrakeChecker(FLIPPER, num_threads=2)
     ctx = RunContext(config=load_pipeline(PIPELINE, ["visibility.num_threads=2"]), checker=checker)
     rng = np.random.default_rng(3)

@@ -68,7 +68,9 @@ def bridge_segments(
     return [(a[i[k]], b[j[k]]) for k in np.flatnonzero(free)[:tries]]
 
 
-def _ends(regions: Sequence[Region], member: np.ndarray, samples: np.ndarray, labels, comp: int) -> np.ndarray:
+def _ends(
+    regions: Sequence[Region], member: np.ndarray, samples: np.ndarray, labels, comp: int
+) -> np.ndarray:
     """Points inside the regions of component ``comp``: their seeds, then the samples."""
     idx = np.flatnonzero(labels == comp)
     seeds = [np.asarray(regions[k].seed, dtype=float) for k in idx if regions[k].seed is not None]
@@ -110,7 +112,9 @@ def bridge(
                 break
             report["failed"].append({**entry, "why": "the region grown around it joined no components"})
         if not joined:
-            report["failed"].append({"component": comp, "why": "no free segment found or no bridge joined it"})
+            report["failed"].append(
+                {"component": comp, "why": "no free segment found or no bridge joined it"}
+            )
             comp += 1
     report["components_after"] = conn.num_components
     return regions, report

@@ -408,7 +408,9 @@ class Run:
             except (KeyboardInterrupt, InputError):
                 raise
             except Exception as exc:  # a bridge is an extra: its failure is a warning
-                ctx.warn("inflator", f"bridge: {_who(self.config, 'inflator')} raised {type(exc).__name__}: {exc}")
+                ctx.warn(
+                    "inflator", f"bridge: {_who(self.config, 'inflator')} raised {type(exc).__name__}: {exc}"
+                )
                 return []
             return _check_regions(ctx, list(grown or []))
 

@@ -244,7 +244,7 @@ def prune_regions(
     graph = full.graph[kept][:, kept]
     conn = Connectivity(sp.csr_array(graph), components(graph), full.stats)
     new_regions = [regions[i] for i in kept]
-    entry = {
+    entry: dict[str, Any] = {
         "method": method,
         "regions_before": before,
         "regions_removed": before - len(kept),

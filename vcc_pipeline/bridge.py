@@ -73,7 +73,7 @@ def _ends(
 ) -> np.ndarray:
     """Points inside the regions of component ``comp``: their seeds, then the samples."""
     idx = np.flatnonzero(labels == comp)
-    seeds = [np.asarray(regions[k].seed, dtype=float) for k in idx if regions[k].seed is not None]
+    seeds = [np.asarray(regions[int(k)].seed, dtype=float) for k in idx if regions[int(k)].seed is not None]
     inside = samples[member[:, idx].any(axis=1)] if samples.shape[0] else samples
     return np.vstack([np.array(seeds).reshape(-1, samples.shape[1]), inside])
 

@@ -156,7 +156,7 @@ def exact_cover(member: np.ndarray, need: int, hint: Sequence[int] = (), max_tim
 
     n, r = member.shape
     model = cp_model.CpModel()
-    x = [model.NewBoolVar(f"x{k}") for k in range(r)]
+    x = [model.new_bool_var(f"x{k}") for k in range(r)]
     # samples covered by the same regions are one row, weighted by their count
     rows, counts = np.unique(member, axis=0, return_counts=True)
     y = []
@@ -164,19 +164,19 @@ def exact_cover(member: np.ndarray, need: int, hint: Sequence[int] = (), max_tim
         holders = np.flatnonzero(row)
         if holders.size == 0:
             continue
-        v = model.NewBoolVar("")
-        model.AddBoolOr([x[k] for k in holders]).OnlyEnforceIf(v)
+        v = model.new_bool_var("")
+        model.add_bool_or([x[k] for k in holders]).only_enforce_if(v)
         y.append((v, int(count)))
-    model.Add(sum(c * v for v, c in y) >= int(need))
-    model.Minimize(sum(x))
+    model.add(sum(c * v for v, c in y) >= int(need))
+    model.minimize(sum(x))
     chosen = set(int(k) for k in hint)
     for k in range(r):
-        model.AddHint(x[k], k in chosen)
+        model.add_hint(x[k], k in chosen)
     solver = cp_model.CpSolver()
     solver.parameters.num_workers = 1
     solver.parameters.max_deterministic_time = float(max_time)
     solver.parameters.random_seed = 0
-    status = solver.Solve(model)
+    status = solver.solve(model)
     if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         return None, False
-    return [k for k in range(r) if solver.Value(x[k])], status == cp_model.OPTIMAL
+    return [k for k in range(r) if solver.value(x[k])], status == cp_model.OPTIMAL

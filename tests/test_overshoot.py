@@ -40,3 +40,12 @@ def test_holdout_keeps_alpha_on_independent_samples(tiny2d):
     assert free.analysis["prune"]["regions_before"] == entry["regions_before"]
     assert len(free.regions) <= len(over.regions)
     assert "holdout" not in free.analysis["prune"]
+
+
+def test_an_unreachable_overshoot_is_an_input_error(tiny2d, capsys):
+    from vcc_pipeline.cli import main
+
+    assert main(["validate", str(tiny2d), "--set", "pipeline.overshoot=0.15"]) == 2
+    err = capsys.readouterr().err
+    assert str(tiny2d) in err and "pipeline.overshoot" in err and "0.15" in err
+    assert "cannot be reached" in err and "overshoot < 0.15" in err

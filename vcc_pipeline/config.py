@@ -324,6 +324,15 @@ def validate_pipeline(
         pipeline = dataclasses.replace(pipeline, name=stem)
 
     _check_required_plugins(pipeline.required_plugins, registry, file)
+    if pipeline.overshoot > 0 and pipeline.coverage_threshold + pipeline.overshoot >= 1:
+        raise ConfigError(
+            f"coverage_threshold + overshoot = {pipeline.coverage_threshold + pipeline.overshoot:g} "
+            "cannot be reached (the run would go on to max_iterations)",
+            file=file,
+            key="pipeline.overshoot",
+            value=pipeline.overshoot,
+            allowed=f"0 <= overshoot < {1 - pipeline.coverage_threshold:g} (1 - coverage_threshold)",
+        )
 
     stages = {
         stage: _choose_backend(stage, data.get(stage, {}), registry, file, base_dir, cwd_keys)

@@ -73,11 +73,32 @@ class PipelineParams:
     address: str | None = param(
         None, 'the Ray cluster of executor = "ray" (HOST:PORT; default RAY_ADDRESS, else a Ray started here)'
     )
-    prune: Literal["none", "greedy"] = param(
-        "none",
+    prune: Literal["none", "greedy", "cpsat"] = param(
+        "greedy",
         'after the run, drop the regions alpha does not need: "greedy" keeps a '
         "greedy set cover that still satisfies the coverage backend and keeps each overlap "
-        'component connected; "none" keeps every region',
+        'component connected; "cpsat": the fewest such regions by CP-SAT (ortools); "none" '
+        "keeps every region",
+    )
+    prune_holdout: int = param(
+        10000,
+        "free samples of an independent stream on which the pruned regions must also "
+        "cover alpha (guards against pruning to the coverage samples; 0: only the "
+        "coverage backend decides)",
+        ge=0,
+    )
+    bridge: Literal["none", "segment"] = param(
+        "none",
+        'after the run, when the overlap graph has several components: "segment" grows a '
+        "region (the run's inflator) around a free segment from each smaller component "
+        "to the largest (with the inflator's containment on, the region contains it)",
+    )
+    overshoot: float = param(
+        0.0,
+        "keep iterating until the coverage estimate reaches alpha + overshoot, then let "
+        "prune cut back to alpha: a set cover over a larger pool of regions",
+        ge=0,
+        lt=1,
     )
     fresh_coverage_samples: int = param(
         10000,
@@ -303,6 +324,15 @@ def validate_pipeline(
         pipeline = dataclasses.replace(pipeline, name=stem)
 
     _check_required_plugins(pipeline.required_plugins, registry, file)
+    if pipeline.overshoot > 0 and pipeline.coverage_threshold + pipeline.overshoot >= 1:
+        raise ConfigError(
+            f"coverage_threshold + overshoot = {pipeline.coverage_threshold + pipeline.overshoot:g} "
+            "cannot be reached (the run would go on to max_iterations)",
+            file=file,
+            key="pipeline.overshoot",
+            value=pipeline.overshoot,
+            allowed=f"0 <= overshoot < {1 - pipeline.coverage_threshold:g} (1 - coverage_threshold)",
+        )
 
     stages = {
         stage: _choose_backend(stage, data.get(stage, {}), registry, file, base_dir, cwd_keys)

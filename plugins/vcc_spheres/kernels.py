@@ -1,24 +1,28 @@
 """Numba kernels of the ``spheres`` checker, batched over configurations (threads over
 blocks of configurations or segments, ``parallel=True``, ``cache=True``).
 
-The scene is a tuple of arrays (:func:`vcc_spheres.checker.compile_scene` builds it):
+The scene is a tuple of arrays (:func:`vcc_spheres.checker.compile_scene` builds it;
+the kernels index it by position, see ``_S_*`` in the checker):
 
 - kinematics: per link its parent, fixed joint origin (4, 4), joint kind (0 none,
   1 revolute, 2 prismatic), axis, DOF index, and the links parents-first;
-- robot spheres in their link's frame (``sp_start`` offsets per link) and each link's
-  bounding sphere (centre in the link frame, radius covering all its spheres);
+- robot spheres in their link's frame, as a hierarchy: per link a bounding sphere and a
+  few group spheres, each group sphere containing its fine spheres (``gr_start`` groups
+  per link, ``gr_sp`` fine spheres per group). The fine spheres decide every answer;
+  the coarse ones only give lower bounds, so the hierarchy changes no result;
 - obstacles in the world frame: kind (0 box, 1 sphere, 2 cylinder, 3 capsule,
   4 convex polytope), pose, size (box half extents; radius and half length), planes of
   the polytopes (unit normal n and offset b: n.x <= b inside), bounding spheres;
-- checks: (robot link, obstacle, padding) and (robot link, robot link, padding).
+- checks, one list: kind (0 link-obstacle, 1 link-link), the two indices, padding and a
+  row of rates (how fast the check's gap can change per unit of each joint).
 
 ``gap`` is the smallest (sphere surface to obstacle) or (sphere to sphere) distance
 minus the padding, negative in collision; against boxes, spheres, cylinders and
 capsules it is exact, against a polytope the signed distance is replaced by
 ``max_i(n_i.x - b_i)``, which is exact inside and a lower bound outside (so the test
-may report a collision that is not there, never miss one). A link pair is skipped when
-its bounding spheres' lower bound cannot beat the best gap so far; ``cap`` starts the
-best there (a caller that needs no more than ``cap`` prunes more).
+may report a collision that is not there, never miss one). A part of the hierarchy is
+skipped when its lower bound cannot beat the best gap so far; ``cap`` starts the best
+there (a caller that needs no more than ``cap`` prunes more).
 """
 
 from __future__ import annotations
@@ -110,118 +114,138 @@ def _fk(q, scene, R, t):
                 )
 
 
-@njit(cache=True)
-def _place(scene, R, t, C):
-    """World centres of the links' bounding spheres C[:, :3]; C[:, 3] = 0 marks every
-    link's spheres as not placed yet (:func:`_place_link` places them when needed)."""
-    lb_c = scene[9]
-    for lk in range(lb_c.shape[0]):
-        for i in range(3):
-            C[lk, i] = (
-                R[lk, i, 0] * lb_c[lk, 0] + R[lk, i, 1] * lb_c[lk, 1] + R[lk, i, 2] * lb_c[lk, 2] + t[lk, i]
-            )
-        C[lk, 3] = 0.0
-
-
 @njit(cache=True, inline="always")
-def _place_link(scene, R, t, W, C, lk):
-    """World centres W of link lk's spheres, once per configuration."""
-    if C[lk, 3] != 0.0:
-        return
-    sp_start, sp_c = scene[6], scene[7]
-    for s in range(sp_start[lk], sp_start[lk + 1]):
-        for i in range(3):
-            W[s, i] = (
-                R[lk, i, 0] * sp_c[s, 0] + R[lk, i, 1] * sp_c[s, 1] + R[lk, i, 2] * sp_c[s, 2] + t[lk, i]
-            )
-    C[lk, 3] = 1.0
-
-
-@njit(cache=True)
-def _gap(q, scene, cap, exact, R, t, W, C, rl, rp, tau):
-    """Smallest gap (min with ``cap``) of configuration ``q``; without ``exact``, returns
-    as soon as a collision (gap <= 0) is found. With rates (``rl`` per link, ``rp`` per
-    checked link pair: how fast each check's gap can change per unit of the segment
-    parameter), ``tau[0]`` gets the smallest (lower bound of the check's gap) / (its
-    rate): the parameter distance certified free by the checks one by one."""
-    sp_start, sp_r, lb_r = scene[6], scene[8], scene[10]
-    ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[11:18]
-    ck_link, ck_obs, ck_pad, sf_a, sf_b, sf_pad = scene[18:24]
-    _fk(q, scene, R, t)
-    _place(scene, R, t, C)
-    best = cap
-    want = rl.shape[0] > 0
-    tmin = np.inf
-    for k in range(ck_link.shape[0]):
-        lk, o, pad = ck_link[k], ck_obs[k], ck_pad[k]
-        rate = rl[lk] if want else 0.0
-        cx, cy, cz = C[lk, 0], C[lk, 1], C[lk, 2]
-        far = math.sqrt((cx - ob_bc[o, 0]) ** 2 + (cy - ob_bc[o, 1]) ** 2 + (cz - ob_bc[o, 2]) ** 2)
-        v = far - ob_br[o] - lb_r[lk] - pad
-        kind, p0, p1 = ob_kind[o], ob_pl[o], ob_pl[o + 1]
-        if v < best:
-            v = (
-                _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, cx, cy, cz, best + lb_r[lk] + pad)
-                - lb_r[lk]
-                - pad
-            )
-        if v < best:
-            _place_link(scene, R, t, W, C, lk)
-            v = np.inf  # now the smallest lower bound over the link's spheres
-            for s in range(sp_start[lk], sp_start[lk + 1]):
-                wx, wy, wz = W[s, 0], W[s, 1], W[s, 2]
-                far = math.sqrt((wx - ob_bc[o, 0]) ** 2 + (wy - ob_bc[o, 1]) ** 2 + (wz - ob_bc[o, 2]) ** 2)
-                g = far - ob_br[o] - sp_r[s] - pad
-                if g < best:  # inside the obstacle's bounding sphere's reach: the shape
-                    g = _sd(kind, ob_T[o], ob_size[o], planes, p0, p1, wx, wy, wz, best + sp_r[s] + pad)
-                    g = g - sp_r[s] - pad
-                    if g < best:
-                        best = g
-                        if best <= 0.0 and not exact:
-                            return best
-                v = min(v, g)
-        if rate > 0.0:
-            tmin = min(tmin, v / rate)
-    for k in range(sf_a.shape[0]):
-        a, b, pad = sf_a[k], sf_b[k], sf_pad[k]
-        rate = rp[k] if want else 0.0
-        d = math.sqrt((C[a, 0] - C[b, 0]) ** 2 + (C[a, 1] - C[b, 1]) ** 2 + (C[a, 2] - C[b, 2]) ** 2)
-        v = d - lb_r[a] - lb_r[b] - pad
-        if v < best:
-            _place_link(scene, R, t, W, C, a)
-            _place_link(scene, R, t, W, C, b)
-            v = np.inf
-            for s in range(sp_start[a], sp_start[a + 1]):
-                ds = math.sqrt((W[s, 0] - C[b, 0]) ** 2 + (W[s, 1] - C[b, 1]) ** 2 + (W[s, 2] - C[b, 2]) ** 2)
-                g0 = ds - sp_r[s] - lb_r[b] - pad
-                if g0 >= best:
-                    v = min(v, g0)  # this sphere is far from all of link b
-                    continue
-                for u in range(sp_start[b], sp_start[b + 1]):
-                    g = (
-                        math.sqrt(
-                            (W[s, 0] - W[u, 0]) ** 2 + (W[s, 1] - W[u, 1]) ** 2 + (W[s, 2] - W[u, 2]) ** 2
-                        )
-                        - sp_r[s]
-                        - sp_r[u]
-                        - pad
-                    )
-                    if g < best:
-                        best = g
-                        if best <= 0.0 and not exact:
-                            return best
-                    v = min(v, g)
-        if rate > 0.0:
-            tmin = min(tmin, v / rate)
-    if want:
-        tau[0] = tmin
-    return best
+def _to_world(R, t, lk, src, s, dst, d):
+    for i in range(3):
+        dst[d, i] = R[lk, i, 0] * src[s, 0] + R[lk, i, 1] * src[s, 1] + R[lk, i, 2] * src[s, 2] + t[lk, i]
 
 
 @njit(cache=True)
 def _scratch(scene):
-    L = scene[0].shape[0]
-    return (np.empty((L, 3, 3)), np.empty((L, 3)), np.empty((scene[7].shape[0], 3)), np.empty((L, 4)))
+    """Work arrays of one thread: R, t, link centres C, group centres G, fine centres W,
+    the per-configuration marks of placed links and groups, and the mark counter."""
+    L, ng, ns = scene[0].shape[0], scene[9].shape[0], scene[6].shape[0]
+    mark = np.zeros(L + ng + 1, dtype=np.int64)
+    return (np.empty((L, 3, 3)), np.empty((L, 3)), np.empty((L, 3)), np.empty((ng, 3)), np.empty((ns, 3)), mark)
+
+
+@njit(cache=True)
+def _begin(q, scene, ws):
+    """Kinematics of ``q``: link poses, the links' bounding centres; no group placed."""
+    R, t, C, mark = ws[0], ws[1], ws[2], ws[5]
+    _fk(q, scene, R, t)
+    lb_c = scene[12]
+    for lk in range(lb_c.shape[0]):
+        _to_world(R, t, lk, lb_c, lk, C, lk)
+    mark[-1] += 1
+
+
+@njit(cache=True, inline="always")
+def _groups(lk, R, t, G, mark, gr_start, gr_c):
+    """World centres of unit lk's group spheres, once per configuration."""
+    if mark[lk] != mark[-1]:
+        for g in range(gr_start[lk], gr_start[lk + 1]):
+            _to_world(R, t, lk, gr_c, g, G, g)
+        mark[lk] = mark[-1]
+
+
+@njit(cache=True, inline="always")
+def _fine(lk, g, R, t, W, mark, L, gr_sp, sp_c):
+    """World centres of group g's fine spheres (g belongs to unit lk), once per configuration."""
+    if mark[L + g] != mark[-1]:
+        for s in range(gr_sp[g], gr_sp[g + 1]):
+            _to_world(R, t, lk, sp_c, s, W, s)
+        mark[L + g] = mark[-1]
+
+
+@njit(cache=True, inline="always")
+def _dist(A, i, B, j):
+    return math.sqrt((A[i, 0] - B[j, 0]) ** 2 + (A[i, 1] - B[j, 1]) ** 2 + (A[i, 2] - B[j, 2]) ** 2)
+
+
+@njit(cache=True)
+def _gap(q, scene, cap, exact, ws, rates, vout):
+    """Smallest gap (min with ``cap``) of configuration ``q``; without ``exact``, returns
+    as soon as a collision (gap <= 0) is found. With ``rates`` (per check, how fast its
+    gap can change per unit of the segment parameter), returns also the smallest
+    (lower bound of the check's gap) / (its rate): the parameter distance certified free
+    by the checks one by one (inf with no rates). With ``vout`` of one entry per check,
+    it gets each check's lower bound. Every level of the hierarchy is skipped when its
+    lower bound cannot beat the best gap so far."""
+    sp_c, sp_r, gr_start, gr_c, gr_r, gr_sp, lb_r = scene[6], scene[7], scene[8], scene[9], scene[10], scene[11], scene[13]
+    ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[14:21]
+    ck_kind, ck_a, ck_b, ck_pad = scene[21], scene[22], scene[23], scene[24]
+    R, t, C, G, W, mark = ws
+    L = R.shape[0]
+    _begin(q, scene, ws)
+    best = cap
+    want, keep = rates.shape[0] > 0, vout.shape[0] > 0
+    tmin = np.inf
+    for k in range(ck_kind.shape[0]):
+        a, b, pad = ck_a[k], ck_b[k], ck_pad[k]
+        if ck_kind[k] == 0:  # unit a against obstacle b
+            kind, p0, p1 = ob_kind[b], ob_pl[b], ob_pl[b + 1]
+            bx, by, bz, br = ob_bc[b, 0], ob_bc[b, 1], ob_bc[b, 2], ob_br[b]
+            cx, cy, cz, ra = C[a, 0], C[a, 1], C[a, 2], lb_r[a] + pad
+            v = math.sqrt((cx - bx) ** 2 + (cy - by) ** 2 + (cz - bz) ** 2) - br - ra
+            if v < best:
+                v = _sd(kind, ob_T[b], ob_size[b], planes, p0, p1, cx, cy, cz, best + ra) - ra
+            if v < best:
+                _groups(a, R, t, G, mark, gr_start, gr_c)
+                v = np.inf
+                for g in range(gr_start[a], gr_start[a + 1]):
+                    gx, gy, gz, rg = G[g, 0], G[g, 1], G[g, 2], gr_r[g] + pad
+                    lb = math.sqrt((gx - bx) ** 2 + (gy - by) ** 2 + (gz - bz) ** 2) - br - rg
+                    if lb < best:
+                        lb = _sd(kind, ob_T[b], ob_size[b], planes, p0, p1, gx, gy, gz, best + rg) - rg
+                    if lb < best:
+                        _fine(a, g, R, t, W, mark, L, gr_sp, sp_c)
+                        lb = np.inf
+                        for s in range(gr_sp[g], gr_sp[g + 1]):
+                            rs = sp_r[s] + pad
+                            e = _sd(kind, ob_T[b], ob_size[b], planes, p0, p1, W[s, 0], W[s, 1], W[s, 2], best + rs)
+                            e -= rs
+                            if e < best:
+                                best = e
+                                if best <= 0.0 and not exact:
+                                    return best, 0.0
+                            lb = min(lb, e)
+                    v = min(v, lb)
+        else:  # units a and b
+            v = _dist(C, a, C, b) - lb_r[a] - lb_r[b] - pad
+            if v < best:
+                _groups(a, R, t, G, mark, gr_start, gr_c)
+                _groups(b, R, t, G, mark, gr_start, gr_c)
+                v = np.inf
+                for ga in range(gr_start[a], gr_start[a + 1]):
+                    lb = _dist(G, ga, C, b) - gr_r[ga] - lb_r[b] - pad
+                    if lb < best:
+                        lb = np.inf
+                        for gb in range(gr_start[b], gr_start[b + 1]):
+                            e = _dist(G, ga, G, gb) - gr_r[ga] - gr_r[gb] - pad
+                            if e < best:
+                                _fine(a, ga, R, t, W, mark, L, gr_sp, sp_c)
+                                _fine(b, gb, R, t, W, mark, L, gr_sp, sp_c)
+                                e = np.inf
+                                for s in range(gr_sp[ga], gr_sp[ga + 1]):
+                                    e0 = _dist(W, s, G, gb) - sp_r[s] - gr_r[gb] - pad
+                                    if e0 >= best:
+                                        e = min(e, e0)  # this sphere is far from all of group gb
+                                        continue
+                                    for u in range(gr_sp[gb], gr_sp[gb + 1]):
+                                        e1 = _dist(W, s, W, u) - sp_r[s] - sp_r[u] - pad
+                                        if e1 < best:
+                                            best = e1
+                                            if best <= 0.0 and not exact:
+                                                return best, 0.0
+                                        e = min(e, e1)
+                            lb = min(lb, e)
+                    v = min(v, lb)
+        if keep:
+            vout[k] = v
+        if want and rates[k] > 0.0:
+            tmin = min(tmin, v / rates[k])
+    return best, tmin
 
 
 @njit(cache=True, parallel=True)
@@ -231,10 +255,48 @@ def gaps(Q, scene, cap, exact):
     out = np.empty(N)
     none = np.empty(0)
     for blk in prange((N + _BLOCK - 1) // _BLOCK):
-        R, t, W, C = _scratch(scene)
+        ws = _scratch(scene)
         for i in range(blk * _BLOCK, min(N, (blk + 1) * _BLOCK)):
-            out[i] = _gap(Q[i], scene, cap, exact, R, t, W, C, none, none, none)
+            out[i] = _gap(Q[i], scene, cap, exact, ws, none, none)[0]
     return out
+
+
+@njit(cache=True)
+def _rho(scene, ws, P):
+    """P[k, u]: the largest distance from DOF k's axis to a sphere centre of unit u now
+    (through the unit's bounding sphere; inf for prismatic joints, 0 for units that
+    joint does not move)."""
+    R, t, C = ws[0], ws[1], ws[2]
+    jkind, axis, dof_link, ds_start, ds_link, spread = scene[2], scene[3], scene[26], scene[27], scene[28], scene[29]
+    P[:, :] = 0.0
+    for k in range(dof_link.shape[0]):
+        lk = dof_link[k]
+        ax = R[lk, 0, 0] * axis[lk, 0] + R[lk, 0, 1] * axis[lk, 1] + R[lk, 0, 2] * axis[lk, 2]
+        ay = R[lk, 1, 0] * axis[lk, 0] + R[lk, 1, 1] * axis[lk, 1] + R[lk, 1, 2] * axis[lk, 2]
+        az = R[lk, 2, 0] * axis[lk, 0] + R[lk, 2, 1] * axis[lk, 1] + R[lk, 2, 2] * axis[lk, 2]
+        for m in range(ds_start[k], ds_start[k + 1]):
+            u = ds_link[m]
+            if jkind[lk] != 1:
+                P[k, u] = np.inf
+                continue
+            vx, vy, vz = C[u, 0] - t[lk, 0], C[u, 1] - t[lk, 1], C[u, 2] - t[lk, 2]
+            h = vx * ax + vy * ay + vz * az
+            P[k, u] = math.sqrt(max(vx * vx + vy * vy + vz * vz - h * h, 0.0)) + spread[u]
+
+
+@njit(cache=True, parallel=True)
+def point_data(Q, scene):
+    """Per configuration: its exact gap (N,), each check's gap (N, C) and the axis
+    distances of :func:`_rho` (N, n, U); what the certified segments reuse at their ends."""
+    N, nc, n, U = Q.shape[0], scene[21].shape[0], Q.shape[1], scene[0].shape[0]
+    D, V, RHO = np.empty(N), np.empty((N, nc)), np.empty((N, n, U))
+    none = np.empty(0)
+    for blk in prange((N + _BLOCK - 1) // _BLOCK):
+        ws = _scratch(scene)
+        for i in range(blk * _BLOCK, min(N, (blk + 1) * _BLOCK)):
+            D[i] = _gap(Q[i], scene, np.inf, True, ws, none, V[i])[0]
+            _rho(scene, ws, RHO[i])
+    return D, V, RHO
 
 
 @njit(cache=True, parallel=True)
@@ -253,84 +315,79 @@ def link_poses(Q, scene):
 
 
 @njit(cache=True)
-def _rate(scene, R, t, C, P, i, j, d, w):
-    """``sum_k w'_k |P[j, k] - P[i, k]|`` at the configuration whose kinematics R, t, C
-    were just computed, with ``w'_k = min(w_k, rho_k + d)``: rho_k is the largest
-    distance from joint k's axis to a sphere centre downstream now (bounded through the
-    links' bounding spheres). Within displacement d of here no centre is farther than
-    rho_k + d from that axis (the distance changes only by the motion relative to joint
-    k's link, itself at most d), so these weights bound the motion there."""
-    jkind, axis, dof_link, ds_start, ds_link, spread = (
-        scene[2],
-        scene[3],
-        scene[24],
-        scene[25],
-        scene[26],
-        scene[27],
-    )
+def _radius(d, V, P, w, dq, Lr, rates, scene):
+    """Parameter distance certified free around a configuration of gap d, check gaps V
+    and axis distances P (:func:`_rho`), on the segment of joint steps dq (w-length Lr):
+    the largest of
+
+    - d / sum_k min(w_k, rho_k + d) dq_k, rho_k = max_u P[k, u] (within w-displacement
+      d of here no centre is farther than rho_k + d from joint k's axis);
+    - per check c, the smallest over checks of V_c / rates_c (global rates) and of the
+      root of A_c s + B_c s^2 / 2 = V_c, with A_c = sum_k min(W_ck, P[k, u_ck]) dq_k
+      (u_ck the unit joint k moves in check c) and B_c = Lr sum_k dq_k over the revolute
+      joints of the check: within s of here those distances grow by at most Lr s, so the
+      check's gap falls by at most A_c s + B_c s^2 / 2."""
+    jkind, dof_link, ck_W, ck_sel = scene[2], scene[26], scene[25], scene[30]
+    n, nc = dq.shape[0], ck_W.shape[0]
     total = 0.0
-    for k in range(dof_link.shape[0]):
-        dk = abs(P[j, k] - P[i, k])
-        if dk == 0.0:
+    for k in range(n):
+        rk = 0.0
+        for u in range(P.shape[1]):
+            rk = max(rk, P[k, u])
+        total += min(w[k], rk + d) * dq[k]
+    e = d / total if total > 0.0 else np.inf
+    tmin = np.inf
+    for c in range(nc):
+        if rates[c] <= 0.0:
             continue
-        lk = dof_link[k]
-        if jkind[lk] != 1:
-            total += w[k] * dk
-            continue
-        ax = R[lk, 0, 0] * axis[lk, 0] + R[lk, 0, 1] * axis[lk, 1] + R[lk, 0, 2] * axis[lk, 2]
-        ay = R[lk, 1, 0] * axis[lk, 0] + R[lk, 1, 1] * axis[lk, 1] + R[lk, 1, 2] * axis[lk, 2]
-        az = R[lk, 2, 0] * axis[lk, 0] + R[lk, 2, 1] * axis[lk, 1] + R[lk, 2, 2] * axis[lk, 2]
-        rho = 0.0
-        for m in range(ds_start[k], ds_start[k + 1]):
-            u = ds_link[m]
-            vx, vy, vz = C[u, 0] - t[lk, 0], C[u, 1] - t[lk, 1], C[u, 2] - t[lk, 2]
-            a = vx * ax + vy * ay + vz * az
-            r = math.sqrt(max(vx * vx + vy * vy + vz * vz - a * a, 0.0)) + spread[u]
-            if r > rho:
-                rho = r
-        total += min(w[k], rho + d) * dk
-    return total
-
-
-@njit(cache=True)
-def _end_rate(q, scene, R, t, W, C, P, i, j, d, w):
-    _fk(q, scene, R, t)
-    _place(scene, R, t, C)
-    return _rate(scene, R, t, C, P, i, j, d, w)
+        t1 = V[c] / rates[c]
+        A, B = 0.0, 0.0
+        for k in range(n):
+            u = ck_sel[c, k]
+            if u < 0 or dq[k] == 0.0:
+                continue
+            A += min(ck_W[c, k], P[k, u]) * dq[k]
+            if jkind[dof_link[k]] == 1:
+                B += dq[k]
+        B *= Lr
+        t2 = 2.0 * V[c] / (A + math.sqrt(A * A + 2.0 * B * V[c])) if A + B > 0.0 else np.inf
+        tmin = min(tmin, max(t1, t2))
+        if tmin <= e:
+            return e
+    return max(e, tmin)
 
 
 _QMAX = 4096  # open intervals a certified segment keeps at once
 
 
 @njit(cache=True)
-def _certify(P, i, j, d0, d1, w, scene, max_evals, R, t, W, C, q, Qs, rl, rp, tau):
-    """Certified check of the segment P[i] -> P[j] whose end gaps are d0, d1: returns
-    1 + the number of configurations checked when free, minus that number when a checked
-    configuration collides (0 for a colliding end), -2**40 when undecided (more than
-    ``max_evals`` configurations or intervals; the caller counts it as not free)."""
-    if d0 <= 0.0 or d1 <= 0.0:
+def _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rates):
+    """Certified check of the segment P[i] -> P[j] (end data D, V, RHO from
+    :func:`point_data`): returns 1 + the number of configurations checked when free,
+    minus that number when a checked configuration collides (0 for a colliding end),
+    -2**40 when undecided (more than ``max_evals`` configurations or intervals; the
+    caller counts it as not free)."""
+    if D[i] <= 0.0 or D[j] <= 0.0:
         return 0
     n = P.shape[1]
     Lr = 0.0
     for k in range(n):
-        Lr += w[k] * abs(P[j, k] - P[i, k])
+        dq[k] = abs(P[j, k] - P[i, k])
+        Lr += w[k] * dq[k]
     if Lr <= 0.0:
         return 1
-    Wl, Wp = scene[28], scene[29]
-    for u in range(Wl.shape[0]):
-        rl[u] = 0.0
+    ck_W = scene[25]
+    for c in range(ck_W.shape[0]):
+        rates[c] = 0.0
         for k in range(n):
-            rl[u] += Wl[u, k] * abs(P[j, k] - P[i, k])
-    for u in range(Wp.shape[0]):
-        rp[u] = 0.0
-        for k in range(n):
-            rp[u] += Wp[u, k] * abs(P[j, k] - P[i, k])
-    r0 = _end_rate(P[i], scene, R, t, W, C, P, i, j, d0, w)
-    r1 = _end_rate(P[j], scene, R, t, W, C, P, i, j, d1, w)
+            rates[c] += ck_W[c, k] * dq[k]
     # ring buffer of intervals (t0, t1, certified radius at t0, at t1), in units of t
     head, size = 0, 1
-    Qs[0, 0], Qs[0, 1], Qs[0, 2], Qs[0, 3] = 0.0, 1.0, d0 / r0, d1 / r1
+    Qs[0, 0], Qs[0, 1] = 0.0, 1.0
+    Qs[0, 2] = _radius(D[i], V[i], RHO[i], w, dq, Lr, rates, scene)
+    Qs[0, 3] = _radius(D[j], V[j], RHO[j], w, dq, Lr, rates, scene)
     evals = 0
+    none = np.empty(0)
     while size > 0:
         t0, t1, e0, e1 = Qs[head, 0], Qs[head, 1], Qs[head, 2], Qs[head, 3]
         head = (head + 1) % _QMAX
@@ -341,13 +398,14 @@ def _certify(P, i, j, d0, d1, w, scene, max_evals, R, t, W, C, q, Qs, rl, rp, ta
         tm = 0.5 * (lo + hi)
         for k in range(n):
             q[k] = P[i, k] + tm * (P[j, k] - P[i, k])
-        d = _gap(q, scene, 0.51 * (hi - lo) * Lr + 1e-12, False, R, t, W, C, rl, rp, tau)
+        d = _gap(q, scene, 0.51 * (hi - lo) * Lr + 1e-12, False, ws, none, Vm)[0]
         evals += 1
         if d <= 0.0:
             return -evals
         if evals > max_evals or size + 2 > _QMAX:
             return -(1 << 40)
-        em = max(d / _rate(scene, R, t, C, P, i, j, d, w), tau[0])
+        _rho(scene, ws, Pm)
+        em = _radius(d, Vm, Pm, w, dq, Lr, rates, scene)
         tail = (head + size) % _QMAX
         Qs[tail, 0], Qs[tail, 1], Qs[tail, 2], Qs[tail, 3] = t0, tm, e0, em
         tail = (tail + 1) % _QMAX
@@ -357,7 +415,7 @@ def _certify(P, i, j, d0, d1, w, scene, max_evals, R, t, W, C, q, Qs, rl, rp, ta
 
 
 @njit(cache=True)
-def _sampled(P, i, j, d0, d1, step, scene, R, t, W, C, q):
+def _sampled(P, i, j, d0, d1, step, scene, ws, q):
     """The segment at points k/m (m = ceil(|P[j] - P[i]| / step)), coarse to fine:
     1 + the number of points checked when every point is free, else minus that number."""
     if d0 <= 0.0 or d1 <= 0.0:
@@ -379,7 +437,7 @@ def _sampled(P, i, j, d0, d1, step, scene, R, t, W, C, q):
             for k in range(n):
                 q[k] = P[i, k] + tm * (P[j, k] - P[i, k])
             checked += 1
-            if _gap(q, scene, 1e-9, False, R, t, W, C, none, none, none) <= 0.0:
+            if _gap(q, scene, 1e-9, False, ws, none, none)[0] <= 0.0:
                 return -checked
             kk += 2 * s
         s //= 2
@@ -387,21 +445,22 @@ def _sampled(P, i, j, d0, d1, step, scene, R, t, W, C, q):
 
 
 @njit(cache=True, parallel=True)
-def segments(P, ii, jj, D, w, scene, certified, step, max_evals):
-    """Status of the segments P[ii[k]] -> P[jj[k]] (end gaps D): > 0 free, <= 0 colliding,
-    -2**40 undecided (certified mode only); the size is the number of configurations
-    checked (+ 1 when free)."""
-    M = ii.shape[0]
+def segments(P, ii, jj, D, V, RHO, w, scene, certified, step, max_evals):
+    """Status of the segments P[ii[k]] -> P[jj[k]] (end data D, V, RHO from
+    :func:`point_data`): > 0 free, <= 0 colliding, -2**40 undecided (certified mode
+    only); the size is the number of configurations checked (+ 1 when free)."""
+    M, n, nc, U = ii.shape[0], P.shape[1], scene[21].shape[0], scene[0].shape[0]
     out = np.empty(M, dtype=np.int64)
     for blk in prange((M + _BLOCK - 1) // _BLOCK):
-        R, t, W, C = _scratch(scene)
-        q = np.empty(P.shape[1])
+        ws = _scratch(scene)
+        q, dq = np.empty(n), np.empty(n)
+        Vm, Pm = np.empty(nc), np.empty((n, U))
         Qs = np.empty((_QMAX, 4))
-        rl, rp, tau = np.empty(scene[28].shape[0]), np.empty(scene[29].shape[0]), np.empty(1)
+        rates = np.empty(nc)
         for k in range(blk * _BLOCK, min(M, (blk + 1) * _BLOCK)):
             i, j = ii[k], jj[k]
             if certified:
-                out[k] = _certify(P, i, j, D[i], D[j], w, scene, max_evals, R, t, W, C, q, Qs, rl, rp, tau)
+                out[k] = _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rates)
             else:
-                out[k] = _sampled(P, i, j, D[i], D[j], step, scene, R, t, W, C, q)
+                out[k] = _sampled(P, i, j, D[i], D[j], step, scene, ws, q)
     return out

@@ -50,12 +50,14 @@ _PRISM_SIDES = 24
 @dataclass
 class LinkSpheres:
     """Spheres of every moving link, in the link's frame: ``link`` (S,), ``centre`` (S, 3),
-    ``radius`` (S,), sorted by link; ``protrusion`` per geometry (metres)."""
+    ``radius`` (S,), sorted by link; ``protrusion`` per geometry (metres); ``geometry``
+    (S,): the index in ``model.geometries`` of the geometry each sphere covers."""
 
     link: np.ndarray
     centre: np.ndarray
     radius: np.ndarray
     protrusion: dict[int, float]
+    geometry: np.ndarray | None = None
 
 
 def sphere_cache_dir(cache_dir: Path | None = None) -> Path:
@@ -381,7 +383,7 @@ def build_link_spheres(
                     allowed=_KINDS,
                 )
             by_link.setdefault(g.link, []).append(g)
-    links, centres, radii, prot = [], [], [], {}
+    links, centres, radii, geo, prot = [], [], [], [], {}
     for link in sorted(by_link):
         geoms = by_link[link]
         name = model.link_names[link]
@@ -392,14 +394,18 @@ def build_link_spheres(
             else:
                 c, r = _cached_enclose(g, counts[gi], None, cache)
                 p = protrusion(g, c, r)
-            prot[model.geometries.index(g)] = p
+            gidx = model.geometries.index(g)
+            prot[gidx] = p
             c_link = c @ g.origin[:3, :3].T + g.origin[:3, 3]
             links.append(np.full(len(r), link))
+            geo.append(np.full(len(r), gidx))
             centres.append(c_link)
             radii.append(r)
     if not links:
-        return LinkSpheres(np.zeros(0, int), np.zeros((0, 3)), np.zeros(0), prot)
-    return LinkSpheres(np.concatenate(links), np.concatenate(centres), np.concatenate(radii), prot)
+        return LinkSpheres(np.zeros(0, int), np.zeros((0, 3)), np.zeros(0), prot, np.zeros(0, int))
+    return LinkSpheres(
+        np.concatenate(links), np.concatenate(centres), np.concatenate(radii), prot, np.concatenate(geo)
+    )
 
 
 def _split(geoms, total: int, name: str) -> list[int]:

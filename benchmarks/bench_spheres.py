@@ -30,10 +30,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 SCENES = {"iiwa7": "iiwa7_shelves", "ur3": "ur3_shelf", "flipper3": "flipper3", "test": "test"}
-PROTRUSION = {"iiwa7": 0.01, "ur3": 0.005, "flipper3": 0.01, "test": 0.01}
+PROTRUSION = {"iiwa7": 0.004, "ur3": 0.004, "flipper3": 0.004, "test": 0.004}  # the default
 
 
-def build(name: str, protrusion: float | None, edge_mode: str = "certified"):
+def build(name: str, protrusion: float | None, edge_mode: str = "certified", max_spheres: int = 1024):
     from vcc_drake.checker import DrakeChecker
     from vcc_drake.scene import DrakeSceneOptions
     from vcc_spheres.checker import SphereChecker
@@ -50,7 +50,9 @@ def build(name: str, protrusion: float | None, edge_mode: str = "certified"):
         uopt, dopt = UrdfSceneOptions(), DrakeSceneOptions()
     p = PROTRUSION[name] if protrusion is None else protrusion
     t = time.perf_counter()
-    spheres = SphereChecker(load_urdf_model(file, uopt), protrusion=p, edge_mode=edge_mode)
+    spheres = SphereChecker(
+        load_urdf_model(file, uopt), protrusion=p, edge_mode=edge_mode, max_spheres=max_spheres
+    )
     built = time.perf_counter() - t
     spheres.check_points(spheres.lower[None])  # compile (or load the numba cache)
     return (

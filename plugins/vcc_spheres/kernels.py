@@ -164,14 +164,15 @@ def _dist(A, i, B, j):
 
 
 @njit(cache=True)
-def _gap(q, scene, cap, exact, ws, rates, vout):
+def _gap(q, scene, cap, exact, ws, rates, scale, vout):
     """Smallest gap (min with ``cap``) of configuration ``q``; without ``exact``, returns
-    as soon as a collision (gap <= 0) is found. With ``rates`` (per check, how fast its
-    gap can change per unit of the segment parameter), returns also the smallest
-    (lower bound of the check's gap) / (its rate): the parameter distance certified free
-    by the checks one by one (inf with no rates). With ``vout`` of one entry per check,
-    it gets each check's lower bound. Every level of the hierarchy is skipped when its
-    lower bound cannot beat the best gap so far."""
+    as soon as a collision (gap <= 0) is found. Every level of the hierarchy is skipped
+    when its lower bound cannot beat the best gap so far. With ``rates`` (per check, how
+    fast its gap can change per unit of the segment parameter), check k is refined only
+    below ``scale * rates[k]`` (what would certify the rest of the interval) and skipped
+    when its rate is 0 (its gap is then the same along the whole segment): the result
+    is then a lower bound only together with ``min(vout)``. With ``vout`` of one entry
+    per check, it gets each check's lower bound (inf for a skipped check)."""
     sp_c, sp_r, gr_start, gr_c, gr_r, gr_sp, lb_r = scene[6], scene[7], scene[8], scene[9], scene[10], scene[11], scene[13]
     ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[14:21]
     ck_kind, ck_a, ck_b, ck_pad = scene[21], scene[22], scene[23], scene[24]
@@ -180,72 +181,76 @@ def _gap(q, scene, cap, exact, ws, rates, vout):
     _begin(q, scene, ws)
     best = cap
     want, keep = rates.shape[0] > 0, vout.shape[0] > 0
-    tmin = np.inf
     for k in range(ck_kind.shape[0]):
         a, b, pad = ck_a[k], ck_b[k], ck_pad[k]
+        lim = best
+        if want:
+            if rates[k] <= 0.0:
+                if keep:
+                    vout[k] = np.inf
+                continue
+            lim = min(best, scale * rates[k] + 1e-12)
         if ck_kind[k] == 0:  # unit a against obstacle b
             kind, p0, p1 = ob_kind[b], ob_pl[b], ob_pl[b + 1]
             bx, by, bz, br = ob_bc[b, 0], ob_bc[b, 1], ob_bc[b, 2], ob_br[b]
             cx, cy, cz, ra = C[a, 0], C[a, 1], C[a, 2], lb_r[a] + pad
             v = math.sqrt((cx - bx) ** 2 + (cy - by) ** 2 + (cz - bz) ** 2) - br - ra
-            if v < best:
-                v = _sd(kind, ob_T[b], ob_size[b], planes, p0, p1, cx, cy, cz, best + ra) - ra
-            if v < best:
+            if v < lim:
+                v = _sd(kind, ob_T[b], ob_size[b], planes, p0, p1, cx, cy, cz, lim + ra) - ra
+            if v < lim:
                 _groups(a, R, t, G, mark, gr_start, gr_c)
                 v = np.inf
                 for g in range(gr_start[a], gr_start[a + 1]):
                     gx, gy, gz, rg = G[g, 0], G[g, 1], G[g, 2], gr_r[g] + pad
                     lb = math.sqrt((gx - bx) ** 2 + (gy - by) ** 2 + (gz - bz) ** 2) - br - rg
-                    if lb < best:
-                        lb = _sd(kind, ob_T[b], ob_size[b], planes, p0, p1, gx, gy, gz, best + rg) - rg
-                    if lb < best:
+                    if lb < lim:
+                        lb = _sd(kind, ob_T[b], ob_size[b], planes, p0, p1, gx, gy, gz, lim + rg) - rg
+                    if lb < lim:
                         _fine(a, g, R, t, W, mark, L, gr_sp, sp_c)
                         lb = np.inf
                         for s in range(gr_sp[g], gr_sp[g + 1]):
                             rs = sp_r[s] + pad
-                            e = _sd(kind, ob_T[b], ob_size[b], planes, p0, p1, W[s, 0], W[s, 1], W[s, 2], best + rs)
+                            e = _sd(kind, ob_T[b], ob_size[b], planes, p0, p1, W[s, 0], W[s, 1], W[s, 2], lim + rs)
                             e -= rs
-                            if e < best:
-                                best = e
-                                if best <= 0.0 and not exact:
-                                    return best, 0.0
+                            if e < lim:
+                                best, lim = min(best, e), e
+                                if e <= 0.0 and not exact:
+                                    return e
                             lb = min(lb, e)
                     v = min(v, lb)
         else:  # units a and b
             v = _dist(C, a, C, b) - lb_r[a] - lb_r[b] - pad
-            if v < best:
+            if v < lim:
                 _groups(a, R, t, G, mark, gr_start, gr_c)
                 _groups(b, R, t, G, mark, gr_start, gr_c)
                 v = np.inf
                 for ga in range(gr_start[a], gr_start[a + 1]):
                     lb = _dist(G, ga, C, b) - gr_r[ga] - lb_r[b] - pad
-                    if lb < best:
+                    if lb < lim:
                         lb = np.inf
                         for gb in range(gr_start[b], gr_start[b + 1]):
                             e = _dist(G, ga, G, gb) - gr_r[ga] - gr_r[gb] - pad
-                            if e < best:
+                            if e < lim:
                                 _fine(a, ga, R, t, W, mark, L, gr_sp, sp_c)
                                 _fine(b, gb, R, t, W, mark, L, gr_sp, sp_c)
                                 e = np.inf
                                 for s in range(gr_sp[ga], gr_sp[ga + 1]):
                                     e0 = _dist(W, s, G, gb) - sp_r[s] - gr_r[gb] - pad
-                                    if e0 >= best:
+                                    if e0 >= lim:
                                         e = min(e, e0)  # this sphere is far from all of group gb
                                         continue
                                     for u in range(gr_sp[gb], gr_sp[gb + 1]):
                                         e1 = _dist(W, s, W, u) - sp_r[s] - sp_r[u] - pad
-                                        if e1 < best:
-                                            best = e1
-                                            if best <= 0.0 and not exact:
-                                                return best, 0.0
+                                        if e1 < lim:
+                                            best, lim = min(best, e1), e1
+                                            if e1 <= 0.0 and not exact:
+                                                return e1
                                         e = min(e, e1)
                             lb = min(lb, e)
                     v = min(v, lb)
         if keep:
             vout[k] = v
-        if want and rates[k] > 0.0:
-            tmin = min(tmin, v / rates[k])
-    return best, tmin
+    return best
 
 
 @njit(cache=True, parallel=True)
@@ -257,7 +262,7 @@ def gaps(Q, scene, cap, exact):
     for blk in prange((N + _BLOCK - 1) // _BLOCK):
         ws = _scratch(scene)
         for i in range(blk * _BLOCK, min(N, (blk + 1) * _BLOCK)):
-            out[i] = _gap(Q[i], scene, cap, exact, ws, none, none)[0]
+            out[i] = _gap(Q[i], scene, cap, exact, ws, none, 0.0, none)
     return out
 
 
@@ -294,7 +299,7 @@ def point_data(Q, scene):
     for blk in prange((N + _BLOCK - 1) // _BLOCK):
         ws = _scratch(scene)
         for i in range(blk * _BLOCK, min(N, (blk + 1) * _BLOCK)):
-            D[i] = _gap(Q[i], scene, np.inf, True, ws, none, V[i])[0]
+            D[i] = _gap(Q[i], scene, np.inf, True, ws, none, 0.0, V[i])
             _rho(scene, ws, RHO[i])
     return D, V, RHO
 
@@ -398,10 +403,12 @@ def _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rat
         tm = 0.5 * (lo + hi)
         for k in range(n):
             q[k] = P[i, k] + tm * (P[j, k] - P[i, k])
-        d = _gap(q, scene, 0.51 * (hi - lo) * Lr + 1e-12, False, ws, none, Vm)[0]
+        d = _gap(q, scene, np.inf, False, ws, rates, 0.51 * (hi - lo), Vm)
         evals += 1
         if d <= 0.0:
             return -evals
+        for c in range(Vm.shape[0]):
+            d = min(d, Vm[c])  # pruned checks: their lower bounds
         if evals > max_evals or size + 2 > _QMAX:
             return -(1 << 40)
         _rho(scene, ws, Pm)
@@ -437,7 +444,7 @@ def _sampled(P, i, j, d0, d1, step, scene, ws, q):
             for k in range(n):
                 q[k] = P[i, k] + tm * (P[j, k] - P[i, k])
             checked += 1
-            if _gap(q, scene, 1e-9, False, ws, none, none)[0] <= 0.0:
+            if _gap(q, scene, 1e-9, False, ws, none, 0.0, none) <= 0.0:
                 return -checked
             kk += 2 * s
         s //= 2

@@ -25,6 +25,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -115,9 +116,11 @@ def _groups(centre, radius, unit, U):
             lb_c[u] = mid
             lb_r[u] = np.max(np.linalg.norm(c - mid, axis=1) + radius[idx]) + _EPS
             spread[u] = np.max(np.linalg.norm(c - mid, axis=1))
-            k = max(1, int(round(np.sqrt(idx.size))))
+            k = max(1, int(round(2.0 * np.sqrt(idx.size))))  # measured best on iiwa7 (1, 2, 3x sqrt)
             if k > 1:
-                _, label = kmeans2(c, k, seed=np.random.default_rng(0), minit="++")
+                with warnings.catch_warnings():  # an empty cluster is simply no group
+                    warnings.simplefilter("ignore", UserWarning)
+                    _, label = kmeans2(c, k, seed=np.random.default_rng(0), minit="++")
             else:
                 label = np.zeros(idx.size, dtype=int)
             for g in np.unique(label):

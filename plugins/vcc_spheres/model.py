@@ -363,9 +363,9 @@ def build_link_spheres(
     model,
     moving: np.ndarray,
     *,
-    protrusion_target: float = 0.01,
+    protrusion_target: float = 0.004,
     spheres_per_link: int | None = None,
-    max_spheres: int = 64,
+    max_spheres: int = 1024,
     cache_dir: Path | None = None,
     use_cache: bool = True,
 ) -> LinkSpheres:

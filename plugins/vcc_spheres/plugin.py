@@ -21,7 +21,7 @@ class SpheresParams:
     """The ``[visibility]`` table of the ``spheres`` backend."""
 
     protrusion: float = param(
-        0.01,
+        0.004,
         "how far (metres) the spheres may stick out of each collision geometry, "
         "along its face normals (ignored when spheres_per_link is set)",
         gt=0,
@@ -32,7 +32,7 @@ class SpheresParams:
         "instead of a protrusion target",
         ge=1,
     )
-    max_spheres: int = param(256, "most spheres per geometry the protrusion target may use", ge=1)
+    max_spheres: int = param(1024, "most spheres per geometry the protrusion target may use", ge=1)
     edge_mode: Literal["certified", "sampled"] = param(
         "certified",
         "certified: a segment is free when configurations with positive "

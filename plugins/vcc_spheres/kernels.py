@@ -169,8 +169,9 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
     as soon as a collision (gap <= 0) is found. Every level of the hierarchy is skipped
     when its lower bound cannot beat the best gap so far. With ``rates`` (per check, how
     fast its gap can change per unit of the segment parameter), check k is refined only
-    below ``scale * rates[k]`` (what would certify the rest of the interval) and skipped
-    when its rate is 0 (its gap is then the same along the whole segment): the result
+    below ``tb * rates[k]``, tb the smallest of ``scale`` (what would certify the rest of
+    the interval) and (lower bound) / rate of the checks before it (past that, refining
+    cannot lower the certified radius), and skipped when its rate is 0 (its gap is then the same along the whole segment): the result
     is then a lower bound only together with ``min(vout)``. With ``vout`` of one entry
     per check, it gets each check's lower bound (inf for a skipped check)."""
     sp_c, sp_r, gr_start, gr_c, gr_r, gr_sp, lb_r = scene[6], scene[7], scene[8], scene[9], scene[10], scene[11], scene[13]
@@ -181,6 +182,7 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
     _begin(q, scene, ws)
     best = cap
     want, keep = rates.shape[0] > 0, vout.shape[0] > 0
+    tb = scale  # the smallest (lower bound) / rate so far: refining past it certifies no more
     for k in range(ck_kind.shape[0]):
         a, b, pad = ck_a[k], ck_b[k], ck_pad[k]
         lim = best
@@ -189,7 +191,7 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
                 if keep:
                     vout[k] = np.inf
                 continue
-            lim = min(best, scale * rates[k] + 1e-12)
+            lim = min(best, tb * rates[k] + 1e-12)
         if ck_kind[k] == 0:  # unit a against obstacle b
             kind, p0, p1 = ob_kind[b], ob_pl[b], ob_pl[b + 1]
             bx, by, bz, br = ob_bc[b, 0], ob_bc[b, 1], ob_bc[b, 2], ob_br[b]
@@ -250,6 +252,8 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
                     v = min(v, lb)
         if keep:
             vout[k] = v
+        if want and v > 0.0:
+            tb = min(tb, v / rates[k])
     return best
 
 

@@ -117,9 +117,10 @@ def _groups(centre, radius, unit, U):
             lb_r[u] = np.max(np.linalg.norm(c - mid, axis=1) + radius[idx]) + _EPS
             spread[u] = np.max(np.linalg.norm(c - mid, axis=1))
             k = max(1, int(round(2.0 * np.sqrt(idx.size))))  # measured best on iiwa7 (1, 2, 3x sqrt)
+            k = min(k, len(np.unique(c, axis=0)))
             if k > 1:
                 with warnings.catch_warnings():  # an empty cluster is simply no group
-                    warnings.simplefilter("ignore", UserWarning)
+                    warnings.simplefilter("ignore")
                     _, label = kmeans2(c, k, seed=np.random.default_rng(0), minit="++")
             else:
                 label = np.zeros(idx.size, dtype=int)

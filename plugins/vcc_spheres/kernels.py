@@ -126,7 +126,14 @@ def _scratch(scene):
     the per-configuration marks of placed links and groups, and the mark counter."""
     L, ng, ns = scene[0].shape[0], scene[9].shape[0], scene[6].shape[0]
     mark = np.zeros(L + ng + 1, dtype=np.int64)
-    return (np.empty((L, 3, 3)), np.empty((L, 3)), np.empty((L, 3)), np.empty((ng, 3)), np.empty((ns, 3)), mark)
+    return (
+        np.empty((L, 3, 3)),
+        np.empty((L, 3)),
+        np.empty((L, 3)),
+        np.empty((ng, 3)),
+        np.empty((ns, 3)),
+        mark,
+    )
 
 
 @njit(cache=True)
@@ -163,6 +170,26 @@ def _dist(A, i, B, j):
     return math.sqrt((A[i, 0] - B[j, 0]) ** 2 + (A[i, 1] - B[j, 1]) ** 2 + (A[i, 2] - B[j, 2]) ** 2)
 
 
+@njit(cache=True, inline="always")
+def _fine_pair(W, G, sp_r, gr_sp, gr_r, ga, gb, pad, lim, exact):
+    """(lower bound, smallest gap found below ``lim`` or ``lim``) over the fine spheres
+    of groups ga and gb (placed); stops at the first collision unless ``exact``."""
+    e, m = np.inf, lim
+    for s in range(gr_sp[ga], gr_sp[ga + 1]):
+        e0 = _dist(W, s, G, gb) - sp_r[s] - gr_r[gb] - pad
+        if e0 >= m:
+            e = min(e, e0)  # this sphere is far from all of group gb
+            continue
+        for u in range(gr_sp[gb], gr_sp[gb + 1]):
+            e1 = _dist(W, s, W, u) - sp_r[s] - sp_r[u] - pad
+            if e1 < m:
+                m = e1
+                if m <= 0.0 and not exact:
+                    return e1, m
+            e = min(e, e1)
+    return e, m
+
+
 @njit(cache=True)
 def _gap(q, scene, cap, exact, ws, rates, scale, vout):
     """Smallest gap (min with ``cap``) of configuration ``q``; without ``exact``, returns
@@ -174,7 +201,15 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
     cannot lower the certified radius), and skipped when its rate is 0 (its gap is then the same along the whole segment): the result
     is then a lower bound only together with ``min(vout)``. With ``vout`` of one entry
     per check, it gets each check's lower bound (inf for a skipped check)."""
-    sp_c, sp_r, gr_start, gr_c, gr_r, gr_sp, lb_r = scene[6], scene[7], scene[8], scene[9], scene[10], scene[11], scene[13]
+    sp_c, sp_r, gr_start, gr_c, gr_r, gr_sp, lb_r = (
+        scene[6],
+        scene[7],
+        scene[8],
+        scene[9],
+        scene[10],
+        scene[11],
+        scene[13],
+    )
     ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[14:21]
     ck_kind, ck_a, ck_b, ck_pad = scene[21], scene[22], scene[23], scene[24]
     R, t, C, G, W, mark = ws
@@ -212,7 +247,9 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
                         lb = np.inf
                         for s in range(gr_sp[g], gr_sp[g + 1]):
                             rs = sp_r[s] + pad
-                            e = _sd(kind, ob_T[b], ob_size[b], planes, p0, p1, W[s, 0], W[s, 1], W[s, 2], lim + rs)
+                            e = _sd(
+                                kind, ob_T[b], ob_size[b], planes, p0, p1, W[s, 0], W[s, 1], W[s, 2], lim + rs
+                            )
                             e -= rs
                             if e < lim:
                                 best, lim = min(best, e), e
@@ -235,19 +272,11 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
                             if e < lim:
                                 _fine(a, ga, R, t, W, mark, L, gr_sp, sp_c)
                                 _fine(b, gb, R, t, W, mark, L, gr_sp, sp_c)
-                                e = np.inf
-                                for s in range(gr_sp[ga], gr_sp[ga + 1]):
-                                    e0 = _dist(W, s, G, gb) - sp_r[s] - gr_r[gb] - pad
-                                    if e0 >= lim:
-                                        e = min(e, e0)  # this sphere is far from all of group gb
-                                        continue
-                                    for u in range(gr_sp[gb], gr_sp[gb + 1]):
-                                        e1 = _dist(W, s, W, u) - sp_r[s] - sp_r[u] - pad
-                                        if e1 < lim:
-                                            best, lim = min(best, e1), e1
-                                            if e1 <= 0.0 and not exact:
-                                                return e1
-                                        e = min(e, e1)
+                                e, m = _fine_pair(W, G, sp_r, gr_sp, gr_r, ga, gb, pad, lim, exact)
+                                if m < lim:
+                                    best, lim = min(best, m), m
+                                    if m <= 0.0 and not exact:
+                                        return m
                             lb = min(lb, e)
                     v = min(v, lb)
         if keep:
@@ -276,7 +305,14 @@ def _rho(scene, ws, P):
     (through the unit's bounding sphere; inf for prismatic joints, 0 for units that
     joint does not move)."""
     R, t, C = ws[0], ws[1], ws[2]
-    jkind, axis, dof_link, ds_start, ds_link, spread = scene[2], scene[3], scene[26], scene[27], scene[28], scene[29]
+    jkind, axis, dof_link, ds_start, ds_link, spread = (
+        scene[2],
+        scene[3],
+        scene[26],
+        scene[27],
+        scene[28],
+        scene[29],
+    )
     P[:, :] = 0.0
     for k in range(dof_link.shape[0]):
         lk = dof_link[k]

@@ -305,7 +305,10 @@ def _checks(model, tree, spheres_unit, Wl, obstacles, index, reach):
     """(kind, a, b, padding, rate row) of every check, before ordering."""
     moving = model.group != model.group[0]
     has = np.bincount(spheres_unit, minlength=tree.num_links) > 0
-    units = {lk: [u for u in range(tree.num_links) if tree.owner[u] == lk and has[u]] for lk in range(model.num_links)}
+    units = {
+        lk: [u for u in range(tree.num_links) if tree.owner[u] == lk and has[u]]
+        for lk in range(model.num_links)
+    }
     geo_link = np.array([g.link for g in model.geometries], dtype=int)
     up = _upstream(tree)
     sym = _symmetric_joints(model, tree, obstacles, index, up)

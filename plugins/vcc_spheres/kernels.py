@@ -198,8 +198,9 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
     fast its gap can change per unit of the segment parameter), check k is refined only
     below ``tb * rates[k]``, tb the smallest of ``scale`` (what would certify the rest of
     the interval) and (lower bound) / rate of the checks before it (past that, refining
-    cannot lower the certified radius), and skipped when its rate is 0 (its gap is then the same along the whole segment): the result
-    is then a lower bound only together with ``min(vout)``. With ``vout`` of one entry
+    cannot lower the certified radius), and skipped when its rate is 0 (its gap is then
+    the same along the whole segment): the result is then a lower bound only together
+    with ``min(vout)``. With ``vout`` of one entry
     per check, it gets each check's lower bound (inf for a skipped check)."""
     sp_c, sp_r, gr_start, gr_c, gr_r, gr_sp, lb_r = (
         scene[6],
@@ -432,7 +433,6 @@ def _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rat
     Qs[0, 2] = _radius(D[i], V[i], RHO[i], w, dq, Lr, rates, scene)
     Qs[0, 3] = _radius(D[j], V[j], RHO[j], w, dq, Lr, rates, scene)
     evals = 0
-    none = np.empty(0)
     while size > 0:
         t0, t1, e0, e1 = Qs[head, 0], Qs[head, 1], Qs[head, 2], Qs[head, 3]
         head = (head + 1) % _QMAX

@@ -1,0 +1,135 @@
+"""The compiled scene of the ``spheres`` checker (vcc_spheres.layout): the hierarchy's
+coarse spheres contain their fine ones, fixed units still contain their geometry at
+every configuration, a symmetric joint does not change the checks it is zeroed for,
+and a culled check can never come close."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("numba")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from test_spheres_model import link_frame, surface_and_volume_samples  # noqa: E402
+
+from vcc_spheres import kernels  # noqa: E402
+from vcc_spheres.checker import SphereChecker  # noqa: E402
+from vcc_urdf.urdf import UrdfSceneOptions, load_urdf_model  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = ["ur3_shelf", "iiwa7_shelves", "flipper3"]
+PROTRUSION = {"flipper3": 0.02, "ur3_shelf": 0.005, "iiwa7_shelves": 0.03}  # test_spheres_soundness's sets
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.getbasetemp() / "spheres-cache"
+
+
+def _checker(name, cache):
+    model = load_urdf_model(ROOT / "scenes" / f"{name}.urdf", UrdfSceneOptions())
+    return SphereChecker(model, protrusion=PROTRUSION[name], cache_dir=cache)
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_group_and_unit_spheres_contain_their_fine_spheres(name, cache):
+    sc = _checker(name, cache).scene
+    sp_c, sp_r, gr_start, gr_c, gr_r, gr_sp, lb_c, lb_r = sc[6:14]
+    assert gr_sp[-1] == len(sp_r) and np.all(np.diff(gr_sp) > 0)
+    for u in range(len(gr_start) - 1):
+        for g in range(gr_start[u], gr_start[u + 1]):
+            fine = slice(gr_sp[g], gr_sp[g + 1])
+            reach = np.linalg.norm(sp_c[fine] - gr_c[g], axis=1) + sp_r[fine]
+            assert reach.max() <= gr_r[g], f"{name}: group {g} does not contain its spheres"
+            reach = np.linalg.norm(sp_c[fine] - lb_c[u], axis=1) + sp_r[fine]
+            assert reach.max() <= lb_r[u], f"{name}: unit {u} does not contain its spheres"
+
+
+def test_ur3_housings_are_fixed_units_that_still_contain_them(cache):
+    """The cylinders coaxial with their own joint (ur3's joint housings) become units
+    fixed to the parent frame; at random configurations, points of every geometry of the
+    robot lie in the spheres of the units of its link."""
+    checker = _checker("ur3_shelf", cache)
+    model, tree, sc = checker.model, checker.tree, checker.scene
+    fixed = [model.link_names[o] for o in tree.owner[model.num_links :]]
+    assert {"upper_arm_link", "forearm_link", "wrist_1_link"} <= set(fixed)
+    rng = np.random.default_rng(3)
+    q = rng.uniform(checker.lower, checker.upper, size=(20, checker.dimension))
+    T = kernels.link_poses(q, sc)  # (N, U, 4, 4), units included
+    unit_of = np.repeat(np.arange(len(sc[8]) - 1), np.diff(sc[8]))  # unit of each group
+    sphere_unit = np.repeat(unit_of, np.diff(sc[11]))
+    moving = model.group != model.group[0]
+    for g in model.geometries:
+        if not moving[g.link]:
+            continue
+        pts = link_frame(g, surface_and_volume_samples(g, 300, rng))
+        units = np.flatnonzero(tree.owner == g.link)
+        sel = np.isin(sphere_unit, units)
+        for i in range(len(q)):
+            world = pts @ T[i, g.link, :3, :3].T + T[i, g.link, :3, 3]
+            centres = np.einsum("sij,sj->si", T[i, sphere_unit[sel], :3, :3], sc[6][sel])
+            centres += T[i, sphere_unit[sel], :3, 3]
+            gap = np.min(np.linalg.norm(world[:, None] - centres[None], axis=2) - sc[7][sel], axis=1)
+            assert gap.max() <= 1e-9, f"{model.link_names[g.link]}: a point {gap.max():.3g} m outside"
+
+
+def _check_gaps(sc, q) -> np.ndarray:
+    """(N, C): each check's exact gap (a scene holding that check alone)."""
+    out = []
+    for k in range(len(sc[21])):
+        one = sc[:21] + tuple(a[k : k + 1] for a in sc[21:26]) + sc[26:30] + (sc[30][k : k + 1],)
+        out.append(kernels.gaps(q, one, np.inf, True))
+    return np.column_stack(out)
+
+
+def test_a_zeroed_symmetric_joint_changes_none_of_its_checks(cache):
+    """ur3's base is a cylinder about the shoulder pan axis: the checks against it have
+    no rate for that joint, and turning it changes none of their gaps."""
+    checker = _checker("ur3_shelf", cache)
+    sc = checker.scene
+    pan = checker.dof_names.index("shoulder_pan_joint")
+    zeroed = np.flatnonzero((sc[21] == 0) & (sc[25][:, pan] == 0) & (sc[25].sum(axis=1) > 0))
+    assert zeroed.size >= 3, "the base cylinder should zero the pan joint of several checks"
+    rng = np.random.default_rng(5)
+    q = rng.uniform(checker.lower, checker.upper, size=(200, checker.dimension))
+    turned = q.copy()
+    turned[:, pan] = rng.uniform(checker.lower[pan], checker.upper[pan], size=200)
+    V, Vt = _check_gaps(sc, q), _check_gaps(sc, turned)
+    np.testing.assert_allclose(Vt[:, zeroed], V[:, zeroed], atol=1e-9)
+    others = np.flatnonzero((sc[21] == 0) & (sc[25][:, pan] > 0))
+    assert np.abs(Vt[:, others] - V[:, others]).max() > 1e-3, "other checks do depend on it"
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_culled_checks_never_come_close(name, cache):
+    """A (unit, obstacle) pair without a check stays farther than its padding from the
+    obstacle at random configurations (measured on the unit's spheres, exactly)."""
+    checker = _checker(name, cache)
+    model, tree, sc = checker.model, checker.tree, checker.scene
+    moving = model.group != model.group[0]
+    checked = set(zip(sc[22][sc[21] == 0].tolist(), sc[23][sc[21] == 0].tolist()))
+    rng = np.random.default_rng(9)
+    q = rng.uniform(checker.lower, checker.upper, size=(300, checker.dimension))
+    T = kernels.link_poses(q, sc)
+    unit_of = np.repeat(np.arange(len(sc[8]) - 1), np.diff(sc[8]))
+    sphere_unit = np.repeat(unit_of, np.diff(sc[11]))
+    ob_c, ob_r = sc[19], sc[20]
+    static_geo_link = [g.link for g in model.geometries if not moving[g.link]]  # obstacle order
+    pairs = {tuple(p) for p in model.pairs.tolist()}
+    dropped = 0
+    for u in range(tree.num_links):
+        if not moving[tree.owner[u]] or not np.any(sphere_unit == u):
+            continue
+        sel = sphere_unit == u
+        centres = np.einsum("nij,sj->nsi", T[:, u, :3, :3], sc[6][sel]) + T[:, u, None, :3, 3]
+        for o in range(len(ob_r)):
+            pair = tuple(sorted((int(tree.owner[u]), static_geo_link[o])))
+            if (u, o) in checked or pair not in pairs:
+                continue
+            d = np.linalg.norm(centres - ob_c[o], axis=2) - sc[7][sel] - ob_r[o]
+            dropped += 1
+            assert d.min() > 0, f"{name}: unit {u} reaches obstacle {o}'s bounding sphere unchecked"
+    assert name != "iiwa7_shelves" or dropped > 0

@@ -11,10 +11,11 @@ obstacles, balls against balls) is 1-Lipschitz in the centres, and the relative 
 of two links depends only on the joints on the path between them, so ``gap(q) > 0``
 certifies every ``q'`` with ``sum_i w[i] |q'_i - q_i| < gap(q)``; check by check, the
 gap of one link against an obstacle changes only through the joints above that link,
-and of two links only through the joints above exactly one of them (per-link bounds
-``Wl``), which certifies more. A segment is free when
-such certified pieces cover it: bisection from both ends, breadth first (coarse to
-fine), one configuration gap per interval; it collides when a checked configuration
+and of two links only through the joints above exactly one of them (rate rows per
+check, :mod:`vcc_spheres.layout`), with the joints' current axis distances, which
+certifies more (:func:`vcc_spheres.kernels._radius`). A segment is free when such
+certified pieces cover it: bisection from both ends, breadth first (coarse to fine),
+one configuration per interval; it collides when a checked configuration
 collides. A segment that needs more than ``max_evals`` configurations is counted as
 not free (reported in ``undecided_segments``), so no answer is ever optimistic.
 """

@@ -202,15 +202,7 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
     the same along the whole segment): the result is then a lower bound only together
     with ``min(vout)``. With ``vout`` of one entry
     per check, it gets each check's lower bound (inf for a skipped check)."""
-    sp_c, sp_r, gr_start, gr_c, gr_r, gr_sp, lb_r = (
-        scene[6],
-        scene[7],
-        scene[8],
-        scene[9],
-        scene[10],
-        scene[11],
-        scene[13],
-    )
+    sp_c, sp_r, gr_start, gr_c, gr_r, gr_sp, _, lb_r = scene[6:14]
     ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[14:21]
     ck_kind, ck_a, ck_b, ck_pad = scene[21], scene[22], scene[23], scene[24]
     R, t, C, G, W, mark = ws

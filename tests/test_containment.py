@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -118,3 +120,27 @@ def _visible_cloud(checker, rng, count=12, scale=0.5):
         i, j = np.triu_indices(count, 1)
         if checker.check_segments(pts[i], pts[j]).all():
             return pts, pts.mean(axis=0)
+
+
+def test_iris_np_containment_is_one_error_naming_the_inflators_that_offer_it(tmp_path):
+    pytest.importorskip("pydrake")
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "vcc_pipeline.cli",
+            "validate",
+            "pipelines/flipper3.toml",
+            "--set",
+            "inflator.containment=true",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=Path(__file__).resolve().parents[1],
+    )
+    assert out.returncode == 2
+    assert "pipelines/flipper3.toml" in out.stderr and "inflator.containment" in out.stderr
+    assert "not offered by iris-np" in out.stderr and '"iris-np2" or "iris-zo"' in out.stderr

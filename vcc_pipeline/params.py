@@ -124,8 +124,10 @@ def parse_params(
             continue
         if key not in fields:
             allowed = sorted(fields) or ["(no parameters)"]
+            # A backend names keys that its siblings offer and it does not, with the reason.
+            unoffered = getattr(cls, "UNOFFERED", {})
             raise ConfigError(
-                "unknown key" + did_you_mean(key, fields),
+                unoffered[key] if key in unoffered else "unknown key" + did_you_mean(key, fields),
                 file=file,
                 key=f"{section}.{key}",
                 allowed=allowed,

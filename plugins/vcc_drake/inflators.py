@@ -48,7 +48,7 @@ from __future__ import annotations
 
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 
@@ -95,6 +95,12 @@ class _Common:
 @dataclass(frozen=True)
 class IrisNpParams(_Common):
     """``iris-np``: Drake's IrisNp (nonlinear programs find the collisions)."""
+
+    UNOFFERED: ClassVar[dict[str, str]] = {
+        "containment": "not offered by iris-np (Drake's IrisNp options have no containment "
+        'points); inflator.backend = "iris-np2" or "iris-zo" keeps the clique with Drake\'s '
+        "containment_points",
+    }
 
     iteration_limit: int = param(1, "IRIS iterations per clique (the paper: 1)", ge=1)
     num_collision_infeasible_samples: int = param(

@@ -178,5 +178,5 @@ def test_a_checker_pickled_whole_unpickles_onto_the_copies(project, node, tmp_pa
     assert checker.scene.file == root / reference.scene.file.relative_to("/")
     q = [[a] for a in (-3.0, -1.5, 0.0, 1.5, 3.0)]
     assert (checker.check_points(q) == reference.check_points(q)).all()
-    with pytest.raises(Exception, match="not a file"):
+    with pytest.raises(Exception, match=r"meshy\.urdf: model file not found"):
         pickle.loads(blob)  # outside a Ray call: the driver's path, gone

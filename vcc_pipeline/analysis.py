@@ -291,7 +291,9 @@ def _holdout(ctx: RunContext, regions: list[Region], coverage_backend: object = 
     count = ctx.config.pipeline.prune_holdout
     if count <= 0:
         return None
-    member = membership(regions, fresh_samples(ctx, count, HOLDOUT_STREAM, _checker_of(ctx, coverage_backend)))
+    member = membership(
+        regions, fresh_samples(ctx, count, HOLDOUT_STREAM, _checker_of(ctx, coverage_backend))
+    )
     if not member.shape[0] or member.any(axis=1).mean() < ctx.coverage_threshold:
         return None
     return member

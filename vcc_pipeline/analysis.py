@@ -121,7 +121,7 @@ def after_run(
     out: dict[str, Any] = {"stopping_rule": stopping_rule(ctx)}
     oracle = coverage_backend if isinstance(coverage_backend, CoverageOracle) else None
     out["free_space_loss"] = oracle.free_space_loss(ctx) if oracle is not None else None
-    checker = _checker_of(ctx, coverage_backend)
+    checker = coverage_checker(ctx, coverage_backend)
     conn = None
     names, required = (
         sampler.required_points(ctx)
@@ -230,13 +230,7 @@ def prune_regions(
             },
             None,
         )
-    samples = coverage_samples(ctx, coverage_backend)
-    source = "the coverage backend's samples"
-    if samples is None:
-        samples, source = (
-            fresh_samples(ctx, PRUNE_SAMPLES, PRUNE_STREAM, _checker_of(ctx, coverage_backend)),
-            (f"{PRUNE_SAMPLES} samples of run_rng('coverage', {PRUNE_STREAM})"),
-        )
+    samples, source = analysis_samples(ctx, coverage_backend)
     member = membership(regions, samples)
     full = connectivity(regions, ctx.checker.lower, ctx.checker.upper, member)
     needed = membership(regions, required) if required is not None and len(required) else None
@@ -280,8 +274,20 @@ def prune_regions(
     return new_regions, coverage_of(new_regions), entry, conn
 
 
-def _checker_of(ctx: RunContext, backend: object):
+def coverage_checker(ctx: RunContext, backend: object):
+    """The checker the coverage backend samples with (the run's when it does not say)."""
     return backend.coverage_checker(ctx) if isinstance(backend, CoverageOracle) else ctx.checker
+
+
+def analysis_samples(ctx: RunContext, coverage_backend: object) -> tuple[np.ndarray, str]:
+    """The free samples pruning and bridging measure on, and where they come from: the
+    coverage backend's own, else ``PRUNE_SAMPLES`` of their own stream."""
+    samples = coverage_samples(ctx, coverage_backend)
+    if samples is not None:
+        return samples, "the coverage backend's samples"
+    checker = coverage_checker(ctx, coverage_backend)
+    fresh = fresh_samples(ctx, PRUNE_SAMPLES, PRUNE_STREAM, checker)
+    return fresh, f"{PRUNE_SAMPLES} samples of run_rng('coverage', {PRUNE_STREAM})"
 
 
 def _holdout(ctx: RunContext, regions: list[Region], coverage_backend: object = None) -> np.ndarray | None:
@@ -292,7 +298,7 @@ def _holdout(ctx: RunContext, regions: list[Region], coverage_backend: object = 
     if count <= 0:
         return None
     member = membership(
-        regions, fresh_samples(ctx, count, HOLDOUT_STREAM, _checker_of(ctx, coverage_backend))
+        regions, fresh_samples(ctx, count, HOLDOUT_STREAM, coverage_checker(ctx, coverage_backend))
     )
     if not member.shape[0] or member.any(axis=1).mean() < ctx.coverage_threshold:
         return None

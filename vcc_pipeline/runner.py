@@ -404,13 +404,10 @@ class Run:
     def _bridge(self, hook, ctx: RunContext, regions: list[Region]):
         """``pipeline.bridge``: regions grown by the run's inflator around free segments
         between components (:mod:`vcc_pipeline.bridge`)."""
-        from .analysis import PRUNE_SAMPLES, PRUNE_STREAM, _checker_of, coverage_samples, fresh_samples
+        from .analysis import analysis_samples
         from .bridge import bridge
 
-        coverage_backend = self._backends.get("coverage")
-        samples = coverage_samples(ctx, coverage_backend)
-        if samples is None:
-            samples = fresh_samples(ctx, PRUNE_SAMPLES, PRUNE_STREAM, _checker_of(ctx, coverage_backend))
+        samples, _ = analysis_samples(ctx, self._backends.get("coverage"))
 
         def inflate(ellipsoids, points, known):
             try:

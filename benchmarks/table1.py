@@ -64,6 +64,9 @@ PAPER = {
 ZO_VCC = 'inflator={backend="iris-zo", num_workers=1}'
 ZO_IOS = 'inflator={backend="iris-zo", num_workers=1, max_iterations=5, regions_as_obstacles=true}'
 
+# The sphere-model checker (issue 16) for the graph; regions and checks on Drake's geometry.
+SPHERES = "visibility.backend=spheres"
+
 # The VCC authors' Village setting (docs/results-discussion.md, "Village").
 AUTHORS_VILLAGE = ["visibility.padding=0.1", "inflator.padded_obstacles=false"]
 
@@ -71,7 +74,8 @@ AUTHORS_VILLAGE = ["visibility.padding=0.1", "inflator.padded_obstacles=false"]
 # (issue 17 made them the defaults) and, for VCC on the Village, one IRIS iteration.
 _PLAIN = ["pipeline.prune=none", "pipeline.overshoot=0"]
 PAPER_ALGORITHM = {
-    env: {"vcc": _PLAIN, "ios": _PLAIN} for env in ("village", "flipper3", "ur3-5dof", "iiwa7")
+    env: {"vcc": _PLAIN, "ios": _PLAIN}
+    for env in ("village", "flipper3", "ur3-5dof", "iiwa7", "ur3-5dof-spheres", "iiwa7-spheres")
 }
 PAPER_ALGORITHM["village"] = {"vcc": [*_PLAIN, "inflator.iterations=1"], "ios": _PLAIN}
 
@@ -95,6 +99,15 @@ ENVS = {
         "ios": ["pipeline.coverage_threshold=0.4", "pipeline.time_limit_s=2400", ZO_IOS],
         "verify": (3000, 50),
     },
+    # The paper's settings, with the graph, the samples and oracle checks by the `spheres`
+    # checker; IRIS-NP grows the regions on Drake's exact geometry, and the independent
+    # check uses Drake (the run's own coverage estimate already does: coverage.checker).
+    "ur3-5dof-spheres": {
+        "pipeline": "ur3-5dof",
+        "vcc": [SPHERES],
+        "ios": [SPHERES, "pipeline.time_limit_s=1800"],
+        "verify": (5000, 2000),
+    },
     "iiwa7": {
         "vcc": [
             "sampler.num_samples=200",
@@ -105,6 +118,11 @@ ENVS = {
         ],
         "ios": ["pipeline.coverage_threshold=0.3", "pipeline.time_limit_s=2400", ZO_IOS],
         "verify": (3000, 50),
+    },    "iiwa7-spheres": {
+        "pipeline": "iiwa7",
+        "vcc": [SPHERES],
+        "ios": [SPHERES, "pipeline.time_limit_s=1800"],
+        "verify": (5000, 2000),
     },
 }
 # Smaller budgets for every environment: not results, smoke runs.
@@ -113,6 +131,15 @@ BUDGETS = {
     "tiny": ["pipeline.coverage_threshold=0.5", "pipeline.time_limit_s=120"],
 }
 TINY_VERIFY = (1000, 20)
+
+
+for _env, _settings in ENVS.items():  # the paper-setting variants of an environment
+    PAPER.setdefault(_env, PAPER[_settings.get("pipeline", _env)])
+
+
+def pipeline_of(env: str) -> str:
+    """The shipped pipeline an environment of the table runs (``pipelines/<name>.toml``)."""
+    return ENVS[env].get("pipeline", env)
 
 
 def merge_overrides(*groups: list[str]) -> list[str]:
@@ -127,6 +154,17 @@ def merge_overrides(*groups: list[str]) -> list[str]:
     return list(merged.values())
 
 
+def _exact_checker(cfg, overrides: list[str]):
+    """The checker of the independent check: the exact view where the run's checker is
+    conservative (``spheres``: Drake on the same scene), else the run's own."""
+    visibility = cfg.stages["visibility"]
+    exact = getattr(visibility.registered.spec, "exact_view", None)
+    if exact is None:
+        return load_checker(cfg)
+    exact_cfg = load_pipeline(cfg.source, [*overrides, f"visibility.backend={exact}"], seed=cfg.seed)
+    return load_checker(exact_cfg)
+
+
 def _region_checker(cfg, checker):
     """What the regions must be free of: the checker's padded obstacles, or the scene's
     own when the inflator ignores the padding (``padded_obstacles = false``)."""
@@ -138,14 +176,14 @@ def _region_checker(cfg, checker):
 
 
 def run_one(env: str, method: str, seed: int, budget: str | None, checkers: dict) -> dict:
-    name = env if method == "vcc" else f"ios-{env}"
+    name = pipeline_of(env) if method == "vcc" else f"ios-{pipeline_of(env)}"
     overrides = merge_overrides(ENVS[env][method], BUDGETS.get(budget, []))
     paper = merge_overrides(PAPER_ALGORITHM[env][method], overrides)  # rows list only ours
     cfg = load_pipeline(ROOT / "pipelines" / f"{name}.toml", paper, seed=seed)
     if env not in checkers:
-        checkers[env] = load_checker(cfg)
+        checkers[env] = _exact_checker(cfg, paper)
     checker = checkers[env]
-    result = Run(cfg, checker=checker).execute()
+    result = Run(cfg).execute()
     samples, per_region = TINY_VERIFY if budget == "tiny" else ENVS[env]["verify"]
     options = VerifyOptions(samples=samples, region_samples=per_region, seed=7000 + list(ENVS).index(env))
     t0 = time.perf_counter()
@@ -169,6 +207,13 @@ def run_one(env: str, method: str, seed: int, budget: str | None, checkers: dict
         "coverage_measured": report["coverage"],
         "coverage_ci": report["coverage_ci"],
         "regions_in_collision": report["regions_in_collision"],
+        # sampled in-region collisions over all regions: (colliding samples, samples)
+        "in_region_collisions": [
+            round(sum((r["collision_fraction"] or 0.0) * r["samples"] for r in report["regions"])),
+            sum(r["samples"] for r in report["regions"]),
+        ],
+        "checker": type(checker).__name__,
+        "free_space_loss": result.analysis.get("free_space_loss"),
         "verify_s": time.perf_counter() - t0,
         "stage_time_s": result.stage_time_s,
         # (regions, coverage estimate, elapsed s) after every iteration (VCC) or every 25th (IOS)
@@ -342,14 +387,22 @@ def ratio_lines(rows: list[dict], envs: list[str]) -> list[str]:
     return out
 
 
+def _in_region(row: dict) -> str:
+    """Colliding samples over samples inside the regions (rows before the field: '-')."""
+    if "in_region_collisions" not in row:
+        return "-"
+    bad, total = row["in_region_collisions"]
+    return f"{bad} / {total} = {100 * bad / total:.2f} %" if total else "0 / 0"
+
+
 def runs_lines(rows: list[dict], envs: list[str]) -> list[str]:
     """Every run, one line each."""
     out = [
         "## Runs",
         "",
         "| environment | method | seed | regions | time s | iterations | stopped by | coverage est. "
-        "| measured (CI) | regions in collision (sampled) |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| measured (CI) | regions in collision (sampled) | in-region collisions (sampled) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in sorted(
         (r for r in rows if r["env"] in envs), key=lambda r: (envs.index(r["env"]), r["method"], r["seed"])
@@ -358,7 +411,8 @@ def runs_lines(rows: list[dict], envs: list[str]) -> list[str]:
         out.append(
             f"| {r['env']} | {r['method'].upper()} | {r['seed']} | {r['regions']} | {r['wall_time_s']:.1f} "
             f"| {r['iterations']} | {r['terminated_by']} | {_f(r['coverage_estimate'], 3)} "
-            f"| {r['coverage_measured']:.3f} ({lo:.3f}-{hi:.3f}) | {r['regions_in_collision']} |"
+            f"| {r['coverage_measured']:.3f} ({lo:.3f}-{hi:.3f}) | {r['regions_in_collision']} "
+            f"| {_in_region(r)} |"
         )
     level = _recorded([r.get("verify") or {} for r in rows if r["env"] in envs], "confidence")
     recorded = ", ".join(map(str, level)) or (

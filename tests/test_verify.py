@@ -130,3 +130,84 @@ def test_regions_checked_against_their_own_obstacles(tiny2d):
     mixed = verify_regions({"r": box}, padded, opts, collision_checker=bare)
     assert mixed["regions_in_collision"] == 0
     assert mixed["coverage"] == verify_regions({"r": box}, padded, opts)["coverage"]
+
+
+def _box(lower, upper, lo_share, hi_share) -> Region:
+    n = lower.shape[0]
+    lo, hi = lower + lo_share * (upper - lower), lower + hi_share * (upper - lower)
+    return Region(np.vstack([np.eye(n), -np.eye(n)]), np.concatenate([hi, -lo]))
+
+
+def test_verify_of_a_spheres_pipeline_checks_with_drake(tmp_path, capsys):
+    """A conservative visibility checker (spheres) is verified with its exact
+    counterpart (drake) by default: the report names it, and its numbers are those of
+    the same verify with ``--set visibility.backend=drake``; ``--checker run`` checks
+    with the spheres, which call more of the same regions colliding."""
+    pytest.importorskip("pydrake")
+    pytest.importorskip("numba")
+    pipeline = ROOT / "pipelines" / "flipper3.toml"
+    checker = load_checker(load_pipeline(pipeline))
+    path = tmp_path / "r.yaml"
+    # the whole box (a fifth of it collides) and a smaller box in a corner
+    write_regions_yaml(
+        path, [_box(checker.lower, checker.upper, 0.0, 1.0), _box(checker.lower, checker.upper, 0.1, 0.4)]
+    )
+    spheres = ["--set", "visibility.backend=spheres", "--set", f"visibility.cache_dir={tmp_path / 'cache'}"]
+    small = ["--samples", "2000", "--region-samples", "3000", "--json"]
+
+    def verify(*args: str) -> dict:
+        assert main(["verify", str(path), "--pipeline", str(pipeline), *small, *args]) == 0
+        return json.loads(capsys.readouterr().out)
+
+    exact = verify(*spheres)
+    drake = verify("--set", "visibility.backend=drake")
+    run = verify(*spheres, "--checker", "run")
+    assert (exact["checker"], exact["run_checker"]) == ("drake", "spheres")
+    assert (drake["checker"], drake["run_checker"]) == ("drake", "drake")
+    assert (run["checker"], run["run_checker"]) == ("spheres", "spheres")
+    numbers = ("coverage", "coverage_ci", "coverage_samples", "regions", "regions_in_collision")
+    assert {k: exact[k] for k in numbers} == {k: drake[k] for k in numbers}
+    whole_exact, whole_run = exact["regions"][0], run["regions"][0]
+    assert 0.1 < whole_exact["collision_fraction"] < 0.3
+    # the spheres give up free space (under 1 % of the box on flipper3 at the default protrusion)
+    assert whole_run["collision_fraction"] > whole_exact["collision_fraction"]
+
+    # the table says which checker it used and how to choose the other
+    assert main(["verify", str(path), "--pipeline", str(pipeline), "--samples", "300", *spheres]) == 0
+    text = capsys.readouterr().out
+    assert (
+        "checker: drake (the exact counterpart of the pipeline's spheres; --checker run uses spheres)" in text
+    )
+
+
+def test_api_verify_checks_with_the_exact_view(tmp_path):
+    pytest.importorskip("pydrake")
+    pytest.importorskip("numba")
+    from vcc_pipeline import api
+
+    sets = ["visibility.backend=spheres", f"visibility.cache_dir={tmp_path / 'cache'}"]
+    pipe = api.load(ROOT / "pipelines" / "flipper3.toml", sets)
+    box = _box(pipe.checker.lower, pipe.checker.upper, 0.0, 1.0)
+    small = {"samples": 500, "region_samples": 500}
+    exact = pipe.verify([box], **small)
+    drake = api.load(ROOT / "pipelines" / "flipper3.toml", ["visibility.backend=drake"]).verify(
+        [box], **small
+    )
+    assert exact["checker"] == "drake" and exact["regions"] == drake["regions"]
+    assert pipe.verify([box], checker="run", **small)["checker"] == "spheres"
+
+
+def test_verify_of_an_exact_pipeline_names_its_checker(tiny2d, tmp_path, capsys):
+    path = tmp_path / "r.yaml"
+    write_regions_yaml(path, [Region(np.vstack([np.eye(2), -np.eye(2)]), np.array([1.0, 1.0, 0.0, 0.0]))])
+    reports = []
+    for which in ("exact", "run"):
+        args = ["verify", str(path), "--pipeline", str(tiny2d), "--samples", "300", "--json"]
+        assert main([*args, "--checker", which]) == 0
+        reports.append(json.loads(capsys.readouterr().out))
+    assert reports[0] == reports[1] and reports[0]["checker"] == "polytope"
+    with pytest.raises(SystemExit) as stop:  # argparse's usage error
+        main(["verify", str(path), "--pipeline", str(tiny2d), "--checker", "fast"])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert "--checker" in err and "'exact', 'run'" in err

@@ -117,13 +117,19 @@ class Pipeline:
         region_samples: int = 1000,
         confidence: float = 0.95,
         seed: int = 0,
+        checker: str = "exact",
     ) -> dict:
         """``vcc verify`` as a dict: coverage of C-free with an interval, and each
-        region's collision fraction (regions: a list, a name -> Region dict or a file)."""
-        from .verify import VerifyOptions, verify_regions
+        region's collision fraction (regions: a list, a name -> Region dict or a file).
+        ``checker``: ``"exact"`` (the exact counterpart of a conservative visibility
+        checker, e.g. drake for spheres) or ``"run"`` (the pipeline's own); the report's
+        ``checker`` names the one used."""
+        from .verify import VerifyOptions, verify_checker, verify_regions
 
         options = VerifyOptions(samples, region_samples, confidence, seed)
-        return verify_regions(_named(regions), self.checker, options)
+        used, name = verify_checker(self.config, self.loaded, checker)
+        report = verify_regions(_named(regions), used, options)
+        return {**report, "checker": name, "run_checker": self.config.stages["visibility"].backend}
 
     def check_points(self, configurations: np.ndarray) -> np.ndarray:
         """Boolean mask (N,) of the configurations (N, n) that are collision-free."""

@@ -23,7 +23,7 @@ from .backends import ALL_STAGES, SCENE_STAGE, STAGES
 from .capabilities import describe as describe_capabilities
 from .config import load_pipeline, load_pipeline_data
 from .errors import ConfigError, InputError, VccError
-from .observers import ProgressDisplay
+from .observers import ProgressDisplay, ProgressLines
 from .params import describe_params
 from .registry import describe, load_registry
 from .results import (
@@ -35,7 +35,7 @@ from .results import (
     write_interrupted_summary,
 )
 from .runner import Run
-from .scenes import load, load_checker
+from .scenes import load
 
 EXIT_OK, EXIT_FAILURE, EXIT_INPUT = 0, 1, 2
 
@@ -70,6 +70,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="continue the run whose output directory is DIR from its last checkpoint",
     )
+    run.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="no progress on stderr (neither the terminal's status line nor, elsewhere, the "
+        "line per stage and iteration); warnings still in full at the end",
+    )
 
     val = sub.add_parser("validate", help="check a pipeline and its scene without running it")
     val.add_argument("pipeline", type=Path)
@@ -100,6 +107,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ver.add_argument("--confidence", type=float, default=0.95, help="confidence level (default 0.95)")
     ver.add_argument("--seed", type=int, default=0, help="seed of the verification samples (default 0)")
+    ver.add_argument(
+        "--checker",
+        choices=["exact", "run"],
+        default="exact",
+        help="exact (default): the exact geometry, i.e. the exact counterpart of a conservative "
+        "visibility checker (spheres -> drake); run: the pipeline's own checker",
+    )
 
     _add_plan(sub)
 
@@ -392,10 +406,10 @@ def _run(args) -> int:
     writer = ResultsWriter(out, state.records if state else None)
     try:
         with _Interrupts(out):
-            display = ProgressDisplay(show_warnings=not args.verbose)
+            shown = [] if args.quiet else _progress_observers(args.verbose)
             result = Run(
                 config,
-                [display, writer],
+                [*shown, writer],
                 checker=loaded.checker,
                 scene=loaded.scene,
                 run_id=run_id,
@@ -418,6 +432,13 @@ def _run(args) -> int:
         print(f"vcc: interrupted; continue with: vcc run --resume {out}", file=sys.stderr)
         return EXIT_FAILURE
     return EXIT_OK
+
+
+def _progress_observers(verbose: bool) -> list:
+    """The live status line on a terminal; one line per stage and iteration elsewhere
+    (a file, a CI log); both on stderr, with the run's warnings as they happen."""
+    display = ProgressDisplay(show_warnings=not verbose)
+    return [display] if display.enabled else [display, ProgressLines()]
 
 
 def closing_line(config, result, out: Path) -> str:
@@ -453,12 +474,12 @@ def _print_warnings(warnings) -> None:
 
 def _verify(args) -> int:
     from .results import load_regions_yaml
-    from .verify import VerifyOptions, verify_regions
+    from .verify import VerifyOptions, verify_checker, verify_regions
 
     if args.samples < 1 or args.region_samples < 1 or not 0 < args.confidence < 1:
         raise InputError("--samples and --region-samples must be >= 1 and 0 < --confidence < 1")
     config = load_pipeline(args.pipeline, args.overrides)
-    checker = load_checker(config)
+    checker, checker_name = verify_checker(config, load(config), args.checker)
     try:
         regions = load_regions_yaml(args.regions)
     except FileNotFoundError:
@@ -470,12 +491,15 @@ def _verify(args) -> int:
     )
     report["regions_file"] = str(args.regions)
     report["pipeline"] = str(args.pipeline)
+    report["checker"] = checker_name
+    report["run_checker"] = config.stages["visibility"].backend
     if args.json:
         print(json.dumps(report, indent=2))
         return EXIT_OK
     lo, hi = report["coverage_ci"]
     pct = round(100 * report["confidence"])
     print(f"{args.regions}: {report['num_regions']} regions on the scene of {args.pipeline}")
+    print(f"checker: {checker_text(report['checker'], report['run_checker'])}")
     print(
         f"coverage of C-free: {report['coverage']:.4f} ({pct}% interval {lo:.4f} - {hi:.4f}, "
         f"{report['coverage_samples']} free samples)"
@@ -491,6 +515,15 @@ def _verify(args) -> int:
         )
     print(f"regions with sampled collisions: {report['regions_in_collision']} of {report['num_regions']}")
     return EXIT_OK
+
+
+def checker_text(checker: str, run_checker: str) -> str:
+    """``drake (the exact counterpart of the pipeline's spheres; --checker run for it)``."""
+    if checker == run_checker:
+        return f"{checker} (the pipeline's visibility checker)"
+    return (
+        f"{checker} (the exact counterpart of the pipeline's {run_checker}; --checker run uses {run_checker})"
+    )
 
 
 def _plugins(args) -> int:

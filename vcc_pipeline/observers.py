@@ -1,4 +1,4 @@
-"""Built-in observers: stage timing and the live progress display.
+"""Built-in observers: stage timing, the live progress display and progress lines.
 
 Observers are pluggy plugins registered in the run's PluginManager. They watch stages
 by wrapping the stage hooks (``@hookimpl(wrapper=True)``) and use the lifecycle hooks;
@@ -15,7 +15,7 @@ from typing import TextIO
 from .backends import STAGES
 from .hookspecs import hookimpl
 
-__all__ = ["StageTimer", "ProgressDisplay"]
+__all__ = ["StageTimer", "ProgressDisplay", "ProgressLines"]
 
 
 class StageTimer:
@@ -75,6 +75,7 @@ class ProgressDisplay:
     The line is drawn only when ``stream`` is a terminal (or ``force`` is set). With
     ``show_warnings``, each run warning is printed as it happens, in a short form, on a
     line of its own above the status line (also when ``stream`` is not a terminal).
+    Where it is not a terminal, :class:`ProgressLines` shows the progress instead.
     """
 
     #: longest warning printed as it happens (the full text is in summary.json)
@@ -191,3 +192,118 @@ class ProgressDisplay:
         if self.enabled:
             self.stream.write("\n")
             self.stream.flush()
+
+
+class ProgressLines:
+    """One plain line per stage end and per iteration end on ``stream`` (default
+    stderr), for a run whose output goes to a file or a CI log, where
+    :class:`ProgressDisplay` draws nothing::
+
+        vcc: iteration 2/50: visibility 81.3 s (7,140/7,140 pairs); regions 14, coverage 0.612 / 0.900, 140 s
+
+    The coverage checks of an iteration (several when the last iteration is trimmed)
+    are one line, before the iteration's ``done`` line; those before the first
+    iteration (drawing the coverage samples) and after the loop (pruning, fresh
+    coverage) have lines of their own (``start:``, ``after the loop:``)."""
+
+    def __init__(self, stream: TextIO | None = None) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self._ctx = None
+        self._phase = "start"  # "start", "iteration" or "after the loop"
+        self._regions = 0
+        self._coverage: float | None = None
+        self._detail: dict[str, str] = {}
+        self._iteration_t0 = 0.0
+        self._pending = [0.0, 0]  # coverage seconds and calls not yet written
+
+    def _write(self, what: str, iteration: int | None = None) -> None:
+        ctx = self._ctx
+        if self._phase == "iteration" or iteration is not None:
+            shown = (ctx.iteration if iteration is None else iteration) + 1
+            where = f"iteration {shown}/{ctx.config.pipeline.max_iterations}"
+        else:
+            where = self._phase
+        cov = "-" if self._coverage is None else f"{self._coverage:.3f}"
+        self.stream.write(
+            f"vcc: {where}: {what}; regions {self._regions}, coverage {cov} / "
+            f"{ctx.coverage_threshold:.3f}, {ctx.elapsed():.1f} s\n"
+        )
+        self.stream.flush()
+
+    def _flush_coverage(self, iteration: int | None = None) -> None:
+        seconds, calls = self._pending
+        if calls:
+            times = f", {calls} estimates" if calls > 1 else ""
+            detail = self._detail.get("coverage")
+            self._write(
+                f"coverage {seconds:.1f} s" + (f" ({detail}{times})" if detail else f"{times}"), iteration
+            )
+        self._pending = [0.0, 0]
+
+    def on_progress(self, event) -> None:
+        self._detail[event.stage] = event.text()
+
+    def _around(self, stage: str):
+        if stage != "coverage" and self._phase != "iteration":
+            self._flush_coverage()
+            self._phase, self._iteration_t0 = "iteration", time.perf_counter()
+            self._detail.clear()
+        t0 = time.perf_counter()
+        out = yield
+        seconds = time.perf_counter() - t0
+        if stage == "coverage":
+            self._pending[0] += seconds
+            self._pending[1] += 1
+            if self._phase == "start":
+                self._flush_coverage()
+        else:
+            detail = self._detail.pop(stage, "")
+            self._write(f"{stage} {seconds:.1f} s" + (f" ({detail})" if detail else ""))
+        return out
+
+    @hookimpl
+    def vcc_run_start(self, ctx):
+        self._ctx = ctx
+        ctx.listen(self)
+
+    @hookimpl
+    def vcc_iteration_end(self, ctx, record, regions):
+        self._regions = record.num_regions
+        self._coverage = record.coverage.fraction
+        self._flush_coverage(record.iteration)
+        took = time.perf_counter() - self._iteration_t0
+        self._write(f"done in {took:.1f} s, {record.num_new_regions} new regions", record.iteration)
+        self._phase = "after the loop"
+
+    @hookimpl
+    def vcc_run_end(self, ctx, result):
+        if result.coverage is not None:
+            self._coverage = result.coverage.fraction
+        self._regions = len(result.regions)
+        if self._ctx is not None:
+            self._phase = "after the loop" if self._phase == "iteration" else self._phase
+            self._flush_coverage()
+
+    @hookimpl(wrapper=True)
+    def vcc_sample(self):
+        return (yield from self._around("sampler"))
+
+    @hookimpl(wrapper=True)
+    def vcc_visibility_graph(self):
+        return (yield from self._around("visibility"))
+
+    @hookimpl(wrapper=True)
+    def vcc_clique_cover(self):
+        return (yield from self._around("clique_cover"))
+
+    @hookimpl(wrapper=True)
+    def vcc_fit_ellipsoids(self):
+        return (yield from self._around("ellipsoid"))
+
+    @hookimpl(wrapper=True)
+    def vcc_inflate(self):
+        return (yield from self._around("inflator"))
+
+    @hookimpl(wrapper=True)
+    def vcc_check_coverage(self):
+        return (yield from self._around("coverage"))

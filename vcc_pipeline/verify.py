@@ -7,12 +7,17 @@ Two estimates, from samples independent of the run that made the regions:
 - for each region, the share of its volume in collision: uniform samples inside the
   region (hit-and-run from its Chebyshev centre, many chains at once), checked with the
   pipeline's collision checker, with a one-sided upper bound.
+
+Both use the exact geometry by default: where the pipeline's visibility backend is
+conservative (it declares ``Backend.exact_view``, e.g. ``spheres`` -> ``drake``), its
+exact counterpart's checker on the same scene (:func:`verify_checker`); ``which = "run"``
+keeps the pipeline's own checker.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -23,7 +28,15 @@ from .geometry import Region, in_any_region
 from .polytope import clopper_pearson, clopper_pearson_upper
 from .sampling import draw_free_points
 
-__all__ = ["VerifyOptions", "verify_regions", "uniform_in_polytope"]
+if TYPE_CHECKING:
+    from .config import PipelineConfig
+    from .scenes import LoadedScene
+
+__all__ = ["VerifyOptions", "verify_regions", "uniform_in_polytope", "verify_checker", "CHECKER_CHOICES"]
+
+#: ``vcc verify --checker``: ``exact`` (default) the exact view of a conservative checker,
+#: else the run's; ``run`` always the pipeline's own checker
+CHECKER_CHOICES = ("exact", "run")
 
 
 @dataclass(frozen=True)
@@ -32,6 +45,38 @@ class VerifyOptions:
     region_samples: int = 1000  # samples inside each region
     confidence: float = 0.95
     seed: int = 0
+
+
+def verify_checker(
+    config: PipelineConfig, loaded: LoadedScene, which: str = "exact"
+) -> tuple[CollisionChecker, str]:
+    """The checker ``vcc verify`` uses and its visibility backend's name: with ``which =
+    "exact"`` the exact view (``Backend.exact_view``, default parameters, built on the
+    loaded scene) where the pipeline's visibility backend declares one, else the
+    pipeline's checker. A view whose library is missing is an input error naming
+    ``--checker``."""
+    from .errors import ConfigError
+    from .scenes import build_checker
+
+    if which not in CHECKER_CHOICES:
+        raise ConfigError(f"unknown checker {which!r}", key="--checker", value=which, allowed=CHECKER_CHOICES)
+    own = config.stages["visibility"]
+    name = own.registered.spec.exact_view
+    if which == "run" or name is None:
+        return loaded.checker, own.backend
+    choice = config.choice("visibility", name)
+    missing = choice.registered.spec.missing_modules()
+    if missing:
+        raise ConfigError(
+            f"the visibility checker {own.backend!r} is conservative; verify checks with its "
+            f"exact counterpart {name!r}, which needs {', '.join(missing)}: "
+            f"{choice.registered.spec.install_hint()}, or give --checker run",
+            file=config.source,
+            key="--checker",
+            value=which,
+            allowed=CHECKER_CHOICES,
+        )
+    return build_checker(config, loaded.scene, choice), name
 
 
 def uniform_in_polytope(

@@ -2,8 +2,8 @@
 """Input the sphere model cannot take is one error naming the file, the link and the key
 (exit status 2, before any work): a shape the URDF model does not read, a mesh it cannot
 read, an unbounded joint, a sphere budget short of the protrusion. A shape the model
-does not read is an error for pybullet and fcl too: left out, it would let them call
-colliding configurations free."""
+does not read (an ellipsoid; capsules it reads: tests/test_capsules.py) is an error for
+pybullet and fcl too: left out, it would let them call colliding configurations free."""
 
 from __future__ import annotations
 
@@ -60,19 +60,23 @@ def _one_error(code: int, err: str, *needles: str) -> None:
         assert needle in err, (needle, err)
 
 
+ELLIPSOID = '<drake:ellipsoid a="0.04" b="0.05" c="0.15"/>'
+
+
 @pytest.mark.parametrize("backend", ["spheres", "fcl", "pybullet"])
-def test_a_capsule_is_an_error_pointing_to_drake(tmp_path, capsys, backend):
-    urdf = _urdf(tmp_path, l1='<capsule radius="0.04" length="0.3"/>')
+def test_a_drake_ellipsoid_is_an_error_pointing_to_drake(tmp_path, capsys, backend):
+    urdf = _urdf(tmp_path, l1=ELLIPSOID)
     code, err = _validate(tmp_path, capsys, urdf, backend)
-    _one_error(code, err, f"{urdf}: visibility.backend: link 'l1' has a <capsule> collision geometry")
+    _one_error(code, err, f"{urdf}: visibility.backend: link 'l1' has a <drake:ellipsoid> collision geometry")
     assert "call colliding configurations free" in err and "(allowed: drake)" in err
+    assert "they read box, cylinder, sphere, capsule, mesh" in err
 
 
-def test_drake_reads_the_capsule_the_others_refuse(tmp_path, capsys):
+def test_drake_reads_the_ellipsoid_the_others_refuse(tmp_path, capsys):
     pytest.importorskip("pydrake")
-    urdf = _urdf(tmp_path, l1='<drake:capsule radius="0.04" length="0.3"/>')
+    urdf = _urdf(tmp_path, l1=ELLIPSOID)
     code, err = _validate(tmp_path, capsys, urdf, "spheres")
-    _one_error(code, err, str(urdf), "link 'l1'", "<drake:capsule>", "(allowed: drake)")
+    _one_error(code, err, str(urdf), "link 'l1'", "<drake:ellipsoid>", "(allowed: drake)")
     assert _validate(tmp_path, capsys, urdf, "drake")[0] == 0
 
 
@@ -86,7 +90,9 @@ def test_drake_reads_the_capsule_the_others_refuse(tmp_path, capsys):
 def test_a_shape_nobody_reads_names_the_link_and_the_shapes(tmp_path, capsys, shape, words):
     urdf = _urdf(tmp_path, l1=shape)
     code, err = _validate(tmp_path, capsys, urdf, "spheres")
-    _one_error(code, err, f"{urdf}: visibility.backend: link 'l1' {words}", "box, cylinder, sphere, mesh")
+    _one_error(
+        code, err, f"{urdf}: visibility.backend: link 'l1' {words}", "box, cylinder, sphere, capsule, mesh"
+    )
     assert "allowed" not in err
 
 
@@ -119,7 +125,7 @@ def test_a_sphere_budget_short_of_the_protrusion_names_the_model_link_and_keys(t
 
 
 def test_bad_input_stops_vcc_run_before_any_work(tmp_path, capsys):
-    urdf = _urdf(tmp_path, l1='<capsule radius="0.04" length="0.3"/>')
+    urdf = _urdf(tmp_path, l1=ELLIPSOID)
     out = tmp_path / "out"
     args = ["--set", f"scene.file={urdf}", "--set", "visibility.backend=spheres"]
     assert main(["run", str(FLIPPER), *args, "--out", str(out)]) == 2

@@ -1,7 +1,8 @@
 """The ``fcl`` checker: python-fcl narrow phase on a URDF scene.
 
 Every collision geometry of the scene (:mod:`vcc_urdf.urdf`) is one
-``fcl.CollisionObject``: ``fcl.Box``, ``fcl.Cylinder``, ``fcl.Sphere``, and meshes as
+``fcl.CollisionObject``: ``fcl.Box``, ``fcl.Cylinder``, ``fcl.Sphere``, ``fcl.Capsule``
+(radius and the cylinder's length along z, as Drake's), and meshes as
 ``fcl.Convex`` of their convex hull (``mesh = "convex"``, Drake's collision geometry for
 meshes, solid) or as an ``fcl.BVHModel`` of the hull's triangles (``mesh = "bvh"``:
 surface only, a shape entirely inside another is not seen). Kinematics and the broad
@@ -59,6 +60,8 @@ class FclChecker(RobotChecker):
             return fcl.Cylinder(g.size[0], g.size[1])
         if g.kind == "sphere":
             return fcl.Sphere(g.size[0])
+        if g.kind == "capsule":
+            return fcl.Capsule(g.size[0], g.size[1])
         if self.mesh == "bvh":
             m = fcl.BVHModel()
             m.beginModel(g.vertices.shape[0], g.faces.shape[0])

@@ -4,7 +4,8 @@ The scene is read by :mod:`vcc_urdf.urdf` (the model shared with the ``fcl`` bac
 the same kinematics, DOF order, welds, limits, extra boxes and Drake's collision
 filter), so the three robot checkers agree on what a configuration means. Each
 collision geometry is one static PyBullet body (mass 0) in a physics client of its own
-(``p.connect(p.DIRECT)``): ``GEOM_BOX``, ``GEOM_CYLINDER``, ``GEOM_SPHERE``, and meshes
+(``p.connect(p.DIRECT)``): ``GEOM_BOX``, ``GEOM_CYLINDER``, ``GEOM_SPHERE``,
+``GEOM_CAPSULE`` (``height`` is the cylinder's length, as Drake's), and meshes
 as ``GEOM_MESH`` built from the convex hull's vertices (a convex hull, as in Drake).
 The numpy broad phase (:mod:`vcc_urdf.robot_checker`) picks the candidate pairs; for each
 the two bodies are moved with ``resetBasePositionAndOrientation`` and
@@ -120,6 +121,10 @@ class PyBulletChecker(RobotChecker):
             )
         if g.kind == "sphere":
             return p.createCollisionShape(p.GEOM_SPHERE, radius=g.size[0], physicsClientId=cid)
+        if g.kind == "capsule":
+            return p.createCollisionShape(
+                p.GEOM_CAPSULE, radius=g.size[0], height=g.size[1], physicsClientId=cid
+            )
         return p.createCollisionShape(p.GEOM_MESH, vertices=g.vertices.tolist(), physicsClientId=cid)
 
     def _narrow(self, poses, cfg, pair):

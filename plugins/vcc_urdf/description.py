@@ -21,7 +21,8 @@ __all__ = ["RobotDescription", "describe"]
 class RobotDescription:
     """A robot file's links, joints, mesh references (``(link, uri, collision)``) and,
     of a URDF, each collision element's shape (``(link, tag)``: the geometry's first
-    child element, e.g. ``box``; ``""`` when it has none)."""
+    child element, e.g. ``box``; ``""`` when it has none) and, in the same order, that
+    element's attributes (``(("length", "0.3"), ("radius", "0.04"))``)."""
 
     file: Path
     kind: str  # "urdf" or "sdf"
@@ -30,6 +31,7 @@ class RobotDescription:
     joints: tuple[JointInfo, ...] = ()
     meshes: tuple[tuple[str, str, bool], ...] = field(default=())
     collision_shapes: tuple[tuple[str, str], ...] = field(default=())
+    collision_attributes: tuple[tuple[tuple[str, str], ...], ...] = field(default=())
 
 
 def describe(file: Path) -> RobotDescription:
@@ -83,14 +85,15 @@ def _describe_urdf(file: Path, root: ET.Element) -> RobotDescription:
         for part in ("collision", "visual"):
             for el in link.findall(f"{part}/geometry/mesh"):
                 meshes.append((link.get("name", ""), el.get("filename", ""), part == "collision"))
-    shapes = []
+    shapes, attributes = [], []
     for link in root.findall("link"):
         for col in link.findall("collision"):
             geometry = col.find("geometry")
-            tag = "" if geometry is None or len(geometry) == 0 else geometry[0].tag
-            shapes.append((link.get("name", ""), tag))
+            empty = geometry is None or len(geometry) == 0
+            shapes.append((link.get("name", ""), "" if empty else geometry[0].tag))
+            attributes.append(() if empty else tuple(sorted(geometry[0].attrib.items())))
     return RobotDescription(
-        file, "urdf", (root.get("name", ""),), links, joints, tuple(meshes), tuple(shapes)
+        file, "urdf", (root.get("name", ""),), links, joints, tuple(meshes), tuple(shapes), tuple(attributes)
     )
 
 

@@ -3,8 +3,8 @@
 
 :func:`load_urdf_model` parses a URDF (with yourdfpy, no meshes loaded by it) into a
 :class:`UrdfModel`: links, the kinematic tree, the DOFs, every link's collision
-geometry (boxes, cylinders, spheres, meshes as the convex hull of their vertices, read
-with trimesh), and the link pairs that are checked, following the same rules as the
+geometry (boxes, cylinders, spheres, capsules, meshes as the convex hull of their
+vertices, read with trimesh), and the link pairs that are checked, following the same rules as the
 ``drake`` backend (docs/robot-scenes.md) so a scene gives the same answers with
 ``visibility.backend`` = drake, pybullet or fcl:
 
@@ -23,10 +23,11 @@ with trimesh), and the link pairs that are checked, following the same rules as 
 - meshes: the convex hull (Drake's collision geometry for meshes) of the mesh's
   vertices, scaled; ``package://NAME/...`` resolves as for every robot checker
   (:mod:`vcc_urdf.packages`);
-- a collision shape the model does not read (a capsule, an ellipsoid, an empty
-  ``<geometry>``) or a mesh it cannot read is an input error naming the link and the
-  key, never dropped: a checker without that shape would call colliding
-  configurations free;
+- capsules: ``<capsule>`` and ``<drake:capsule>`` (``radius``, ``length`` of the
+  cylinder along z), as Drake reads them (:mod:`vcc_urdf.capsules`);
+- a collision shape the model does not read (an ellipsoid, an empty ``<geometry>``)
+  or a mesh it cannot read is an input error naming the link and the key, never
+  dropped: a checker without that shape would call colliding configurations free;
 - welds, mimic joints, the base link and the limits are checked once, by the ``robot``
   scene backend (:mod:`vcc_urdf.scene`), whose :class:`RobotSceneData` this model is
   built from.
@@ -44,7 +45,8 @@ import numpy as np
 
 from vcc_pipeline import ConfigError, SceneError
 
-from .description import describe
+from .capsules import CAPSULE_TAGS, capsule_sizes, urdf_for_yourdfpy
+from .description import RobotDescription, describe
 from .joints import joint_limits
 from .options import RobotSceneOptions, box_transform
 from .packages import find_package, package_of, resolve_uri
@@ -69,8 +71,10 @@ class Geometry:
     """One collision shape of a link, in the link's frame.
 
     ``kind`` is ``box`` (``size`` full extents), ``cylinder`` (``size`` = radius,
-    length; axis z), ``sphere`` (``size`` = radius,) or ``convex`` (``vertices`` (V, 3)
-    of the hull, in the geometry frame, scaled; ``faces`` (F, 3)).
+    length; axis z), ``sphere`` (``size`` = radius,), ``capsule`` (``size`` = radius,
+    length of the cylinder between the two half-spheres; axis z, as Drake's
+    ``Capsule``) or ``convex`` (``vertices`` (V, 3) of the hull, in the geometry frame,
+    scaled; ``faces`` (F, 3)).
     """
 
     link: int
@@ -90,6 +94,9 @@ class Geometry:
             return np.zeros(3), np.array([r, r, 0.5 * length])
         if self.kind == "sphere":
             return np.zeros(3), np.full(3, self.size[0])
+        if self.kind == "capsule":
+            r, length = self.size
+            return np.zeros(3), np.array([r, r, 0.5 * length + r])
         lo, hi = self.vertices.min(axis=0), self.vertices.max(axis=0)
         return 0.5 * (lo + hi), 0.5 * (hi - lo)
 
@@ -226,8 +233,8 @@ def urdf_model(scene: RobotSceneData) -> UrdfModel:
             f"{file}: the pybullet and fcl backends read URDF (.urdf) robot scenes; for an "
             "SDF use visibility backend 'drake', for a polytope scene (.toml) 'polytope'"
         )
-    check_collision_shapes(file)
-    robot = _read_urdf(file)
+    capsules = capsule_sizes(check_collision_shapes(file))
+    robot = _read_urdf(file, capsules)
     tree = _Tree.build(file, robot)
     tree.weld(scene.welds)
     order = tree.order(file)
@@ -236,7 +243,7 @@ def urdf_model(scene: RobotSceneData) -> UrdfModel:
         raise SceneError(
             f"{file}: internal error: DOFs {dof_names} differ from the scene's {list(scene.dof_names)}"
         )
-    geometries, is_extra = _geometries(robot, tree.index, scene)
+    geometries, is_extra = _geometries(robot, tree.index, scene, capsules)
     group = tree.welded_groups()
     pairs, pads = _checked_pairs(geometries, group, tree.parent, options)
     return UrdfModel(
@@ -261,17 +268,19 @@ def urdf_model(scene: RobotSceneData) -> UrdfModel:
 
 
 #: The collision shapes the URDF model reads (``Geometry.kind``: box, cylinder, sphere,
-#: convex from a mesh); Drake also reads these (``<drake:capsule>`` included).
-SHAPES = ("box", "cylinder", "sphere", "mesh")
-_DRAKE_READS = ("capsule", "{http://drake.mit.edu}capsule", "{http://drake.mit.edu}ellipsoid")
+#: capsule, convex from a mesh); Drake also reads these (``<drake:capsule>`` included).
+SHAPES = ("box", "cylinder", "sphere", "capsule", "mesh")
+_DRAKE_READS = ("{http://drake.mit.edu}ellipsoid",)
 
 
-def check_collision_shapes(file: Path) -> None:
-    """Every collision element of the URDF has a shape the model reads. A shape left
-    out would make a checker optimistic (call colliding configurations free, unlike
-    Drake on the same file), so it is an error naming the link, the shape and the key."""
-    for link, tag in describe(Path(file)).collision_shapes:
-        if tag in SHAPES:
+def check_collision_shapes(file: Path) -> RobotDescription:
+    """Every collision element of the URDF has a shape the model reads (returns the
+    file's description). A shape left out would make a checker optimistic (call
+    colliding configurations free, unlike Drake on the same file), so it is an error
+    naming the link, the shape and the key."""
+    desc = describe(Path(file))
+    for link, tag in desc.collision_shapes:
+        if tag in SHAPES or tag in CAPSULE_TAGS:
             continue
         what = f"a <{_short(tag)}> collision geometry" if tag else "a collision element with no geometry"
         drake = tag in _DRAKE_READS
@@ -284,18 +293,20 @@ def check_collision_shapes(file: Path) -> None:
             key="visibility.backend",
             allowed=["drake"] if drake else None,
         )
+    return desc
 
 
 def _short(tag: str) -> str:
     return tag.replace("{http://drake.mit.edu}", "drake:")
 
 
-def _read_urdf(file: Path):
+def _read_urdf(file: Path, capsules: dict):
     import yourdfpy
 
+    source = urdf_for_yourdfpy(file, capsules)
     try:
         urdf = yourdfpy.URDF.load(
-            str(file),
+            source if not isinstance(source, Path) else str(source),
             build_scene_graph=False,
             build_collision_scene_graph=False,
             load_meshes=False,
@@ -424,11 +435,18 @@ class _Tree:
         return np.array([find(i) for i in range(len(group))])
 
 
-def _geometries(robot, index: dict[str, int], scene: RobotSceneData) -> tuple[list[Geometry], list[bool]]:
-    """Every link's collision shapes, then the ``[scene] boxes`` on the world."""
+def _geometries(
+    robot, index: dict[str, int], scene: RobotSceneData, capsules: dict
+) -> tuple[list[Geometry], list[bool]]:
+    """Every link's collision shapes, then the ``[scene] boxes`` on the world.
+    ``capsules``: :func:`~vcc_urdf.capsules.capsule_sizes` (yourdfpy saw placeholders)."""
     geometries: list[Geometry] = []
     for link in robot.links:
-        for col in link.collisions:
+        for k, col in enumerate(link.collisions):
+            if (link.name, k) in capsules:
+                T = np.eye(4) if col.origin is None else np.asarray(col.origin, dtype=float)
+                geometries.append(Geometry(index[link.name], "capsule", capsules[(link.name, k)], T))
+                continue
             geometries.append(_geometry(index[link.name], col, scene, link.name))
     is_extra = [False] * len(geometries)
     for i, box in enumerate(scene.options.boxes):

@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 import sys
 import time
-from typing import TextIO
+from typing import Any, TextIO
 
 from .backends import STAGES
 from .hookspecs import hookimpl
@@ -208,7 +208,7 @@ class ProgressLines:
 
     def __init__(self, stream: TextIO | None = None) -> None:
         self.stream = stream if stream is not None else sys.stderr
-        self._ctx = None
+        self._ctx: Any = None
         self._phase = "start"  # "start", "iteration" or "after the loop"
         self._regions = 0
         self._coverage: float | None = None
@@ -218,6 +218,8 @@ class ProgressLines:
 
     def _write(self, what: str, iteration: int | None = None) -> None:
         ctx = self._ctx
+        if ctx is None:
+            return
         if self._phase == "iteration" or iteration is not None:
             shown = (ctx.iteration if iteration is None else iteration) + 1
             where = f"iteration {shown}/{ctx.config.pipeline.max_iterations}"

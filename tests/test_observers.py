@@ -42,7 +42,7 @@ def test_stage_times_add_up(tiny2d):
 
 
 _LINE = re.compile(
-    r"vcc: (?P<where>iteration (?P<it>\d+)/20|start|after the loop): (?P<what>[^;]*); "
+    r"vcc: (?P<where>iteration (?P<it>\d+)/(?:20|1)|start|after the loop): (?P<what>[^;]*); "
     r"regions (?P<regions>\d+), coverage (?P<cov>-|\d\.\d{3}) / 0\.850, \d+\.\d s"
 )
 _STAGES = ["sampler", "visibility", "clique_cover", "ellipsoid", "inflator", "coverage"]
@@ -90,3 +90,23 @@ def test_vcc_run_prints_progress_lines_unless_quiet(tiny2d, tmp_path, capsys):
     assert main(["run", str(tiny2d), "--out", str(tmp_path / "b"), "--quiet"]) == 0
     out, err = capsys.readouterr()
     assert err == "" and out.startswith("tiny2d: ")
+
+
+def test_a_long_stage_gets_running_lines(tiny2d):
+    """A stage longer than ``interval_s`` gets ``running`` lines with its progress
+    between its start and its end (here interval_s = 0: at every progress report)."""
+    stream = io.StringIO()
+    Run(
+        load_pipeline(tiny2d, ["pipeline.max_iterations=1"]), [ProgressLines(stream, interval_s=0.0)]
+    ).execute()
+    lines = _lines(stream.getvalue())
+    whats = [m["what"] for m in lines]
+    running = [w for w in whats if w.startswith("visibility running ")]
+    assert running, whats
+    assert all(re.fullmatch(r"visibility running \d+\.\d s \([\d,]+/7,140 pairs\)", w) for w in running)
+    end = next(i for i, w in enumerate(whats) if w.startswith("visibility ") and "running" not in w)
+    assert all(whats.index(w) < end for w in running)  # before the stage's own line
+    # the default minute: no running line in a run of seconds
+    quiet = io.StringIO()
+    Run(load_pipeline(tiny2d, ["pipeline.max_iterations=1"]), [ProgressLines(quiet)]).execute()
+    assert "running" not in quiet.getvalue()

@@ -204,10 +204,16 @@ class ProgressLines:
     The coverage checks of an iteration (several when the last iteration is trimmed)
     are one line, before the iteration's ``done`` line; those before the first
     iteration (drawing the coverage samples) and after the loop (pruning, fresh
-    coverage) have lines of their own (``start:``, ``after the loop:``)."""
+    coverage) have lines of their own (``start:``, ``after the loop:``). A stage that
+    runs longer than ``interval_s`` (default 60 s) also gets a ``STAGE running T s
+    (progress)`` line every ``interval_s`` while it reports progress (the visibility
+    graph of a large K), so a log never stays silent for many minutes."""
 
-    def __init__(self, stream: TextIO | None = None) -> None:
+    def __init__(self, stream: TextIO | None = None, interval_s: float = 60.0) -> None:
         self.stream = stream if stream is not None else sys.stderr
+        self.interval_s = float(interval_s)
+        self._stage_t0: dict[str, float] = {}
+        self._last_line = 0.0
         self._ctx: Any = None
         self._phase = "start"  # "start", "iteration" or "after the loop"
         self._regions = 0
@@ -231,6 +237,7 @@ class ProgressLines:
             f"{ctx.coverage_threshold:.3f}, {ctx.elapsed():.1f} s\n"
         )
         self.stream.flush()
+        self._last_line = time.perf_counter()
 
     def _flush_coverage(self, iteration: int | None = None) -> None:
         seconds, calls = self._pending
@@ -244,14 +251,22 @@ class ProgressLines:
 
     def on_progress(self, event) -> None:
         self._detail[event.stage] = event.text()
+        t0 = self._stage_t0.get(event.stage)
+        now = time.perf_counter()
+        finished = event.total is not None and event.done >= event.total
+        if t0 is not None and not finished and now - max(t0, self._last_line) >= self.interval_s:
+            self._write(f"{event.stage} running {now - t0:.1f} s ({self._detail[event.stage]})")
 
     def _around(self, stage: str):
         if stage != "coverage" and self._phase != "iteration":
             self._flush_coverage()
             self._phase, self._iteration_t0 = "iteration", time.perf_counter()
             self._detail.clear()
-        t0 = time.perf_counter()
-        out = yield
+        t0 = self._stage_t0[stage] = time.perf_counter()
+        try:
+            out = yield
+        finally:
+            self._stage_t0.pop(stage, None)
         seconds = time.perf_counter() - t0
         if stage == "coverage":
             self._pending[0] += seconds

@@ -124,7 +124,9 @@ def test_spheres_never_call_a_drake_collision_free_on_capsules(urdf, checkers, t
     assert loss < 0.05, f"the spheres give up {loss:.3f} of the free space"
     # every capsule lies in its link's spheres (surface points: on the caps and the side)
     m = spheres.model
-    for g in [g for g in m.geometries if g.kind == "capsule" and g.link in spheres.spheres.link]:
+    moving = [g for g in m.geometries if g.kind == "capsule" and g.link in spheres.spheres.link]
+    assert len(moving) == 4  # all but the fixed post
+    for g in moving:
         sel = spheres.spheres.geometry == m.geometries.index(g)
         c, r = spheres.spheres.centre[sel], spheres.spheres.radius[sel]
         pts = _capsule_surface(*g.size, 4000, np.random.default_rng(5))

@@ -127,7 +127,7 @@ class Pipeline:
         from .verify import VerifyOptions, verify_checker, verify_regions
 
         options = VerifyOptions(samples, region_samples, confidence, seed)
-        used, name = verify_checker(self.config, self.loaded, checker)
+        used, name = verify_checker(self.config, self.scene, checker, own=self.checker)
         report = verify_regions(_named(regions), used, options)
         return {**report, "checker": name, "run_checker": self.config.stages["visibility"].backend}
 

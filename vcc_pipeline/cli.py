@@ -35,7 +35,7 @@ from .results import (
     write_interrupted_summary,
 )
 from .runner import Run
-from .scenes import load
+from .scenes import load, load_scene_object
 
 EXIT_OK, EXIT_FAILURE, EXIT_INPUT = 0, 1, 2
 
@@ -479,7 +479,7 @@ def _verify(args) -> int:
     if args.samples < 1 or args.region_samples < 1 or not 0 < args.confidence < 1:
         raise InputError("--samples and --region-samples must be >= 1 and 0 < --confidence < 1")
     config = load_pipeline(args.pipeline, args.overrides)
-    checker, checker_name = verify_checker(config, load(config), args.checker)
+    checker, checker_name = verify_checker(config, load_scene_object(config), args.checker)
     try:
         regions = load_regions_yaml(args.regions)
     except FileNotFoundError:
@@ -518,7 +518,7 @@ def _verify(args) -> int:
 
 
 def checker_text(checker: str, run_checker: str) -> str:
-    """``drake (the exact counterpart of the pipeline's spheres; --checker run for it)``."""
+    """``drake (the exact counterpart of the pipeline's spheres; --checker run uses spheres)``."""
     if checker == run_checker:
         return f"{checker} (the pipeline's visibility checker)"
     return (

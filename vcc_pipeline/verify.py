@@ -30,7 +30,6 @@ from .sampling import draw_free_points
 
 if TYPE_CHECKING:
     from .config import PipelineConfig
-    from .scenes import LoadedScene
 
 __all__ = ["VerifyOptions", "verify_regions", "uniform_in_polytope", "verify_checker", "CHECKER_CHOICES"]
 
@@ -48,27 +47,28 @@ class VerifyOptions:
 
 
 def verify_checker(
-    config: PipelineConfig, loaded: LoadedScene, which: str = "exact"
+    config: PipelineConfig, scene: Any, which: str = "exact", own: CollisionChecker | None = None
 ) -> tuple[CollisionChecker, str]:
-    """The checker ``vcc verify`` uses and its visibility backend's name: with ``which =
-    "exact"`` the exact view (``Backend.exact_view``, default parameters, built on the
-    loaded scene) where the pipeline's visibility backend declares one, else the
-    pipeline's checker. A view whose library is missing is an input error naming
+    """The checker ``vcc verify`` uses on the loaded ``scene`` object, and its
+    visibility backend's name: with ``which = "exact"`` the exact view
+    (``Backend.exact_view``, with its default parameters) where the pipeline's
+    visibility backend declares one, else the pipeline's checker (``own``, built when
+    not given). A view whose library is missing is an input error naming
     ``--checker``."""
     from .errors import ConfigError
     from .scenes import build_checker
 
     if which not in CHECKER_CHOICES:
         raise ConfigError(f"unknown checker {which!r}", key="--checker", value=which, allowed=CHECKER_CHOICES)
-    own = config.stages["visibility"]
-    name = own.registered.spec.exact_view
+    pipeline = config.stages["visibility"]
+    name = pipeline.registered.spec.exact_view
     if which == "run" or name is None:
-        return loaded.checker, own.backend
+        return (own if own is not None else build_checker(config, scene)), pipeline.backend
     choice = config.choice("visibility", name)
     missing = choice.registered.spec.missing_modules()
     if missing:
         raise ConfigError(
-            f"the visibility checker {own.backend!r} is conservative; verify checks with its "
+            f"the visibility checker {pipeline.backend!r} is conservative; verify checks with its "
             f"exact counterpart {name!r}, which needs {', '.join(missing)}: "
             f"{choice.registered.spec.install_hint()}, or give --checker run",
             file=config.source,
@@ -76,7 +76,7 @@ def verify_checker(
             value=which,
             allowed=CHECKER_CHOICES,
         )
-    return build_checker(config, loaded.scene, choice), name
+    return build_checker(config, scene, choice), name
 
 
 def uniform_in_polytope(

@@ -4,9 +4,9 @@
 :func:`load_urdf_model` parses a URDF (with yourdfpy, no meshes loaded by it) into a
 :class:`UrdfModel`: links, the kinematic tree, the DOFs, every link's collision
 geometry (boxes, cylinders, spheres, capsules, meshes as the convex hull of their
-vertices, read with trimesh), and the link pairs that are checked, following the same rules as the
-``drake`` backend (docs/robot-scenes.md) so a scene gives the same answers with
-``visibility.backend`` = drake, pybullet or fcl:
+vertices, read with trimesh), and the link pairs that are checked, following the same
+rules as the ``drake`` backend (docs/robot-scenes.md) so a scene gives the same answers
+with ``visibility.backend`` = drake, pybullet, fcl (or spheres, conservatively):
 
 - every root link is welded to the world at its default pose (fixed base); a link
   named ``world`` is the world;

@@ -100,6 +100,19 @@ class PipelineParams:
         ge=0,
         lt=1,
     )
+    region_repair_samples: int | None = param(
+        None,
+        "after each inflation, sample each new region this many times with the exact "
+        "checker and cut off what collides, round after round (vcc_pipeline.repair; "
+        "0: off; unset: 2000 on robot scenes, off elsewhere)",
+        ge=0,
+    )
+    region_repair_rounds: int = param(
+        3, "times the region repair may cut off what it found colliding and check again", ge=0
+    )
+    region_repair_margin: float = param(
+        0.01, "move each repair plane this far (radians / metres) towards the region's centre", ge=0
+    )
     fresh_coverage_samples: int = param(
         10000,
         "free samples drawn after the run, independent of the run's, to measure "

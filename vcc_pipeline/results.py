@@ -108,6 +108,7 @@ ANALYSIS_KEYS = (
     "stopped_short",
     "connectivity",
     "free_space_loss",
+    "region_repair",
 )
 
 

@@ -27,6 +27,7 @@ from .errors import InputError, StageError
 from .geometry import CoverageEstimate, Ellipsoid, Region
 from .observers import StageTimer
 from .polytope import is_bounded
+from .repair import repair_summary
 from .scenes import instantiate, load, load_checker
 from .workers import executor_scope
 
@@ -57,6 +58,8 @@ class IterationRecord:
     stage_time_s: dict[str, float]
     elapsed_s: float
     num_trimmed_regions: int = 0  # regions inflated but not kept (trim_last_iteration)
+    #: what the region repair did (vcc_pipeline.repair.repair_regions); None when off
+    region_repair: dict | None = None
 
     def as_dict(self) -> dict:
         return {
@@ -72,6 +75,7 @@ class IterationRecord:
             "stage_time_s": self.stage_time_s,
             "elapsed_s": self.elapsed_s,
             "num_trimmed_regions": self.num_trimmed_regions,
+            "region_repair": self.region_repair,
         }
 
     @classmethod
@@ -88,6 +92,7 @@ class IterationRecord:
             stage_time_s=dict(d["stage_time_s"]),
             elapsed_s=d["elapsed_s"],
             num_trimmed_regions=d.get("num_trimmed_regions", 0),
+            region_repair=d.get("region_repair"),
         )
 
 
@@ -110,6 +115,8 @@ class RunResult:
     final_check: dict | None = None
 
 
+#: ``ctx.rng("inflator", REPAIR_STREAM, BRIDGE_STREAM, k)``: the repair of the k-th bridge
+BRIDGE_STREAM = 1
 #: Samples per region in the final collision check of a run (``vcc verify`` does more).
 FINAL_CHECK_SAMPLES = 200
 
@@ -248,6 +255,7 @@ class Run:
                 coverage = self._next_iteration(hook, ctx, timer, regions, records)
             terminated_by = reason
             regions, coverage, analysis = self._after_run(hook, ctx, regions, coverage)
+            analysis["region_repair"] = repair_summary(records, analysis.get("bridge"))
         except KeyboardInterrupt:
             terminated_by = "interrupted"
         except Exception as exc:
@@ -375,7 +383,20 @@ class Run:
             lambda batch: [hook.vcc_inflate(ctx=ctx, ellipsoids=batch, points=points, regions=regions)],
             batched_result=True,
         )
-        return record, _check_regions(ctx, [r for group in grown for r in group])
+        new = _check_regions(ctx, [r for group in grown for r in group])
+        new, record["region_repair"] = self._repair(ctx, new, ellipsoids, points, len(regions))
+        return record, new
+
+    def _repair(self, ctx: RunContext, new: list[Region], ellipsoids, points, first: int, stream=()):
+        """``pipeline.region_repair_samples``: the new regions cut free of the collisions
+        the exact checker finds in them (:func:`vcc_pipeline.repair.repair_regions`),
+        keeping the clique points when the inflator's ``containment`` is on."""
+        from .repair import repair_regions
+
+        containment = bool(getattr(ctx.config.stages["inflator"].params, "containment", False))
+        return repair_regions(
+            ctx, new, ellipsoids, points, containment=containment, first_index=first, stream=stream
+        )
 
     def _check_inputs(self, ctx: RunContext) -> None:
         check_backend_inputs(self._backends.values(), ctx)
@@ -419,9 +440,16 @@ class Run:
                     "inflator", f"bridge: {_who(self.config, 'inflator')} raised {type(exc).__name__}: {exc}"
                 )
                 return []
-            return _check_regions(ctx, list(grown or []))
+            new = _check_regions(ctx, list(grown or []))
+            done = len(repairs)
+            new, report = self._repair(ctx, new, ellipsoids, points, len(known), (BRIDGE_STREAM, done))
+            repairs.append(report)
+            return new
 
-        return bridge(ctx, regions, samples, inflate)
+        repairs: list[dict | None] = []
+        regions, report = bridge(ctx, regions, samples, inflate)
+        report["region_repair"] = [r for r in repairs if r is not None] or None
+        return regions, report
 
     def _retrying(self, ctx: RunContext, stage: str, call):
         """``call()``, retried once when it raises; a second failure stops the run."""

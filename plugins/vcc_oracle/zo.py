@@ -34,10 +34,9 @@ import pickle
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linprog
-
 from vcc_pipeline import Ellipsoid, Region, param
-from vcc_pipeline.polytope import clopper_pearson_upper, hit_and_run, uniform_samples
+from vcc_pipeline.polytope import clopper_pearson_upper, hit_and_run
+from vcc_pipeline.repair import cut_off, repair_polytope, strictly_inside
 from vcc_pipeline.workers import WorkerPool
 
 __all__ = ["OracleZoParams", "OracleZoInflator", "grow_region"]
@@ -88,27 +87,6 @@ FINAL_CHECK_ROUNDS = 4
 
 
 # -- one region -------------------------------------------------------------------------
-def _separating_plane(x: np.ndarray, pts: np.ndarray, c: np.ndarray):
-    """A plane a.y <= b through ``x`` with every point of ``pts`` and ``c`` inside,
-    at the largest margin (LP on a in [-1, 1]^n); None when there is none."""
-    n = x.shape[0]
-    # variables: a (n), s (margin). maximise s: a.(x - p) >= s for p in pts and c.
-    D = np.vstack([pts, c[None, :]]) - x[None, :]  # rows p - x: need a.(p - x) <= -s
-    A_ub = np.hstack([D, np.ones((D.shape[0], 1))])
-    res = linprog(
-        np.r_[np.zeros(n), -1.0],
-        A_ub=A_ub,
-        b_ub=np.zeros(D.shape[0]),
-        bounds=[(-1, 1)] * n + [(None, 1)],
-        method="highs",
-    )
-    if res.status != 0 or res.x[-1] <= 1e-9:
-        return None
-    a = res.x[:n]
-    norm = np.linalg.norm(a)
-    return a / norm, float(a @ x) / norm
-
-
 def grow_region(
     check_points, lower, upper, center, matrix, clique_points, p: OracleZoParams, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray, dict]:
@@ -141,93 +119,42 @@ def grow_region(
         A, b = _cut(check_points, A, b, c, E, bad, inside, p, p.max_planes_per_iteration)
     if info["passed"] and p.remove_all_collisions:
         seen_all = np.vstack(seen)
-        A, b = _cut(check_points, A, b, c, E, seen_all[_strictly_inside(A, b, seen_all)], inside, p, -1)
-        info["unseparated"] = int(_strictly_inside(A, b, seen_all).sum())
+        A, b = _cut(check_points, A, b, c, E, seen_all[strictly_inside(A, b, seen_all)], inside, p, -1)
+        info["unseparated"] = int(strictly_inside(A, b, seen_all).sum())
         A, b = _final_check(check_points, A, b, c, E, inside, p, rng, count, info)
     return A, b, info
 
 
-def _strictly_inside(A: np.ndarray, b: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Mask of the points of ``x`` in the interior of ``{A y <= b}``."""
-    if x.shape[0] == 0:
-        return np.zeros(0, dtype=bool)
-    return np.all(x @ A.T < b - 1e-12, axis=1)
-
-
 def _final_check(check_points, A, b, c, E, inside, p: OracleZoParams, rng, count: int, info: dict):
     """Check the region on fresh particles; cut off what collides (up to
-    ``repair_rounds`` times) and record the last check in ``info``."""
+    ``repair_rounds`` times: :func:`vcc_pipeline.repair.repair_polytope`) and record
+    the last check in ``info``."""
     m = FINAL_CHECK_ROUNDS * count if p.final_check_samples is None else p.final_check_samples
-    info["final_samples"], info["final_collisions"], info["repairs"] = m, 0, 0
-    if m == 0:
-        return A, b
-    for r in range(p.repair_rounds + 1):
-        # ``count`` chains from c, each giving a point every n moves after the mixing steps
-        x = uniform_samples(A, b, m, rng, start=c, chains=count, burn=p.mixing_steps)
-        bad = x[~check_points(x)]
-        info["final_collisions"] = int(bad.shape[0])
-        if bad.shape[0] == 0 or r == p.repair_rounds:
-            break
-        info["repairs"] = r + 1
-        A, b = _cut(check_points, A, b, c, E, bad, inside, p, -1)
+    # ``count`` chains from c, each giving a point every n moves after the mixing steps
+    A, b, done = repair_polytope(
+        check_points,
+        A,
+        b,
+        c,
+        E,
+        rng,
+        samples=m,
+        rounds=p.repair_rounds,
+        keep=inside,
+        chains=count,
+        burn=p.mixing_steps,
+        bisection_steps=p.bisection_steps,
+        margin=p.margin,
+    )
+    info["final_samples"], info["final_collisions"], info["repairs"] = m, done["final_collisions"], done["repairs"]
     return A, b
 
 
 def _cut(check_points, A, b, c, E, bad, inside, p: OracleZoParams, limit: int):
-    """``{A x <= b}`` with planes that cut off the colliding points ``bad``: bisection
-    of each towards ``c`` to a point ``x*`` next to the collision boundary, then, nearest
-    first in the metric ``E``, the plane through ``x*`` tangent to the scaled ellipsoid
-    (or, with ``inside``, the LP's separating plane); at most ``limit`` planes (-1: all)."""
-    if bad.shape[0] == 0:
-        return A, b
-    # Bisection towards the centre: lo is free (t = 0 is c), hi collides (t = 1).
-    lo = np.zeros(bad.shape[0])
-    hi = np.ones(bad.shape[0])
-    d = bad - c
-    for _ in range(p.bisection_steps):
-        mid = 0.5 * (lo + hi)
-        ok = check_points(c + mid[:, None] * d)
-        lo = np.where(ok, mid, lo)
-        hi = np.where(ok, hi, mid)
-    boundary = c + hi[:, None] * d
-    dist = np.einsum("ij,jk,ik->i", boundary - c, E, boundary - c)
-    order = np.argsort(dist, kind="stable")
-    alive = np.ones(boundary.shape[0], dtype=bool)
-    new_A, new_b = [], []
-    for j in order:
-        if not alive[j]:
-            continue
-        if limit >= 0 and len(new_A) >= limit:
-            break
-        plane = _plane(boundary[j], c, E, inside, p.margin)
-        if plane is None:
-            alive[j] = False
-            continue
-        a, bb = plane
-        new_A.append(a)
-        new_b.append(bb)
-        alive &= boundary @ a < bb
-    if not new_A:
-        return A, b
-    return np.vstack([A, np.array(new_A)]), np.r_[b, np.array(new_b)]
-
-
-def _plane(xs, c, E, inside, margin: float):
-    """The plane ``a . x <= bb`` through the boundary point ``xs`` (see :func:`_cut`),
-    moved ``margin`` towards ``c`` unless that cuts ``c`` off; None when there is none."""
-    a = E @ (xs - c)
-    norm = np.linalg.norm(a)
-    if norm <= 0:
-        return None
-    a = a / norm
-    bb = float(a @ xs)
-    if inside is not None and np.any(inside @ a > bb + 1e-12):
-        plane = _separating_plane(xs, inside, c)
-        if plane is None:
-            return None
-        a, bb = plane
-    shifted = bb - margin
-    return a, (shifted if a @ c < shifted else bb)
+    """:func:`vcc_pipeline.repair.cut_off` with this inflator's bisection and margin."""
+    return cut_off(
+        check_points, A, b, c, E, bad, inside, bisection_steps=p.bisection_steps, margin=p.margin, limit=limit
+    )
 
 
 def _problems(info: dict, p: OracleZoParams) -> list[str]:

@@ -24,6 +24,9 @@ _ROBOT = [
     "pipeline.time_limit_s=600",
     "coverage.num_samples=300",
     "inflator.num_workers=1",
+    # the region repair (on by default on robot scenes) came after the recording: it
+    # only adds planes, which tests/test_repair.py checks against these same records
+    "pipeline.region_repair_samples=0",
 ]
 
 #: pipeline -> overrides that keep it to seconds (same overrides when recorded).

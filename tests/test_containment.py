@@ -3,13 +3,16 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import pytest
 
 from tests.test_iris import FakeContext, assert_region_free
 from vcc_pipeline.geometry import Ellipsoid
+from vcc_pipeline.params import param
 from vcc_polytope.checker import PolytopeChecker
 from vcc_polytope.iris import IrisInflator, IrisParams, inflate_region, iris
 from vcc_polytope.scene import scene_from_dict
@@ -122,25 +125,57 @@ def _visible_cloud(checker, rng, count=12, scale=0.5):
             return pts, pts.mean(axis=0)
 
 
-def test_iris_np_containment_is_one_error_naming_the_inflators_that_offer_it(tmp_path):
+def test_iris_np_keeps_the_clique_by_plane_repair():
     pytest.importorskip("pydrake")
+    from tests.test_drake_inflators import FLIPPER, PIPELINE
+    from vcc_drake.checker import DrakeChecker
+    from vcc_drake.inflators import IrisNpInflator, IrisNpParams
+    from vcc_pipeline.config import load_pipeline
+    from vcc_pipeline.context import RunContext
+    from vcc_pipeline.polytope import uniform_samples
+
+    checker = DrakeChecker(FLIPPER, num_threads=2)
+    ctx = RunContext(config=load_pipeline(PIPELINE, ["visibility.num_threads=2"]), checker=checker)
+    rng = np.random.default_rng(3)
+    for _ in range(40):  # a free cloud of mutually visible points that the plain region cuts
+        pts, c = _visible_cloud(checker, rng)
+        ell = Ellipsoid(center=c, matrix=np.eye(3) * 100.0, clique=np.arange(len(pts)))
+        plain = IrisNpInflator(IrisNpParams(num_workers=1)).inflate(ctx, [ell], pts, [])
+        if plain and not plain[0].contains(pts, tol=1e-6).all():
+            break
+    else:
+        pytest.fail("no clique found that the region without containment cuts")
+    (region,) = IrisNpInflator(IrisNpParams(num_workers=1, containment=True)).inflate(ctx, [ell], pts, [])
+    assert region.contains(pts).all() and region.contains(c).all()
+    assert not [w for w in ctx.warnings if "containment" in w.message]
+    # re-certified: fresh samples of the region are free for Drake (a rare miss allowed)
+    fresh = uniform_samples(region.A, region.b, 2000, np.random.default_rng(9))
+    assert (~checker.check_points(fresh)).mean() <= 0.002
+
+
+@dataclass(frozen=True)
+class _Unoffering:
+    UNOFFERED: ClassVar[dict[str, str]] = {"containment": "not offered here; use X"}
+    steps: int = param(1, "steps", ge=1)
+
+
+def test_iris_np_containment_validates_and_the_unoffered_mechanism_still_names_the_reason(tmp_path):
     import subprocess
     import sys
+    from vcc_pipeline.errors import ConfigError
+    from vcc_pipeline.params import parse_params
 
     out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "vcc_pipeline.cli",
-            "validate",
-            "pipelines/flipper3.toml",
-            "--set",
-            "inflator.containment=true",
-        ],
+        [sys.executable, "-m", "vcc_pipeline.cli", "validate", "pipelines/flipper3.toml"]
+        + ["--set", "inflator.containment=true"],
         capture_output=True,
         text=True,
         cwd=Path(__file__).resolve().parents[1],
     )
-    assert out.returncode == 2
-    assert "pipelines/flipper3.toml" in out.stderr and "inflator.containment" in out.stderr
-    assert "not offered by iris-np" in out.stderr and '"iris-np2" or "iris-zo"' in out.stderr
+    assert out.returncode == 0, out.stderr
+
+    with pytest.raises(ConfigError) as err:
+        parse_params(_Unoffering, {"containment": True}, file="p.toml", section="inflator", base_dir=tmp_path)
+    text = str(err.value)
+    assert "p.toml" in text and "inflator.containment" in text and "not offered here; use X" in text
+    assert "steps" in text

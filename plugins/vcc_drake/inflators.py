@@ -32,12 +32,20 @@ checker built from the same robot scene (:func:`drake_checker_of`), so the graph
 come from a fast checker (``spheres``) while regions grow on the exact geometry. They
 require only that the scene is a robot scene (``RobotScene``).
 
-Containment (``containment = true``, ``iris-zo`` and ``iris-np2``): the clique's points
+Containment (``containment = true``). ``iris-zo`` and ``iris-np2``: the clique's points
 become ``sampled_iris_options.containment_points``, so Drake keeps them, and their
 convex hull, in the region provided the hull is collision-free (Drake relaxes the
 configuration-space margin for them where needed, and throws when the seed is outside
-their hull; the MVEE's centre is inside it). IrisNp's options have no such field in
-pydrake 1.51, so ``iris-np`` offers no containment.
+their hull; the MVEE's centre is inside it). ``iris-np``: IrisNp's options have no such
+field in pydrake 1.51, so the planes are repaired afterwards: each plane of IrisNp's
+region that cuts a clique point off is moved out just far enough to contain them all
+(``vcc_pipeline.repair.relax_to_contain``), which may let obstacles back in; then the
+region is re-certified on the exact geometry by the core's region repair
+(``repair_polytope``: ``containment_samples`` samples per check, up to
+``containment_rounds`` cuts, with planes that keep the clique points and the seed,
+moved ``configuration_space_margin`` towards the seed). A region whose last check still
+finds collisions, or whose colliding samples lie in the clique's hull, is kept with a
+warning.
 
 Failures. A clique whose inflation throws (seed in collision or within the
 configuration-space margin of an obstacle, solver failure) or whose region misses its
@@ -48,13 +56,14 @@ from __future__ import annotations
 
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
-from typing import ClassVar, Literal
+from typing import Literal
 
 import numpy as np
 
 from vcc_pipeline import Ellipsoid, Region, StageError, param
 from vcc_pipeline.capabilities import DrakePlant
 from vcc_pipeline.polytope import chebyshev_center, intersection, least_distance
+from vcc_pipeline.repair import REPAIR_STREAM, relax_to_contain, repair_polytope
 from vcc_pipeline.workers import WorkerPool
 
 from .checker import DrakeChecker, resolve_threads
@@ -68,6 +77,8 @@ __all__ = [
     "IrisZoInflator",
     "IrisNp2Inflator",
     "inflate_one",
+    "contain_by_repair",
+    "containment_problems",
 ]
 
 
@@ -96,12 +107,6 @@ class _Common:
 class IrisNpParams(_Common):
     """``iris-np``: Drake's IrisNp (nonlinear programs find the collisions)."""
 
-    UNOFFERED: ClassVar[dict[str, str]] = {
-        "containment": "not offered by iris-np (Drake's IrisNp options have no containment "
-        'points); inflator.backend = "iris-np2" or "iris-zo" keeps the clique with Drake\'s '
-        "containment_points",
-    }
-
     iteration_limit: int = param(1, "IRIS iterations per clique (the paper: 1)", ge=1)
     num_collision_infeasible_samples: int = param(
         5, "random restarts of the collision search per obstacle pair", ge=1
@@ -110,6 +115,18 @@ class IrisNpParams(_Common):
     relative_termination_threshold: float = param(1e-3, "relative version of the above", ge=0)
     require_sample_point_is_contained: bool = param(True, "the region must contain the seed")
     mixing_steps: int = param(10, "hit-and-run mixing steps for the random initial guesses", ge=1)
+    containment: bool = param(
+        False,
+        "keep each clique's points in its region: IrisNp's planes that cut one off are "
+        "moved out to contain them, then the region is re-certified by sampled plane "
+        "repair that keeps them (IrisNp itself has no containment points)",
+    )
+    containment_samples: int = param(
+        2000, "samples per check of that re-certification (exact geometry)", ge=1
+    )
+    containment_rounds: int = param(
+        5, "times the re-certification may cut off what it found colliding and check again", ge=0
+    )
 
 
 @dataclass(frozen=True)
@@ -232,12 +249,22 @@ def drake_iris_options(kind: str, p, seed: int, threads: int = 1):
 
 
 def inflate_one(
-    checker: DrakeChecker, kind: str, p, center, matrix, seed: int, threads: int, obstacles=(), keep=None
+    checker: DrakeChecker,
+    kind: str,
+    p,
+    center,
+    matrix,
+    seed: int,
+    threads: int,
+    obstacles=(),
+    keep=None,
+    notes: list[str] | None = None,
 ):
     """One region (A, b) around ``center`` in ``checker``'s scene; raises on failure.
     ``obstacles`` is a sequence of (A, b) H-polytopes the region must not overlap
-    (see the module docstring); ``keep`` (P, n) the containment points (sampled
-    inflators only)."""
+    (see the module docstring); ``keep`` (P, n) the containment points (``iris-np``:
+    by plane repair, :func:`contain_by_repair`); what that repair could not do is
+    appended to ``notes``, in words."""
     from pydrake.geometry.optimization import HPolyhedron
 
     center = np.asarray(center, dtype=float)
@@ -272,7 +299,52 @@ def inflate_one(
     b = np.array(region.b(), dtype=float)
     if len(obstacles) and kind != "iris-np":
         A, b = separate_from(A, b, center, matrix, obstacles)
+    if kind == "iris-np" and keep is not None and len(keep):
+        A, b, info = contain_by_repair(checker, p, A, b, center, matrix, keep, seed)
+        if notes is not None:
+            notes.extend(containment_problems(info))
     return A, b
+
+
+def contain_by_repair(checker, p, A, b, center, matrix, keep, seed: int):
+    """``iris-np`` containment: the planes of ``{A x <= b}`` moved out just enough to
+    contain ``keep``, then the region re-certified on ``checker`` by the core's
+    :func:`~vcc_pipeline.repair.repair_polytope` with planes that keep ``keep`` (and
+    ``center``). Draws from ``(seed, REPAIR_STREAM)``. Returns ``(A, b, info)``, ``info``
+    with ``relaxed_planes`` added."""
+    b, moved = relax_to_contain(A, b, keep)
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), REPAIR_STREAM]))
+    A, b, info = repair_polytope(
+        checker.check_points,
+        A,
+        b,
+        np.asarray(center, dtype=float),
+        0.5 * (matrix + matrix.T),
+        rng,
+        samples=p.containment_samples,
+        rounds=p.containment_rounds,
+        keep=np.asarray(keep, dtype=float),
+        margin=p.configuration_space_margin,
+    )
+    info["relaxed_planes"] = moved
+    return A, b, info
+
+
+def containment_problems(info: dict) -> list[str]:
+    """What :func:`contain_by_repair` left undone, in words (for warnings)."""
+    out = []
+    if info["final_collisions"]:
+        k, m = info["final_collisions"], info["samples"]
+        out.append(
+            f"containment repair: {k} of {m} fresh samples ({k / m:.2%}) still in collision "
+            f"after {info['repairs']} repairs"
+        )
+    if info["unseparated"]:
+        out.append(
+            f"containment repair: {info['unseparated']} colliding samples lie where no plane "
+            "keeps the clique (its hull is not collision-free)"
+        )
+    return out
 
 
 def separate_from(A, b, center, matrix, obstacles):
@@ -328,7 +400,9 @@ def _worker_init(file: str, options, edge_step: float) -> None:
 def _worker_task(args):
     kind, p, index, center, matrix, seed, keep = args
     try:
-        return index, inflate_one(_WORKER_CHECKER, kind, p, center, matrix, seed, 1, (), keep), None
+        notes: list[str] = []
+        A, b = inflate_one(_WORKER_CHECKER, kind, p, center, matrix, seed, 1, (), keep, notes)
+        return index, (A, b, notes), None
     except Exception as exc:  # reported by the parent, never fatal
         return index, None, f"{type(exc).__name__}: {_first_line(exc)}"
 
@@ -385,7 +459,9 @@ class DrakeInflator:
             for kind, pp, i, c, m, s, keep in tasks:
                 ctx.progress("inflator", len(results), len(tasks), "cliques")
                 try:
-                    results[i] = (inflate_one(checker, kind, pp, c, m, s, threads, (), keep), None)
+                    notes: list[str] = []
+                    A, b = inflate_one(checker, kind, pp, c, m, s, threads, (), keep, notes)
+                    results[i] = ((A, b, notes), None)
                 except Exception as exc:
                     results[i] = (None, f"{type(exc).__name__}: {_first_line(exc)}")
         else:
@@ -399,7 +475,9 @@ class DrakeInflator:
                     "inflator", f"clique {i}: {self.kind} failed at seed {np.round(c, 4).tolist()}: {err}"
                 )
                 continue
-            A, b = ab
+            A, b, notes = ab
+            for note in notes:
+                ctx.warn("inflator", f"clique {i}: {self.kind} {note}; region kept")
             if A.shape[0] == 0 or not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
                 ctx.warn("inflator", f"clique {i}: {self.kind} returned an empty or non-finite region")
                 continue
@@ -426,7 +504,8 @@ class DrakeInflator:
                 )
                 continue
             try:
-                A, b = inflate_one(checker, kind, pp, c, m, s, threads, obstacles, keep)
+                notes = []
+                A, b = inflate_one(checker, kind, pp, c, m, s, threads, obstacles, keep, notes)
             except Exception as exc:
                 ctx.warn(
                     "inflator",
@@ -434,6 +513,8 @@ class DrakeInflator:
                     f"{np.round(c, 4).tolist()}: {type(exc).__name__}: {_first_line(exc)}",
                 )
                 continue
+            for note in notes:
+                ctx.warn("inflator", f"clique {i}: {self.kind} {note}; region kept")
             if A.shape[0] == 0 or not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
                 ctx.warn("inflator", f"clique {i}: {self.kind} returned an empty or non-finite region")
                 continue

@@ -162,6 +162,7 @@ class _Unoffering:
 def test_iris_np_containment_validates_and_the_unoffered_mechanism_still_names_the_reason(tmp_path):
     import subprocess
     import sys
+
     from vcc_pipeline.errors import ConfigError
     from vcc_pipeline.params import parse_params
 

@@ -31,12 +31,19 @@ def test_repair_cuts_off_the_obstacles_of_a_region_that_holds_them():
     scene, checker = _scene()
     assert _collision_fraction(Region(BOX_A, BOX_B), scene) == pytest.approx(1.5 / 16)
     A, b, info = repair_polytope(
-        checker.check_points, BOX_A, BOX_B, CENTRE, np.eye(2), np.random.default_rng(0), samples=2000, rounds=20
+        checker.check_points,
+        BOX_A,
+        BOX_B,
+        CENTRE,
+        np.eye(2),
+        np.random.default_rng(0),
+        samples=2000,
+        rounds=20,
     )
     assert info["checks"][0] > 100 and info["final_collisions"] == 0
     assert info["repairs"] == len(info["checks"]) - 1 and info["planes"] == A.shape[0] - 4
     assert _collision_fraction(Region(A, b), scene) < 1e-3  # exact areas, not samples
-    assert np.all(A @ CENTRE < b)
+    assert np.all(b > A @ CENTRE)
 
 
 def test_repair_keeps_the_points_it_is_told_to_keep():
@@ -112,7 +119,9 @@ def test_the_runner_step_repairs_and_is_deterministic(tiny2d):
     outs = []
     for _ in range(2):
         ctx = _ctx(tiny2d, "pipeline.region_repair_samples=500")
-        (region,), report = repair_regions(ctx, [Region(BOX_A, BOX_B, seed=CENTRE)], [ell], None, containment=False)
+        (region,), report = repair_regions(
+            ctx, [Region(BOX_A, BOX_B, seed=CENTRE)], [ell], None, containment=False
+        )
         outs.append(region)
     np.testing.assert_array_equal(outs[0].A, outs[1].A)
     np.testing.assert_array_equal(outs[0].b, outs[1].b)

@@ -86,7 +86,7 @@ def separating_plane(x: np.ndarray, keep: np.ndarray, center: np.ndarray) -> tup
     if res.status != 0 or res.x[-1] <= 1e-9:
         return None
     a = res.x[:n]
-    norm = np.linalg.norm(a)
+    norm = float(np.linalg.norm(a))
     return a / norm, float(a @ x) / norm
 
 
@@ -150,7 +150,8 @@ def cut_off(
     dist = np.einsum("ij,jk,ik->i", boundary - c, E, boundary - c)
     order = np.argsort(dist, kind="stable")
     alive = np.ones(boundary.shape[0], dtype=bool)
-    new_A, new_b = [], []
+    new_A: list[np.ndarray] = []
+    new_b: list[float] = []
     for j in order:
         if not alive[j]:
             continue

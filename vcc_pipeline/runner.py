@@ -448,7 +448,8 @@ class Run:
 
         repairs: list[dict | None] = []
         regions, report = bridge(ctx, regions, samples, inflate)
-        report["region_repair"] = [r for r in repairs if r is not None] or None
+        if any(r is not None for r in repairs):
+            report["region_repair"] = [r for r in repairs if r is not None]
         return regions, report
 
     def _retrying(self, ctx: RunContext, stage: str, call):

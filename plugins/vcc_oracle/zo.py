@@ -34,6 +34,7 @@ import pickle
 from dataclasses import dataclass
 
 import numpy as np
+
 from vcc_pipeline import Ellipsoid, Region, param
 from vcc_pipeline.polytope import clopper_pearson_upper, hit_and_run
 from vcc_pipeline.repair import cut_off, repair_polytope, strictly_inside
@@ -146,7 +147,11 @@ def _final_check(check_points, A, b, c, E, inside, p: OracleZoParams, rng, count
         bisection_steps=p.bisection_steps,
         margin=p.margin,
     )
-    info["final_samples"], info["final_collisions"], info["repairs"] = m, done["final_collisions"], done["repairs"]
+    info["final_samples"], info["final_collisions"], info["repairs"] = (
+        m,
+        done["final_collisions"],
+        done["repairs"],
+    )
     return A, b
 
 

@@ -243,3 +243,24 @@ def test_the_repair_only_adds_planes_to_a_shipped_robot_pipelines_regions():
         added += a.A.shape[0] - m
     report = result.analysis["region_repair"]
     assert report["checker"] == "drake" and report["planes_added"] == added > 0
+
+
+def test_a_failing_repair_is_a_warning_and_keeps_the_regions(tiny2d, monkeypatch):
+    from vcc_pipeline.runner import Run
+
+    one = ["pipeline.max_iterations=1"]
+    base = Run(load_pipeline(tiny2d, [*one, "pipeline.region_repair_samples=0"])).execute()
+
+    def failing(*args, **kwargs):
+        raise RuntimeError("checker down")
+
+    monkeypatch.setattr(repair, "repair_polytope", failing)
+    result = Run(load_pipeline(tiny2d, [*one, "pipeline.region_repair_samples=100"])).execute()
+    assert result.error is None and result.records[0].region_repair is None
+    assert [w.message for w in result.warnings if "region repair" in w.message] == [
+        "region repair failed: RuntimeError: checker down; regions kept as grown"
+    ]
+    assert len(result.regions) == len(base.regions)
+    for a, b in zip(result.regions, base.regions):
+        np.testing.assert_array_equal(a.A, b.A)
+        np.testing.assert_array_equal(a.b, b.b)

@@ -27,7 +27,7 @@ from .errors import InputError, StageError
 from .geometry import CoverageEstimate, Ellipsoid, Region
 from .observers import StageTimer
 from .polytope import is_bounded
-from .repair import repair_summary
+from .repair import repair_regions, repair_summary
 from .scenes import instantiate, load, load_checker
 from .workers import executor_scope
 
@@ -390,13 +390,18 @@ class Run:
     def _repair(self, ctx: RunContext, new: list[Region], ellipsoids, points, first: int, stream=()):
         """``pipeline.region_repair_samples``: the new regions cut free of the collisions
         the exact checker finds in them (:func:`vcc_pipeline.repair.repair_regions`),
-        keeping the clique points when the inflator's ``containment`` is on."""
-        from .repair import repair_regions
-
+        keeping the clique points when the inflator's ``containment`` is on. A failure
+        of the repair (its checker raising) is a warning; the regions stay as grown."""
         containment = bool(getattr(ctx.config.stages["inflator"].params, "containment", False))
-        return repair_regions(
-            ctx, new, ellipsoids, points, containment=containment, first_index=first, stream=stream
-        )
+        try:
+            return repair_regions(
+                ctx, new, ellipsoids, points, containment=containment, first_index=first, stream=stream
+            )
+        except (KeyboardInterrupt, InputError):
+            raise
+        except Exception as exc:
+            ctx.warn("inflator", f"region repair failed: {type(exc).__name__}: {exc}; regions kept as grown")
+            return new, None
 
     def _check_inputs(self, ctx: RunContext) -> None:
         check_backend_inputs(self._backends.values(), ctx)

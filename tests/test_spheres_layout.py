@@ -15,8 +15,9 @@ pytest.importorskip("numba")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_spheres_model import link_frame, surface_and_volume_samples  # noqa: E402
 
-from vcc_spheres import kernels  # noqa: E402
+from vcc_spheres import kernels, layout  # noqa: E402
 from vcc_spheres.checker import SphereChecker  # noqa: E402
+from vcc_spheres.layout import single_check  # noqa: E402
 from vcc_urdf.urdf import UrdfSceneOptions, load_urdf_model  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -80,8 +81,7 @@ def _check_gaps(sc, q) -> np.ndarray:
     """(N, C): each check's exact gap (a scene holding that check alone)."""
     out = []
     for k in range(len(sc[21])):
-        one = sc[:21] + tuple(a[k : k + 1] for a in sc[21:26]) + sc[26:30] + (sc[30][k : k + 1],)
-        out.append(kernels.gaps(q, one, np.inf, True))
+        out.append(kernels.gaps(q, single_check(sc, k), np.inf, True))
     return np.column_stack(out)
 
 
@@ -133,3 +133,74 @@ def test_culled_checks_never_come_close(name, cache):
             dropped += 1
             assert d.min() > 0, f"{name}: unit {u} reaches obstacle {o}'s bounding sphere unchecked"
     assert name != "iiwa7_shelves" or dropped > 0
+
+
+@pytest.mark.parametrize("name", ["iiwa7_shelves", "ur3_shelf"])
+def test_tables_bound_their_checks_from_below(name, cache):
+    """Every table value is at most its check's exact gap at random configurations of
+    its cell; each coarser level is the minimum of the cells it merges."""
+    checker = _checker(name, cache)
+    sc = checker.scene
+    tab = np.flatnonzero(sc[35][:, 0] >= 0)
+    assert tab.size >= 10, "the checks on at most 2 joints should have tables"
+    rng = np.random.default_rng(11)
+    q = rng.uniform(checker.lower, checker.upper, size=(400, checker.dimension))
+    positive = np.zeros(2)
+    for k in tab:
+        exact = kernels.gaps(q, single_check(sc, k), np.inf, True)
+        table = np.array([kernels._table_point(x, k, *sc[31:37]) for x in q])
+        assert np.all(table <= exact), f"{name}: check {k}'s table exceeds its gap"
+        positive += np.count_nonzero(table > 0), np.count_nonzero(exact > 0)
+        dims = int(np.sum(sc[31][k] >= 0))
+        n, off = int(sc[34][k, 0]) if dims else 1, sc[35][k]
+        fine = sc[36][off[0] : off[0] + n**dims].reshape((n,) * dims)
+        if dims:
+            coarse = sc[36][off[1] : off[1] + (n // 2) ** dims].reshape((n // 2,) * dims)
+            merged = fine.reshape(n // 2, 2, -1).min(axis=1) if dims == 1 else None
+            if dims == 2:
+                merged = fine.reshape(n // 2, 2, n // 2, 2).min(axis=(1, 3))
+            np.testing.assert_array_equal(coarse, merged.reshape(coarse.shape))
+    assert positive[0] >= 0.8 * positive[1], "the tables should prove most free cells free"
+
+
+@pytest.mark.parametrize("name", ["iiwa7_shelves", "ur3_shelf"])
+def test_a_segment_its_table_certifies_is_positive_all_along(name, cache):
+    """Where a table says its check is positive along a segment, the check's exact gap
+    is positive at 0.002 rad steps along it; and on ur3 some colliding ones are refused."""
+    checker = _checker(name, cache)
+    sc = checker.scene
+    rng = np.random.default_rng(12)
+    a = rng.uniform(checker.lower, checker.upper, size=(60, checker.dimension))
+    b = rng.uniform(checker.lower, checker.upper, size=(60, checker.dimension))
+    stack = np.empty((40, 2))
+    refused = 0
+    for k in np.flatnonzero(sc[35][:, 0] >= 0):
+        one = single_check(sc, k)
+        for x, y in zip(a, b):
+            ok = kernels._table_segment(x, y, k, sc[31:37], stack)
+            n = int(np.ceil(np.abs(y - x).max() / 0.002)) + 1
+            gap = kernels.gaps(x + np.linspace(0, 1, n)[:, None] * (y - x), one, np.inf, True)
+            if ok:
+                assert gap.min() > 0, f"{name}: check {k} certified through a collision"
+            refused += int(not ok and gap.min() <= 0)
+    assert name != "ur3_shelf" or refused > 0
+
+
+def test_tables_change_no_answer(cache):
+    """The same points and segments are free with and without the tables (ur3)."""
+    checker = _checker("ur3_shelf", cache)
+    sc = checker.scene
+    bare = sc[:31] + layout._no_tables(len(sc[21]))
+    rng = np.random.default_rng(13)
+    q = rng.uniform(checker.lower, checker.upper, size=(3000, checker.dimension))
+    np.testing.assert_array_equal(
+        kernels.gaps(q, sc, 1e-9, False) > 0, kernels.gaps(q, bare, 1e-9, False) > 0
+    )
+    P = np.ascontiguousarray(q[kernels.gaps(q, sc, 1e-9, False) > 0][:60])
+    ii, jj = np.triu_indices(len(P), 1)
+    out = []
+    for s in (sc, bare):
+        data = kernels.point_data(P, s)
+        out.append(kernels.segments(P, ii, jj, *data, checker.weights, s, True, 0.05, 20000) > 0)
+    np.testing.assert_array_equal(out[0], out[1])
+    assert 0 < out[0].mean() < 1

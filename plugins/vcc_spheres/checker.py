@@ -85,7 +85,7 @@ class SphereChecker(CollisionChecker):
             max_spheres=max_spheres,
             cache_dir=cache_dir,
         )
-        self.scene, self.tree = compile_scene(model, self.spheres)
+        self.scene, self.tree = compile_scene(model, self.spheres, cache_dir)
         self.weights = joint_motion_bounds(model, self.spheres)
         self.undecided_segments = 0
         self.segment_configs = 0  # configurations checked inside segments (about)

@@ -190,6 +190,79 @@ def _fine_pair(W, G, sp_r, gr_sp, gr_r, ga, gb, pad, lim, exact):
     return e, m
 
 
+@njit(cache=True, inline="always")
+def _cell(x, lo, inv, n):
+    """Index of joint value x among n cells of width 1 / inv from lo; -1 outside."""
+    f = (x - lo) * inv
+    if not (f >= -1e-9 and f <= n + 1e-9):  # also NaN
+        return -1
+    return min(max(int(f), 0), n - 1)
+
+
+@njit(cache=True, inline="always")
+def _table_point(q, k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val):
+    """Lower bound of check k's gap at q from its table (-inf without one, or outside it)."""
+    off = tb_off[k, 0]
+    if off < 0:
+        return -np.inf
+    idx = 0
+    for m in range(2):
+        j = tb_dim[k, m]
+        if j >= 0:
+            i = _cell(q[j], tb_lo[k, m], tb_inv[k, m], tb_n[k, m])
+            if i < 0:
+                return -np.inf
+            idx = idx * tb_n[k, m] + i
+    return tb_val[off + idx]
+
+
+@njit(cache=True)
+def _table_segment(Pi, Pj, k, tables, stack):
+    """Whether check k's table shows its gap positive all along Pi -> Pj: pieces of the
+    segment are bounded by the cells of their joint boxes at the coarsest pyramid level
+    that needs no more than 2 x 2 of them, and split while that bound is not positive."""
+    tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val = tables
+    if tb_off[k, 0] < 0:
+        return False
+    stack[0, 0], stack[0, 1] = 0.0, 1.0
+    size, pieces = 1, 0
+    lo_i, hi_i = np.zeros(2, dtype=np.int64), np.zeros(2, dtype=np.int64)
+    while size > 0:
+        size -= 1
+        pieces += 1
+        if pieces > stack.shape[0] - 2:
+            return False
+        t0, t1 = stack[size, 0], stack[size, 1]
+        lev = 0
+        for m in range(2):
+            j = tb_dim[k, m]
+            lo_i[m], hi_i[m] = 0, 0
+            if j >= 0:
+                x0, x1 = Pi[j] + t0 * (Pj[j] - Pi[j]), Pi[j] + t1 * (Pj[j] - Pi[j])
+                a = _cell(min(x0, x1) - 1e-12, tb_lo[k, m], tb_inv[k, m], tb_n[k, m])
+                b = _cell(max(x0, x1) + 1e-12, tb_lo[k, m], tb_inv[k, m], tb_n[k, m])
+                if a < 0 or b < 0:
+                    return False
+                lo_i[m], hi_i[m] = a, b
+                while (b >> lev) - (a >> lev) > 1:
+                    lev += 1
+        n1 = max(tb_n[k, 1] >> lev, 1) if tb_dim[k, 1] >= 0 else 1
+        off = tb_off[k, lev]
+        m = np.inf
+        for i0 in range(lo_i[0] >> lev, (hi_i[0] >> lev) + 1):
+            for i1 in range(lo_i[1] >> lev, (hi_i[1] >> lev) + 1):
+                m = min(m, tb_val[off + i0 * n1 + i1])
+        if m > 0.0:
+            continue
+        if lev == 0:
+            return False
+        tm = 0.5 * (t0 + t1)
+        stack[size, 0], stack[size, 1] = t0, tm
+        stack[size + 1, 0], stack[size + 1, 1] = tm, t1
+        size += 2
+    return True
+
+
 @njit(cache=True)
 def _gap(q, scene, cap, exact, ws, rates, scale, vout):
     """Smallest gap (min with ``cap``) of configuration ``q``; without ``exact``, returns
@@ -200,11 +273,13 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
     the interval) and (lower bound) / rate of the checks before it (past that, refining
     cannot lower the certified radius), and skipped when its rate is 0 (its gap is then
     the same along the whole segment): the result is then a lower bound only together
-    with ``min(vout)``. With ``vout`` of one entry
-    per check, it gets each check's lower bound (inf for a skipped check)."""
+    with ``min(vout)``. Without ``exact``, a check whose table (:func:`_table_point`)
+    bounds it at or above the limit is not refined. With ``vout`` of one entry per
+    check, it gets each check's lower bound (inf for a skipped check)."""
     sp_c, sp_r, gr_start, gr_c, gr_r, gr_sp, _, lb_r = scene[6:14]
     ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[14:21]
     ck_kind, ck_a, ck_b, ck_pad = scene[21], scene[22], scene[23], scene[24]
+    tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val = scene[31:37]
     R, t, C, G, W, mark = ws
     L = R.shape[0]
     _begin(q, scene, ws)
@@ -220,6 +295,7 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
                     vout[k] = np.inf
                 continue
             lim = min(best, tb * rates[k] + 1e-12)
+        tab = tb_off[k, 0] >= 0 and not exact
         if ck_kind[k] == 0:  # unit a against obstacle b
             kind, p0, p1 = ob_kind[b], ob_pl[b], ob_pl[b + 1]
             bx, by, bz, br = ob_bc[b, 0], ob_bc[b, 1], ob_bc[b, 2], ob_br[b]
@@ -227,6 +303,8 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
             v = math.sqrt((cx - bx) ** 2 + (cy - by) ** 2 + (cz - bz) ** 2) - br - ra
             if v < lim:
                 v = _sd(kind, ob_T[b], ob_size[b], planes, p0, p1, cx, cy, cz, lim + ra) - ra
+            if v < lim and tab:
+                v = max(v, _table_point(q, k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val))
             if v < lim:
                 _groups(a, R, t, G, mark, gr_start, gr_c)
                 v = np.inf
@@ -252,6 +330,8 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
                     v = min(v, lb)
         else:  # units a and b
             v = _dist(C, a, C, b) - lb_r[a] - lb_r[b] - pad
+            if v < lim and tab:
+                v = max(v, _table_point(q, k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val))
             if v < lim:
                 _groups(a, R, t, G, mark, gr_start, gr_c)
                 _groups(b, R, t, G, mark, gr_start, gr_c)
@@ -396,10 +476,11 @@ def _radius(d, V, P, w, dq, Lr, rates, scene):
 
 
 _QMAX = 4096  # open intervals a certified segment keeps at once
+_PIECES = 8  # segment pieces a table query may bound before it gives up
 
 
 @njit(cache=True)
-def _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rates):
+def _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rates, stack):
     """Certified check of the segment P[i] -> P[j] (end data D, V, RHO from
     :func:`point_data`): returns 1 + the number of configurations checked when free,
     minus that number when a checked configuration collides (0 for a colliding end),
@@ -414,11 +495,13 @@ def _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rat
         Lr += w[k] * dq[k]
     if Lr <= 0.0:
         return 1
-    ck_W = scene[25]
+    ck_W, tables = scene[25], scene[31:37]
     for c in range(ck_W.shape[0]):
         rates[c] = 0.0
         for k in range(n):
             rates[c] += ck_W[c, k] * dq[k]
+        if rates[c] > 0.0 and _table_segment(P[i], P[j], c, tables, stack):
+            rates[c] = 0.0  # positive all along the segment
     # ring buffer of intervals (t0, t1, certified radius at t0, at t1), in units of t
     head, size = 0, 1
     Qs[0, 0], Qs[0, 1] = 0.0, 1.0
@@ -496,10 +579,11 @@ def segments(P, ii, jj, D, V, RHO, w, scene, certified, step, max_evals):
         Vm, Pm = np.empty(nc), np.empty((n, U))
         Qs = np.empty((_QMAX, 4))
         rates = np.empty(nc)
+        stk = np.empty((_PIECES + 2, 2))
         for k in range(blk * _BLOCK, min(M, (blk + 1) * _BLOCK)):
             i, j = ii[k], jj[k]
             if certified:
-                out[k] = _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rates)
+                out[k] = _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rates, stk)
             else:
                 out[k] = _sampled(P, i, j, D[i], D[j], step, scene, ws, q)
     return out

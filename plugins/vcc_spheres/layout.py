@@ -25,15 +25,18 @@
 
 from __future__ import annotations
 
+import hashlib
+import os
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from . import kernels
-from .model import LinkSpheres, hull_halfspaces
+from .model import LinkSpheres, hull_halfspaces, sphere_cache_dir
 
-__all__ = ["Tree", "compile_scene", "joint_motion_bounds"]
+__all__ = ["Tree", "compile_scene", "joint_motion_bounds", "single_check"]
 
 _KIND = {"box": 0, "sphere": 1, "cylinder": 2, "capsule": 3, "convex": 4}
 _EPS = 1e-9
@@ -332,9 +335,10 @@ def _checks(model, tree, spheres_unit, Wl, obstacles, index, reach):
     return rows
 
 
-def compile_scene(model, spheres: LinkSpheres) -> tuple:
+def compile_scene(model, spheres: LinkSpheres, cache_dir: Path | None = None) -> tuple:
     """The tuple of arrays the kernels read (see :mod:`vcc_spheres.kernels`), and the
-    unit tree."""
+    unit tree; the checks' tables are cached in ``cache_dir`` (see
+    :func:`vcc_spheres.model.sphere_cache_dir`)."""
     moving = model.group != model.group[0]
     tree, unit = _units(model, spheres)
     U = tree.num_links
@@ -354,8 +358,9 @@ def compile_scene(model, spheres: LinkSpheres) -> tuple:
     body = (f64(centre), f64(radius), gr_start, f64(gr_c), f64(gr_r), gr_sp, f64(lb_c), f64(lb_r))
     tail = (*_downstream(tree, has), f64(spread))
     checks = _check_arrays(rows, model.dimension)
-    scene = head + body + obstacles + checks[:5] + tail + checks[5:]
-    return _ordered(scene, model, rows), tree
+    scene = head + body + obstacles + checks[:5] + tail + checks[5:] + _no_tables(len(rows))
+    scene = _ordered(scene, model, rows)
+    return scene[:31] + _tables(scene, model.lower, model.upper, sphere_cache_dir(cache_dir)), tree
 
 
 def _check_arrays(rows, n) -> tuple:
@@ -377,4 +382,96 @@ def _ordered(scene, model, rows) -> tuple:
     _, V, _ = kernels.point_data(q, scene)
     perm = np.argsort(-np.mean(V <= 0.0, axis=0), kind="stable")
     sort = lambda a: np.ascontiguousarray(a[perm])  # noqa: E731
-    return scene[:21] + tuple(sort(a) for a in scene[21:26]) + scene[26:30] + (sort(scene[30]),)
+    return scene[:21] + tuple(sort(a) for a in scene[21:26]) + scene[26:30] + (sort(scene[30]),) + scene[31:]
+
+
+def single_check(scene, k: int) -> tuple:
+    """The scene with check k alone and no tables."""
+    one = tuple(np.ascontiguousarray(a[k : k + 1]) for a in scene[21:26])
+    return scene[:21] + one + scene[26:30] + (np.ascontiguousarray(scene[30][k : k + 1]),) + _no_tables(1)
+
+
+# -- tables ---------------------------------------------------------------------------
+# A check whose gap depends on at most 2 joints (rate > 0) gets a table over their
+# limits: per cell, the gap at its centre (capped at _TABLE_CAP, a smaller value is a
+# lower bound too) minus the most the rates let it fall within the cell (-inf where the
+# centre collides), so every value is a lower bound of the check's gap anywhere in its
+# cell; coarser levels (a pyramid,
+# 2 x 2 cells into one, each the minimum) bound boxes of cells.
+_TABLE_CELLS = {0: 1, 1: 4096, 2: 256}  # cells per joint, by the number of joints
+_TABLE_CAP = 0.1
+_LEVELS = 13  # log2(4096) + 1
+_TABLE_VERSION = "1"
+
+
+def _no_tables(nc: int) -> tuple:
+    """Table arrays (see :mod:`vcc_spheres.kernels`) for nc checks without tables."""
+    return (
+        np.full((nc, 2), -1, dtype=np.int64),
+        np.zeros((nc, 2)),
+        np.zeros((nc, 2)),
+        np.ones((nc, 2), dtype=np.int64),
+        np.full((nc, _LEVELS), -1, dtype=np.int64),
+        np.zeros(0),
+    )
+
+
+def _tables(scene, lower, upper, cache: Path) -> tuple:
+    """The table arrays of every check of ``scene`` with at most 2 joints."""
+    nc = len(scene[21])
+    dim, lo, inv, cells, off = (np.array(a) for a in _no_tables(nc)[:5])
+    values = []
+    at = 0
+    for k in range(nc):
+        J = np.flatnonzero(scene[25][k] > 0)
+        if len(J) > 2:
+            continue
+        N = _TABLE_CELLS[len(J)]
+        width = (upper[J] - lower[J]) / N
+        base = _cell_bounds(scene, k, J, N, lower, upper, cache)
+        fall = 0.5 * float(np.sum(scene[25][k, J] * width)) * (1 + 1e-6) + 1e-9
+        base = np.where(base > 0.0, base - fall, -np.inf)  # a collision stops the kernel early
+        dim[k, : len(J)], lo[k, : len(J)], inv[k, : len(J)], cells[k, : len(J)] = J, lower[J], 1 / width, N
+        for lev, level in enumerate(_pyramid(base.reshape((N,) * len(J)))):
+            off[k, lev] = at
+            values.append(level.ravel())
+            at += level.size
+    flat = np.concatenate(values) if values else np.zeros(0)
+    return dim, lo, inv, cells, off, np.ascontiguousarray(flat)
+
+
+def _pyramid(base: np.ndarray) -> list[np.ndarray]:
+    """Levels of minima over 2 x 2 (or 2) cells, finest first, down to one cell."""
+    levels = [base]
+    while levels[-1].size > 1:
+        a = levels[-1]
+        a = a.reshape(tuple(x for n in a.shape for x in (max(n // 2, 1), min(n, 2))))
+        levels.append(a.min(axis=tuple(range(1, a.ndim, 2))))
+    return levels
+
+
+def _cell_bounds(scene, k, J, N, lower, upper, cache: Path) -> np.ndarray:
+    """Check k's gap (capped) at the centres of the N^len(J) cells, cached on disk."""
+    one = single_check(scene, k)
+    h = hashlib.sha256(f"{_TABLE_VERSION}|{N}|{_TABLE_CAP}|{J.tolist()}".encode())
+    for a in one[:31]:
+        h.update(np.ascontiguousarray(a).tobytes())
+    h.update(np.concatenate([lower, upper]).tobytes())
+    path = cache / f"table-{h.hexdigest()[:32]}.npy"
+    if path.is_file():
+        try:
+            v = np.load(path)
+            if v.shape == (N ** len(J),):
+                return v
+        except (OSError, ValueError):
+            pass  # a damaged entry: recompute it
+    axes = [lower[j] + (np.arange(N) + 0.5) * (upper[j] - lower[j]) / N for j in J]
+    Q = np.tile(0.5 * (lower + upper), (N ** len(J), 1))
+    for j, g in zip(J, np.meshgrid(*axes, indexing="ij")):
+        Q[:, j] = g.ravel()
+    v = kernels.gaps(np.ascontiguousarray(Q), one, _TABLE_CAP, False)
+    cache.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".{os.getpid()}.tmp.npy")
+    np.save(tmp, v)
+    os.replace(tmp, path)
+    return v

@@ -124,6 +124,7 @@ def speed(args) -> dict:
         drake_per_s=round(args.configs / td),
         ratio=round(td / ts, 1),
         cpus=os.cpu_count(),
+        load=round(os.getloadavg()[0], 1),
     )
 
 
@@ -147,7 +148,9 @@ def graph(name, k, args) -> dict:
         edges=int(g.nnz // 2),
         pairs=k * (k - 1) // 2,
         configs_checked=spheres.segment_configs,
+        us_per_config=round(1e6 * dt / max(1, spheres.segment_configs), 2),
         undecided=spheres.undecided_segments,
+        load=round(os.getloadavg()[0], 1),
     )
 
 

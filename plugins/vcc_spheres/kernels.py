@@ -14,7 +14,11 @@ the kernels index it by position, see ``_S_*`` in the checker):
   4 convex polytope), pose, size (box half extents; radius and half length), planes of
   the polytopes (unit normal n and offset b: n.x <= b inside), bounding spheres;
 - checks, one list: kind (0 link-obstacle, 1 link-link), the two indices, padding and a
-  row of rates (how fast the check's gap can change per unit of each joint).
+  row of rates (how fast the check's gap can change per unit of each joint);
+- per check a table (entries 31-36: its joints, their lower limits, cells per unit,
+  cells per joint, the offsets of its pyramid levels, the values; offset -1: none) of
+  lower bounds of its gap per cell of the joints it depends on
+  (:mod:`vcc_spheres.layout` builds them for checks on at most 2 joints).
 
 ``gap`` is the smallest (sphere surface to obstacle) or (sphere to sphere) distance
 minus the padding, negative in collision; against boxes, spheres, cylinders and
@@ -281,14 +285,12 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
     ck_kind, ck_a, ck_b, ck_pad = scene[21], scene[22], scene[23], scene[24]
     tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val = scene[31:37]
     R, t, C, G, W, mark = ws
-    L = R.shape[0]
+    L, best = R.shape[0], cap
     _begin(q, scene, ws)
-    best = cap
     want, keep = rates.shape[0] > 0, vout.shape[0] > 0
     tb = scale  # the smallest (lower bound) / rate so far: refining past it certifies no more
     for k in range(ck_kind.shape[0]):
-        a, b, pad = ck_a[k], ck_b[k], ck_pad[k]
-        lim = best
+        a, b, pad, lim = ck_a[k], ck_b[k], ck_pad[k], best
         if want:
             if rates[k] <= 0.0:
                 if keep:

@@ -149,13 +149,16 @@ def test_a_checkpoint_from_before_the_new_keys_resumes(tiny2d, tmp_path, capsys)
     )
     path = out / "checkpoint.json"
     data = json.loads(path.read_text())
-    for key in ("prune", "fresh_coverage_samples"):
+    for key in ("prune", "fresh_coverage_samples", "overshoot"):
         del data["pipeline"]["pipeline"][key]
     path.write_text(json.dumps(data))
     assert main(["run", "--resume", str(out), "--set", "pipeline.max_iterations=2"]) == 0
-    # the default is "greedy" since issue 17: switching pruning off is the change here
-    assert main(["run", "--resume", str(out), "--set", "pipeline.prune=none"]) == 2
-    assert "changed: pipeline.prune" in capsys.readouterr().err
+    resolved = json.loads((out / "summary.json").read_text())["pipeline"]["pipeline"]
+    assert (resolved["prune"], resolved["fresh_coverage_samples"], resolved["overshoot"]) == ("greedy", 10000, 0.0)
+    # the missing overshoot was compared at its default: changing it is refused
+    # (pruning may change on resume: it acts only after the loop)
+    assert main(["run", "--resume", str(out), "--set", "pipeline.overshoot=0.02"]) == 2
+    assert "changed: pipeline.overshoot" in capsys.readouterr().err
 
 
 def _greedy_trap() -> np.ndarray:

@@ -209,7 +209,8 @@ def test_resume_refuses_a_changed_pipeline(tiny2d, tmp_path, capsys):
     assert err.startswith(f"vcc: error: {out / 'checkpoint.json'}: clique_cover.min_clique_size: "), err
     assert (
         "(allowed: pipeline.max_iterations, pipeline.time_limit_s, pipeline.executor, "
-        "pipeline.address, trace may change)"
+        "pipeline.address, trace, pipeline.prune, pipeline.prune_holdout, pipeline.bridge, "
+        "pipeline.fresh_coverage_samples may change)"
     ) in err
     assert main(["run", "--resume", str(tmp_path / "nothing")]) == 2
     err = capsys.readouterr().err
@@ -217,6 +218,43 @@ def test_resume_refuses_a_changed_pipeline(tiny2d, tmp_path, capsys):
     # the limits may change: continue for one more iteration
     assert main(["run", "--resume", str(out), "--set", "pipeline.max_iterations=2"]) == 0
     assert json.loads((out / "summary.json").read_text())["iterations"] == 2
+
+
+def test_resume_with_a_changed_prune_equals_a_fresh_run_with_it(tiny2d, tmp_path, capsys):
+    """What acts only after the loop (pruning, bridging, the fresh samples) may change on
+    resume: the checkpoint holds the unpruned regions, so the resumed run ends as a fresh
+    run with the new settings. Overshoot may not: it moves the stopping point."""
+    from vcc_pipeline.cli import main
+
+    untrimmed = ["--set", "pipeline.trim_last_iteration=false"]  # leaves regions to prune
+    runs = {name: tmp_path / name for name in ("none", "greedy", "resumed")}
+    fresh = ["--set", "pipeline.fresh_coverage_samples=3000"]
+    assert main(["run", str(tiny2d), "--out", str(runs["none"]), *untrimmed, "--set", "pipeline.prune=none"]) == 0
+    greedy = ["--set", "pipeline.prune=greedy", "--set", "pipeline.prune_holdout=2000", *fresh]
+    assert main(["run", str(tiny2d), "--out", str(runs["greedy"]), *untrimmed, *greedy]) == 0
+    assert main(["run", str(tiny2d), "--out", str(runs["resumed"]), *untrimmed, "--set", "pipeline.prune=none"]) == 0
+    capsys.readouterr()
+    assert main(["run", "--resume", str(runs["resumed"]), *greedy]) == 0
+
+    def result(name):
+        summary = json.loads((runs[name] / "summary.json").read_text())
+        return summary, yaml.safe_load((runs[name] / "regions.yaml").read_text())
+
+    (s_none, r_none), (s_greedy, r_greedy), (s_res, r_res) = map(result, ("none", "greedy", "resumed"))
+    assert s_greedy["prune"]["regions_removed"] > 0 and len(r_greedy) < len(r_none)
+    assert r_res == r_greedy  # the same regions, bit for bit (yaml of exact floats)
+    assert s_res["prune"] == s_greedy["prune"] and s_res["iterations"] == s_greedy["iterations"]
+    assert s_res["fresh_coverage"] == s_greedy["fresh_coverage"]
+    assert s_res["fresh_coverage"]["requested_samples"] == 3000
+    assert s_res["pipeline"]["pipeline"]["prune"] == "greedy"
+    # back to no pruning: the checkpoint's regions again
+    assert main(["run", "--resume", str(runs["resumed"]), "--set", "pipeline.prune=none"]) == 0
+    assert result("resumed")[1] == r_none
+    capsys.readouterr()
+    assert main(["run", "--resume", str(runs["resumed"]), "--set", "pipeline.overshoot=0.05"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"vcc: error: {runs['resumed'] / 'checkpoint.json'}: pipeline.overshoot: "), err
+    assert "changed: pipeline.overshoot" in err and "pipeline.prune, pipeline.prune_holdout" in err
 
 
 # -- faults in stages, injected through plugins -------------------------------------------

@@ -264,13 +264,19 @@ def describe_lines(facts: dict) -> list[str]:
     return lines
 
 
-#: keys a resumed run may change: they decide when it stops or where it computes, not what
+#: keys a resumed run may change: they decide when it stops or where it computes, not what,
+#: or they act only after the loop, on the checkpoint's (unpruned) regions. Not
+#: ``pipeline.overshoot``: it decides the stopping point and the last iteration's trimming.
 RESUMABLE_CHANGES = (
     "pipeline.max_iterations",
     "pipeline.time_limit_s",
     "pipeline.executor",
     "pipeline.address",
     "trace",
+    "pipeline.prune",
+    "pipeline.prune_holdout",
+    "pipeline.bridge",
+    "pipeline.fresh_coverage_samples",
 )
 
 

@@ -154,7 +154,8 @@ def test_a_checkpoint_from_before_the_new_keys_resumes(tiny2d, tmp_path, capsys)
     path.write_text(json.dumps(data))
     assert main(["run", "--resume", str(out), "--set", "pipeline.max_iterations=2"]) == 0
     resolved = json.loads((out / "summary.json").read_text())["pipeline"]["pipeline"]
-    assert (resolved["prune"], resolved["fresh_coverage_samples"], resolved["overshoot"]) == ("greedy", 10000, 0.0)
+    defaults = ("greedy", 10000, 0.0)
+    assert (resolved["prune"], resolved["fresh_coverage_samples"], resolved["overshoot"]) == defaults
     # the missing overshoot was compared at its default: changing it is refused
     # (pruning may change on resume: it acts only after the loop)
     assert main(["run", "--resume", str(out), "--set", "pipeline.overshoot=0.02"]) == 2

@@ -226,13 +226,14 @@ def test_resume_with_a_changed_prune_equals_a_fresh_run_with_it(tiny2d, tmp_path
     run with the new settings. Overshoot may not: it moves the stopping point."""
     from vcc_pipeline.cli import main
 
-    untrimmed = ["--set", "pipeline.trim_last_iteration=false"]  # leaves regions to prune
+    untrimmed = [str(tiny2d), "--set", "pipeline.trim_last_iteration=false"]  # leaves regions to prune
     runs = {name: tmp_path / name for name in ("none", "greedy", "resumed")}
-    fresh = ["--set", "pipeline.fresh_coverage_samples=3000"]
-    assert main(["run", str(tiny2d), "--out", str(runs["none"]), *untrimmed, "--set", "pipeline.prune=none"]) == 0
-    greedy = ["--set", "pipeline.prune=greedy", "--set", "pipeline.prune_holdout=2000", *fresh]
-    assert main(["run", str(tiny2d), "--out", str(runs["greedy"]), *untrimmed, *greedy]) == 0
-    assert main(["run", str(tiny2d), "--out", str(runs["resumed"]), *untrimmed, "--set", "pipeline.prune=none"]) == 0
+    none = ["--set", "pipeline.prune=none"]
+    greedy = ["--set", "pipeline.prune=greedy", "--set", "pipeline.prune_holdout=2000"]
+    greedy += ["--set", "pipeline.fresh_coverage_samples=3000"]
+    assert main(["run", *untrimmed, "--out", str(runs["none"]), *none]) == 0
+    assert main(["run", *untrimmed, "--out", str(runs["greedy"]), *greedy]) == 0
+    assert main(["run", *untrimmed, "--out", str(runs["resumed"]), *none]) == 0
     capsys.readouterr()
     assert main(["run", "--resume", str(runs["resumed"]), *greedy]) == 0
 
@@ -248,7 +249,7 @@ def test_resume_with_a_changed_prune_equals_a_fresh_run_with_it(tiny2d, tmp_path
     assert s_res["fresh_coverage"]["requested_samples"] == 3000
     assert s_res["pipeline"]["pipeline"]["prune"] == "greedy"
     # back to no pruning: the checkpoint's regions again
-    assert main(["run", "--resume", str(runs["resumed"]), "--set", "pipeline.prune=none"]) == 0
+    assert main(["run", "--resume", str(runs["resumed"]), *none]) == 0
     assert result("resumed")[1] == r_none
     capsys.readouterr()
     assert main(["run", "--resume", str(runs["resumed"]), "--set", "pipeline.overshoot=0.05"]) == 2

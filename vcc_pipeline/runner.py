@@ -280,7 +280,20 @@ class Run:
                 final_check=final,
             )
             hook.vcc_run_end(ctx=ctx, result=result)
+            self._close_backends(ctx)
         return result
+
+    def _close_backends(self, ctx: RunContext) -> None:
+        """Stop what the stage backends started (worker processes): a process that runs
+        many pipelines (``vcc ablate``, benchmarks) would otherwise keep every run's
+        workers until it exits. A backend that fails to close is a warning."""
+        for stage, backend in self._backends.items():
+            close = getattr(backend, "close", None)
+            if callable(close):
+                try:
+                    close()
+                except Exception as exc:  # the run is over: report, do not fail it
+                    ctx.warn(stage, f"closing the backend failed: {type(exc).__name__}: {exc}")
 
     @staticmethod
     def _stop_reason(ctx: RunContext, coverage: CoverageEstimate) -> str | None:

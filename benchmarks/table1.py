@@ -118,7 +118,8 @@ ENVS = {
         ],
         "ios": ["pipeline.coverage_threshold=0.3", "pipeline.time_limit_s=2400", ZO_IOS],
         "verify": (3000, 50),
-    },    "iiwa7-spheres": {
+    },
+    "iiwa7-spheres": {
         "pipeline": "iiwa7",
         "vcc": [SPHERES],
         "ios": [SPHERES, "pipeline.time_limit_s=1800"],

@@ -66,6 +66,8 @@ ZO_IOS = 'inflator={backend="iris-zo", num_workers=1, max_iterations=5, regions_
 
 # The sphere-model checker (issue 16) for the graph; regions and checks on Drake's geometry.
 SPHERES = "visibility.backend=spheres"
+# The reduced-budget robot rows were measured with Drake's checker (the pipelines' default then).
+DRAKE = "visibility.backend=drake"
 
 # The VCC authors' Village setting (docs/results-discussion.md, "Village").
 AUTHORS_VILLAGE = ["visibility.padding=0.1", "inflator.padded_obstacles=false"]
@@ -91,6 +93,7 @@ ENVS = {
     "flipper3": {"vcc": [], "ios": [], "verify": (5000, 100)},
     "ur3-5dof": {
         "vcc": [
+            DRAKE,
             "sampler.num_samples=200",
             "pipeline.coverage_threshold=0.4",
             "pipeline.time_limit_s=1800",
@@ -110,6 +113,7 @@ ENVS = {
     },
     "iiwa7": {
         "vcc": [
+            DRAKE,
             "sampler.num_samples=200",
             "clique_cover.min_clique_size=10",
             "pipeline.coverage_threshold=0.3",

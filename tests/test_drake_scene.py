@@ -191,7 +191,11 @@ def test_robot_scenes_load(scene, dof):
     assert 0.1 < free.mean() < 0.95
 
 
-@pytest.mark.parametrize("name", ["flipper3", "ur3-5dof", "iiwa7", "arm3"])
-def test_robot_pipelines_validate(name):
+@pytest.mark.parametrize(
+    "name, checker", [("flipper3", "drake"), ("ur3-5dof", "spheres"), ("iiwa7", "spheres"), ("arm3", "drake")]
+)
+def test_robot_pipelines_validate(name, checker):
+    """The paper-scale arms build their graph with `spheres`, the small ones with Drake."""
     cfg = load_pipeline(ROOT / "pipelines" / f"{name}.toml")
-    assert cfg.stages["visibility"].backend == "drake"
+    assert cfg.stages["visibility"].backend == checker
+    assert cfg.stages["inflator"].backend == "iris-np"

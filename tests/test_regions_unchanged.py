@@ -37,11 +37,22 @@ OVERRIDES: dict[str, list[str]] = {
     "flipper3": _ROBOT + ["sampler.num_samples=80"],
     "ios-flipper3": _ROBOT + ["pipeline.max_iterations=3"],
     "arm3": _ROBOT + ["sampler.num_samples=80"],
+    # recorded with the Drake checker, the default before `spheres` (which has its own tests)
     "ur3-5dof": _ROBOT
-    + ["sampler.num_samples=60", "clique_cover.min_clique_size=6", "visibility.edge_step=0.2"],
+    + [
+        "visibility.backend=drake",
+        "sampler.num_samples=60",
+        "clique_cover.min_clique_size=6",
+        "visibility.edge_step=0.2",
+    ],
     "ios-ur3-5dof": _ROBOT + ["pipeline.max_iterations=2", "inflator.iteration_limit=2"],
     "iiwa7": _ROBOT
-    + ["sampler.num_samples=50", "clique_cover.min_clique_size=6", "visibility.edge_step=0.3"],
+    + [
+        "visibility.backend=drake",
+        "sampler.num_samples=50",
+        "clique_cover.min_clique_size=6",
+        "visibility.edge_step=0.3",
+    ],
     "ios-iiwa7": _ROBOT + ["pipeline.max_iterations=2", "inflator.iteration_limit=2"],
 }
 

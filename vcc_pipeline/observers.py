@@ -68,7 +68,36 @@ class StageTimer:
         return (yield from self._timed("coverage"))
 
 
-class ProgressDisplay:
+class _AroundStages:
+    """Wrappers around the six stage hooks, each delegating to ``self._around(stage)``
+    (a generator that yields once, around the stage, and returns its result)."""
+
+    @hookimpl(wrapper=True)
+    def vcc_sample(self):
+        return (yield from self._around("sampler"))
+
+    @hookimpl(wrapper=True)
+    def vcc_visibility_graph(self):
+        return (yield from self._around("visibility"))
+
+    @hookimpl(wrapper=True)
+    def vcc_clique_cover(self):
+        return (yield from self._around("clique_cover"))
+
+    @hookimpl(wrapper=True)
+    def vcc_fit_ellipsoids(self):
+        return (yield from self._around("ellipsoid"))
+
+    @hookimpl(wrapper=True)
+    def vcc_inflate(self):
+        return (yield from self._around("inflator"))
+
+    @hookimpl(wrapper=True)
+    def vcc_check_coverage(self):
+        return (yield from self._around("coverage"))
+
+
+class ProgressDisplay(_AroundStages):
     """One live status line on a terminal: iteration, stage and its progress inside the
     stage (pairs, cliques, draws: :meth:`RunContext.progress`), regions, coverage vs alpha.
 
@@ -153,30 +182,6 @@ class ProgressDisplay:
         ctx.listen(self)
         self._show("start", running=False)
 
-    @hookimpl(wrapper=True)
-    def vcc_sample(self):
-        return (yield from self._around("sampler"))
-
-    @hookimpl(wrapper=True)
-    def vcc_visibility_graph(self):
-        return (yield from self._around("visibility"))
-
-    @hookimpl(wrapper=True)
-    def vcc_clique_cover(self):
-        return (yield from self._around("clique_cover"))
-
-    @hookimpl(wrapper=True)
-    def vcc_fit_ellipsoids(self):
-        return (yield from self._around("ellipsoid"))
-
-    @hookimpl(wrapper=True)
-    def vcc_inflate(self):
-        return (yield from self._around("inflator"))
-
-    @hookimpl(wrapper=True)
-    def vcc_check_coverage(self):
-        return (yield from self._around("coverage"))
-
     @hookimpl
     def vcc_iteration_end(self, ctx, record, regions):
         self._regions = record.num_regions
@@ -194,7 +199,7 @@ class ProgressDisplay:
             self.stream.flush()
 
 
-class ProgressLines:
+class ProgressLines(_AroundStages):
     """One plain line per stage end and per iteration end on ``stream`` (default
     stderr), for a run whose output goes to a file or a CI log, where
     :class:`ProgressDisplay` draws nothing::
@@ -300,27 +305,3 @@ class ProgressLines:
         if self._ctx is not None:
             self._phase = "after the loop" if self._phase == "iteration" else self._phase
             self._flush_coverage()
-
-    @hookimpl(wrapper=True)
-    def vcc_sample(self):
-        return (yield from self._around("sampler"))
-
-    @hookimpl(wrapper=True)
-    def vcc_visibility_graph(self):
-        return (yield from self._around("visibility"))
-
-    @hookimpl(wrapper=True)
-    def vcc_clique_cover(self):
-        return (yield from self._around("clique_cover"))
-
-    @hookimpl(wrapper=True)
-    def vcc_fit_ellipsoids(self):
-        return (yield from self._around("ellipsoid"))
-
-    @hookimpl(wrapper=True)
-    def vcc_inflate(self):
-        return (yield from self._around("inflator"))
-
-    @hookimpl(wrapper=True)
-    def vcc_check_coverage(self):
-        return (yield from self._around("coverage"))

@@ -18,56 +18,6 @@ from .hookspecs import hookimpl
 __all__ = ["StageTimer", "ProgressDisplay", "ProgressLines"]
 
 
-class StageTimer:
-    """Wall time spent in each stage, per iteration and in total."""
-
-    def __init__(self, start: dict[str, float] | None = None) -> None:
-        self._total = {s: float((start or {}).get(s, 0.0)) for s in STAGES}
-        self._iteration = {s: 0.0 for s in STAGES}
-
-    def start_iteration(self) -> None:
-        self._iteration = {s: 0.0 for s in STAGES}
-
-    def iteration_times(self) -> dict[str, float]:
-        return dict(self._iteration)
-
-    def total_times(self) -> dict[str, float]:
-        return dict(self._total)
-
-    def _timed(self, stage: str):
-        t0 = time.perf_counter()
-        try:
-            return (yield)
-        finally:
-            dt = time.perf_counter() - t0
-            self._total[stage] += dt
-            self._iteration[stage] += dt
-
-    @hookimpl(wrapper=True)
-    def vcc_sample(self):
-        return (yield from self._timed("sampler"))
-
-    @hookimpl(wrapper=True)
-    def vcc_visibility_graph(self):
-        return (yield from self._timed("visibility"))
-
-    @hookimpl(wrapper=True)
-    def vcc_clique_cover(self):
-        return (yield from self._timed("clique_cover"))
-
-    @hookimpl(wrapper=True)
-    def vcc_fit_ellipsoids(self):
-        return (yield from self._timed("ellipsoid"))
-
-    @hookimpl(wrapper=True)
-    def vcc_inflate(self):
-        return (yield from self._timed("inflator"))
-
-    @hookimpl(wrapper=True)
-    def vcc_check_coverage(self):
-        return (yield from self._timed("coverage"))
-
-
 class _AroundStages:
     """Wrappers around the six stage hooks, each delegating to ``self._around(stage)``
     (a generator that yields once, around the stage, and returns its result)."""
@@ -95,6 +45,34 @@ class _AroundStages:
     @hookimpl(wrapper=True)
     def vcc_check_coverage(self):
         return (yield from self._around("coverage"))
+
+
+class StageTimer(_AroundStages):
+    """Wall time spent in each stage, per iteration and in total."""
+
+    def __init__(self, start: dict[str, float] | None = None) -> None:
+        self._total = {s: float((start or {}).get(s, 0.0)) for s in STAGES}
+        self._iteration = {s: 0.0 for s in STAGES}
+
+    def start_iteration(self) -> None:
+        self._iteration = {s: 0.0 for s in STAGES}
+
+    def iteration_times(self) -> dict[str, float]:
+        return dict(self._iteration)
+
+    def total_times(self) -> dict[str, float]:
+        return dict(self._total)
+
+    def _timed(self, stage: str):
+        t0 = time.perf_counter()
+        try:
+            return (yield)
+        finally:
+            dt = time.perf_counter() - t0
+            self._total[stage] += dt
+            self._iteration[stage] += dt
+
+    _around = _timed
 
 
 class ProgressDisplay(_AroundStages):

@@ -160,3 +160,33 @@ def test_spheres_per_link_and_urdf_export(tmp_path):
     kinds = {g.kind for g in exported.geometries if exported.group[g.link] != exported.group[0]}
     assert kinds == {"sphere"}
     assert sum(1 for g in exported.geometries if g.kind == "sphere") == len(s.radius)
+
+
+TWIN_URDF = """<?xml version="1.0"?>
+<robot name="twins">
+  <link name="base"><collision><geometry><box size="0.3 0.3 0.1"/></geometry></collision></link>
+  <link name="a">
+    <collision><origin xyz="0 0 0.1"/><geometry><box size="0.05 0.05 0.1"/></geometry></collision>
+    <collision><origin xyz="0 0 0.3"/><geometry><box size="0.05 0.05 0.1"/></geometry></collision>
+  </link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="a"/><origin xyz="0 0 0.05"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3"/></joint>
+</robot>
+"""
+
+
+def test_a_link_with_two_shapes_of_the_same_kind_and_size(tmp_path):
+    # example-robot-data's SO-101 has such links; the geometries (which hold arrays) were
+    # once looked up with ==, which numpy cannot answer for two equal-sized boxes.
+    file = tmp_path / "twins.urdf"
+    file.write_text(TWIN_URDF)
+    model = load_urdf_model(file)
+    moving = model.group != model.group[0]
+    s = build_link_spheres(model, moving, protrusion_target=0.01, use_cache=False)
+    a = [i for i, g in enumerate(model.geometries) if moving[g.link]]
+    assert len(a) == 2 and set(s.protrusion) == set(a) and set(np.unique(s.geometry)) == set(a)
+    for gi in a:
+        g = model.geometries[gi]
+        sel = s.geometry == gi
+        pts = link_frame(g, surface_and_volume_samples(g, 2000, np.random.default_rng(gi)))
+        assert_contained(pts, s.centre[sel], s.radius[sel], f"twin box {gi}")

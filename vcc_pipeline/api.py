@@ -251,6 +251,7 @@ def _segment_rate(checker: CollisionChecker, free: np.ndarray, rng: np.random.Ge
     on batches that double until :data:`RATE_BUDGET_S` is spent."""
     if free.shape[0] < 2:
         return {"segment_checks_per_s": None, "segments_timed": 0}
+    checker.check_segments(free[:1], free[1:2])  # warm-up: compiling is not the rate
     done, spent, batch = 0, 0.0, 16
     while spent < RATE_BUDGET_S and batch <= 1 << 14:
         i = rng.integers(0, free.shape[0], size=batch)
@@ -274,6 +275,8 @@ def _graph_rate(
     while count > 8 and segment_rate and count * (count - 1) / 2 / segment_rate > RATE_BUDGET_S:
         count //= 2
     spent, rate, timed = 0.0, None, 0
+    if free.shape[0] >= 2:
+        checker.visibility_graph(free[:2])  # warm-up, as for the segments
     while count <= free.shape[0] and spent < RATE_BUDGET_S:
         pts = free[:count]
         t0 = time.perf_counter()

@@ -154,18 +154,22 @@ def _cells(A, b, lo, hi, size) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]
 
 def _covers(cand, rad, cells) -> np.ndarray:
     """cover[j, i]: every vertex of cell i lies in ball j."""
+    from scipy.spatial import cKDTree
+    from scipy.spatial.distance import cdist
+
     vmax = max(len(c[0]) for c in cells)
     V = np.empty((len(cells), vmax, 3))
     for i, (v, _, _) in enumerate(cells):
         V[i, : len(v)] = v
         V[i, len(v) :] = v[0]
-    from scipy.spatial.distance import cdist
-
-    flat = V.reshape(-1, 3)
-    cover = np.empty((len(cand), len(cells)), dtype=bool)
-    for s in range(0, len(cand), 256):
-        d = cdist(cand[s : s + 256], flat, "sqeuclidean").reshape(-1, len(cells), vmax)
-        cover[s : s + 256] = np.all(d <= (rad[s : s + 256] ** 2)[:, None, None], axis=2)
+    # A ball holding every vertex of a cell holds their mean (balls are convex), so
+    # only the cells whose mean lies within the radius (and a rounding margin) are tested.
+    near = cKDTree(V.mean(axis=1)).query_ball_point(cand, rad * (1 + 1e-9) + 1e-12)
+    cover = np.zeros((len(cand), len(cells)), dtype=bool)
+    for j, idx in enumerate(near):
+        if idx:
+            d = cdist(cand[j : j + 1], V[idx].reshape(-1, 3), "sqeuclidean").reshape(len(idx), vmax)
+            cover[j, idx] = np.all(d <= rad[j] ** 2, axis=1)
     return cover
 
 
@@ -372,7 +376,7 @@ def build_link_spheres(
     """Spheres (link frame) for every geometry of the links with ``moving[link]`` True."""
     cache = sphere_cache_dir(cache_dir) if use_cache else None
     by_link: dict[int, list] = {}
-    for g in model.geometries:
+    for gidx, g in enumerate(model.geometries):
         if moving[g.link]:
             if g.kind not in _KINDS:
                 raise ConfigError(
@@ -382,19 +386,21 @@ def build_link_spheres(
                     value="spheres",
                     allowed=_KINDS,
                 )
-            by_link.setdefault(g.link, []).append(g)
+            by_link.setdefault(g.link, []).append((gidx, g))
     links, centres, radii, geo, prot = [], [], [], [], {}
     for link in sorted(by_link):
-        geoms = by_link[link]
+        # Geometry indices come from the enumeration: geometries holding arrays do not
+        # compare with ==, and two equal geometries on one link are still two entries.
+        indexed = by_link[link]
+        geoms = [g for _, g in indexed]
         name = model.link_names[link]
         counts = _split(geoms, spheres_per_link, name) if spheres_per_link else None
-        for gi, g in enumerate(geoms):
+        for gi, (gidx, g) in enumerate(indexed):
             if counts is None:
                 c, r, p = _fit_to_protrusion(g, protrusion_target, max_spheres, cache, name)
             else:
                 c, r = _cached_enclose(g, counts[gi], None, cache)
                 p = protrusion(g, c, r)
-            gidx = model.geometries.index(g)
             prot[gidx] = p
             c_link = c @ g.origin[:3, :3].T + g.origin[:3, 3]
             links.append(np.full(len(r), link))

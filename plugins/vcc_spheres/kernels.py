@@ -70,7 +70,7 @@ def _sd(kind, T, size, planes, p0, p1, x, y, z, enough):
     return math.sqrt(lx * lx + ly * ly + (lz - zc) ** 2) - size[0]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _fk(q, scene, R, t):
     """World rotation R (L, 3, 3) and position t (L, 3) of every link."""
     parent, origin, jkind, axis, dof, order = scene[0], scene[1], scene[2], scene[3], scene[4], scene[5]
@@ -140,7 +140,7 @@ def _scratch(scene):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _begin(q, scene, ws):
     """Kinematics of ``q``: link poses, the links' bounding centres; no group placed."""
     R, t, C, mark = ws[0], ws[1], ws[2], ws[5]
@@ -456,25 +456,38 @@ def _radius(d, V, P, w, dq, Lr, rates, scene):
             rk = max(rk, P[k, u])
         total += min(w[k], rk + d) * dq[k]
     e = d / total if total > 0.0 else np.inf
-    tmin = np.inf
+    # max(t1, t2) >= t1: a check whose t1 is not below the smallest so far cannot lower
+    # it, so the check of smallest t1 goes first and the others only where t1 < tmin
+    first, t1min = -1, np.inf
     for c in range(nc):
-        if rates[c] <= 0.0:
-            continue
-        t1 = V[c] / rates[c]
-        A, B = 0.0, 0.0
-        for k in range(n):
-            u = ck_sel[c, k]
-            if u < 0 or dq[k] == 0.0:
-                continue
-            A += min(ck_W[c, k], P[k, u]) * dq[k]
-            if jkind[dof_link[k]] == 1:
-                B += dq[k]
-        B *= Lr
-        t2 = 2.0 * V[c] / (A + math.sqrt(A * A + 2.0 * B * V[c])) if A + B > 0.0 else np.inf
-        tmin = min(tmin, max(t1, t2))
+        if rates[c] > 0.0 and V[c] / rates[c] < t1min:
+            first, t1min = c, V[c] / rates[c]
+    if first < 0:
+        return max(e, np.inf)
+    tmin = _check_radius(first, V[first], rates[first], dq, Lr, P, jkind, dof_link, ck_W, ck_sel)
+    for c in range(nc):
         if tmin <= e:
             return e
+        if c == first or rates[c] <= 0.0 or V[c] / rates[c] >= tmin:
+            continue
+        tmin = min(tmin, _check_radius(c, V[c], rates[c], dq, Lr, P, jkind, dof_link, ck_W, ck_sel))
     return max(e, tmin)
+
+
+@njit(cache=True, inline="always")
+def _check_radius(c, v, rate, dq, Lr, P, jkind, dof_link, ck_W, ck_sel):
+    """max(t1, t2) of check c (see :func:`_radius`)."""
+    A, B = 0.0, 0.0
+    for k in range(dq.shape[0]):
+        u = ck_sel[c, k]
+        if u < 0 or dq[k] == 0.0:
+            continue
+        A += min(ck_W[c, k], P[k, u]) * dq[k]
+        if jkind[dof_link[k]] == 1:
+            B += dq[k]
+    B *= Lr
+    t2 = 2.0 * v / (A + math.sqrt(A * A + 2.0 * B * v)) if A + B > 0.0 else np.inf
+    return max(v / rate, t2)
 
 
 _QMAX = 4096  # open intervals a certified segment keeps at once

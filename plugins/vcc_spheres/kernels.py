@@ -126,17 +126,24 @@ def _to_world(R, t, lk, src, s, dst, d):
 
 @njit(cache=True)
 def _scratch(scene):
-    """Work arrays of one thread: R, t, link centres C, group centres G, fine centres W,
-    the per-configuration marks of placed links and groups, and the mark counter."""
+    """Work arrays of one thread: R, t, link centres C, group centres G, fine centres W
+    (coordinate-major, (3, S), so the fine loops run over contiguous rows), the
+    per-configuration marks of placed links and groups (the last entry: the mark
+    counter) and a row of temporaries (one per fine sphere of the largest group)."""
     L, ng, ns = scene[0].shape[0], scene[9].shape[0], scene[6].shape[0]
     mark = np.zeros(L + ng + 1, dtype=np.int64)
+    gr_sp = scene[11]
+    big = 1
+    for g in range(gr_sp.shape[0] - 1):
+        big = max(big, gr_sp[g + 1] - gr_sp[g])
     return (
         np.empty((L, 3, 3)),
         np.empty((L, 3)),
         np.empty((L, 3)),
         np.empty((ng, 3)),
-        np.empty((ns, 3)),
+        np.empty((3, ns)),
         mark,
+        np.empty(big),
     )
 
 
@@ -162,10 +169,16 @@ def _groups(lk, R, t, G, mark, gr_start, gr_c):
 
 @njit(cache=True, inline="always")
 def _fine(lk, g, R, t, W, mark, L, gr_sp, sp_c):
-    """World centres of group g's fine spheres (g belongs to unit lk), once per configuration."""
+    """World centres W[:, s] of group g's fine spheres (g belongs to unit lk), once per
+    configuration."""
     if mark[L + g] != mark[-1]:
+        r00, r01, r02, r10, r11, r12 = R[lk, 0, 0], R[lk, 0, 1], R[lk, 0, 2], R[lk, 1, 0], R[lk, 1, 1], R[lk, 1, 2]
+        r20, r21, r22, t0, t1, t2 = R[lk, 2, 0], R[lk, 2, 1], R[lk, 2, 2], t[lk, 0], t[lk, 1], t[lk, 2]
         for s in range(gr_sp[g], gr_sp[g + 1]):
-            _to_world(R, t, lk, sp_c, s, W, s)
+            x, y, z = sp_c[s, 0], sp_c[s, 1], sp_c[s, 2]
+            W[0, s] = r00 * x + r01 * y + r02 * z + t0
+            W[1, s] = r10 * x + r11 * y + r12 * z + t1
+            W[2, s] = r20 * x + r21 * y + r22 * z + t2
         mark[L + g] = mark[-1]
 
 
@@ -175,23 +188,52 @@ def _dist(A, i, B, j):
 
 
 @njit(cache=True, inline="always")
-def _fine_pair(W, G, sp_r, gr_sp, gr_r, ga, gb, pad, lim, exact):
+def _fine_pair(W, G, sp_r, gr_sp, gr_r, ga, gb, pad, lim, exact, tmp):
     """(lower bound, smallest gap found below ``lim`` or ``lim``) over the fine spheres
     of groups ga and gb (placed); stops at the first collision unless ``exact``."""
     e, m = np.inf, lim
+    u0, u1 = gr_sp[gb], gr_sp[gb + 1]
+    gx, gy, gz, rg = G[gb, 0], G[gb, 1], G[gb, 2], gr_r[gb]
     for s in range(gr_sp[ga], gr_sp[ga + 1]):
-        e0 = _dist(W, s, G, gb) - sp_r[s] - gr_r[gb] - pad
+        sx, sy, sz, rs = W[0, s], W[1, s], W[2, s], sp_r[s] + pad
+        e0 = math.sqrt((sx - gx) ** 2 + (sy - gy) ** 2 + (sz - gz) ** 2) - rs - rg
         if e0 >= m:
             e = min(e, e0)  # this sphere is far from all of group gb
             continue
-        for u in range(gr_sp[gb], gr_sp[gb + 1]):
-            e1 = _dist(W, s, W, u) - sp_r[s] - sp_r[u] - pad
-            if e1 < m:
-                m = e1
-                if m <= 0.0 and not exact:
-                    return e1, m
-            e = min(e, e1)
+        for u in range(u0, u1):  # no branch: vectorised
+            tmp[u - u0] = math.sqrt((sx - W[0, u]) ** 2 + (sy - W[1, u]) ** 2 + (sz - W[2, u]) ** 2) - sp_r[u]
+        e1 = _row_min(tmp, u1 - u0) - rs
+        if e1 < m:
+            m = e1
+            if m <= 0.0 and not exact:
+                return e1, m
+        e = min(e, e1)
     return e, m
+
+
+@njit(cache=True, inline="always")
+def _row_min(tmp, n):
+    m = np.inf
+    for i in range(n):
+        m = min(m, tmp[i])
+    return m
+
+
+@njit(cache=True, inline="always")
+def _box_row(T, size, W, s0, s1, sp_r, pad, tmp):
+    """tmp[s - s0]: the gap of fine sphere s (radius + pad) to box (T, size), for s in
+    [s0, s1); the smallest of them."""
+    r00, r01, r02, r10, r11, r12 = T[0, 0], T[0, 1], T[0, 2], T[1, 0], T[1, 1], T[1, 2]
+    r20, r21, r22, t0, t1, t2 = T[2, 0], T[2, 1], T[2, 2], T[0, 3], T[1, 3], T[2, 3]
+    hx, hy, hz = size[0], size[1], size[2]
+    for s in range(s0, s1):  # no branch: vectorised
+        dx, dy, dz = W[0, s] - t0, W[1, s] - t1, W[2, s] - t2
+        qx = abs(r00 * dx + r10 * dy + r20 * dz) - hx
+        qy = abs(r01 * dx + r11 * dy + r21 * dz) - hy
+        qz = abs(r02 * dx + r12 * dy + r22 * dz) - hz
+        out = math.sqrt(max(qx, 0.0) ** 2 + max(qy, 0.0) ** 2 + max(qz, 0.0) ** 2)
+        tmp[s - s0] = out + min(max(qx, max(qy, qz)), 0.0) - (sp_r[s] + pad)
+    return _row_min(tmp, s1 - s0)
 
 
 @njit(cache=True, inline="always")
@@ -268,7 +310,7 @@ def _table_segment(Pi, Pj, k, tables, stack):
 
 
 @njit(cache=True)
-def _gap(q, scene, cap, exact, ws, rates, scale, vout):
+def _gap(q, scene, cap, exact, ws, rates, scale, vout, perm):
     """Smallest gap (min with ``cap``) of configuration ``q``; without ``exact``, returns
     as soon as a collision (gap <= 0) is found. Every level of the hierarchy is skipped
     when its lower bound cannot beat the best gap so far. With ``rates`` (per check, how
@@ -279,17 +321,20 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
     the same along the whole segment): the result is then a lower bound only together
     with ``min(vout)``. Without ``exact``, a check whose table (:func:`_table_point`)
     bounds it at or above the limit is not refined. With ``vout`` of one entry per
-    check, it gets each check's lower bound (inf for a skipped check)."""
+    check, it gets each check's lower bound (inf for a skipped check). ``perm`` (empty:
+    the scene's order) is the order the checks are visited in."""
     sp_c, sp_r, gr_start, gr_c, gr_r, gr_sp, _, lb_r = scene[6:14]
     ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[14:21]
     ck_kind, ck_a, ck_b, ck_pad = scene[21], scene[22], scene[23], scene[24]
     tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val = scene[31:37]
-    R, t, C, G, W, mark = ws
+    R, t, C, G, W, mark, tmp = ws
     L, best = R.shape[0], cap
     _begin(q, scene, ws)
     want, keep = rates.shape[0] > 0, vout.shape[0] > 0
     tb = scale  # the smallest (lower bound) / rate so far: refining past it certifies no more
-    for k in range(ck_kind.shape[0]):
+    ordered = perm.shape[0] > 0
+    for kk in range(ck_kind.shape[0]):
+        k = perm[kk] if ordered else kk
         a, b, pad, lim = ck_a[k], ck_b[k], ck_pad[k], best
         if want:
             if rates[k] <= 0.0:
@@ -317,18 +362,26 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
                         lb = _sd(kind, ob_T[b], ob_size[b], planes, p0, p1, gx, gy, gz, lim + rg) - rg
                     if lb < lim:
                         _fine(a, g, R, t, W, mark, L, gr_sp, sp_c)
-                        lb = np.inf
-                        for s in range(gr_sp[g], gr_sp[g + 1]):
-                            rs = sp_r[s] + pad
-                            e = _sd(
-                                kind, ob_T[b], ob_size[b], planes, p0, p1, W[s, 0], W[s, 1], W[s, 2], lim + rs
-                            )
-                            e -= rs
+                        if kind == 0:
+                            e = _box_row(ob_T[b], ob_size[b], W, gr_sp[g], gr_sp[g + 1], sp_r, pad, tmp)
                             if e < lim:
                                 best, lim = min(best, e), e
                                 if e <= 0.0 and not exact:
                                     return e
-                            lb = min(lb, e)
+                            lb = e
+                        else:
+                            lb = np.inf
+                            for s in range(gr_sp[g], gr_sp[g + 1]):
+                                rs = sp_r[s] + pad
+                                e = _sd(
+                                    kind, ob_T[b], ob_size[b], planes, p0, p1, W[0, s], W[1, s], W[2, s], lim + rs
+                                )
+                                e -= rs
+                                if e < lim:
+                                    best, lim = min(best, e), e
+                                    if e <= 0.0 and not exact:
+                                        return e
+                                lb = min(lb, e)
                     v = min(v, lb)
         else:  # units a and b
             v = _dist(C, a, C, b) - lb_r[a] - lb_r[b] - pad
@@ -347,7 +400,7 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
                             if e < lim:
                                 _fine(a, ga, R, t, W, mark, L, gr_sp, sp_c)
                                 _fine(b, gb, R, t, W, mark, L, gr_sp, sp_c)
-                                e, m = _fine_pair(W, G, sp_r, gr_sp, gr_r, ga, gb, pad, lim, exact)
+                                e, m = _fine_pair(W, G, sp_r, gr_sp, gr_r, ga, gb, pad, lim, exact, tmp)
                                 if m < lim:
                                     best, lim = min(best, m), m
                                     if m <= 0.0 and not exact:
@@ -366,11 +419,11 @@ def gaps(Q, scene, cap, exact):
     """Gap of every configuration Q (N, n), capped at ``cap``."""
     N = Q.shape[0]
     out = np.empty(N)
-    none = np.empty(0)
+    none, same = np.empty(0), np.empty(0, dtype=np.int64)
     for blk in prange((N + _BLOCK - 1) // _BLOCK):
         ws = _scratch(scene)
         for i in range(blk * _BLOCK, min(N, (blk + 1) * _BLOCK)):
-            out[i] = _gap(Q[i], scene, cap, exact, ws, none, 0.0, none)
+            out[i] = _gap(Q[i], scene, cap, exact, ws, none, 0.0, none, same)
     return out
 
 
@@ -410,11 +463,11 @@ def point_data(Q, scene):
     distances of :func:`_rho` (N, n, U); what the certified segments reuse at their ends."""
     N, nc, n, U = Q.shape[0], scene[21].shape[0], Q.shape[1], scene[0].shape[0]
     D, V, RHO = np.empty(N), np.empty((N, nc)), np.empty((N, n, U))
-    none = np.empty(0)
+    none, same = np.empty(0), np.empty(0, dtype=np.int64)
     for blk in prange((N + _BLOCK - 1) // _BLOCK):
         ws = _scratch(scene)
         for i in range(blk * _BLOCK, min(N, (blk + 1) * _BLOCK)):
-            D[i] = _gap(Q[i], scene, np.inf, True, ws, none, 0.0, V[i])
+            D[i] = _gap(Q[i], scene, np.inf, True, ws, none, 0.0, V[i], same)
             _rho(scene, ws, RHO[i])
     return D, V, RHO
 
@@ -517,6 +570,12 @@ def _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rat
             rates[c] += ck_W[c, k] * dq[k]
         if rates[c] > 0.0 and _table_segment(P[i], P[j], c, tables, stack):
             rates[c] = 0.0  # positive all along the segment
+    # checks visited closest first (the smaller end's V / rate): the radius bound falls
+    # early, so the others are refined less; the ones that collide come first too
+    keys = np.empty(ck_W.shape[0])
+    for c in range(ck_W.shape[0]):
+        keys[c] = min(V[i, c], V[j, c]) / rates[c] if rates[c] > 0.0 else np.inf
+    perm = np.argsort(keys, kind="mergesort")
     # ring buffer of intervals (t0, t1, certified radius at t0, at t1), in units of t
     head, size = 0, 1
     Qs[0, 0], Qs[0, 1] = 0.0, 1.0
@@ -533,7 +592,7 @@ def _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rat
         tm = 0.5 * (lo + hi)
         for k in range(n):
             q[k] = P[i, k] + tm * (P[j, k] - P[i, k])
-        d = _gap(q, scene, np.inf, False, ws, rates, 0.51 * (hi - lo), Vm)
+        d = _gap(q, scene, np.inf, False, ws, rates, 0.51 * (hi - lo), Vm, perm)
         evals += 1
         if d <= 0.0:
             return -evals
@@ -563,7 +622,7 @@ def _sampled(P, i, j, d0, d1, step, scene, ws, q):
         length += (P[j, k] - P[i, k]) ** 2
     m = max(1, int(math.ceil(math.sqrt(length) / step - 1e-12)))
     checked = 0
-    none = np.empty(0)
+    none, same = np.empty(0), np.empty(0, dtype=np.int64)
     s = 1
     while s * 2 < m:
         s *= 2
@@ -574,7 +633,7 @@ def _sampled(P, i, j, d0, d1, step, scene, ws, q):
             for k in range(n):
                 q[k] = P[i, k] + tm * (P[j, k] - P[i, k])
             checked += 1
-            if _gap(q, scene, 1e-9, False, ws, none, 0.0, none) <= 0.0:
+            if _gap(q, scene, 1e-9, False, ws, none, 0.0, none, same) <= 0.0:
                 return -checked
             kk += 2 * s
         s //= 2

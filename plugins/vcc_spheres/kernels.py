@@ -190,7 +190,9 @@ def _dist(A, i, B, j):
 @njit(cache=True, inline="always")
 def _fine_pair(W, G, sp_r, gr_sp, gr_r, ga, gb, pad, lim, exact, tmp):
     """(lower bound, smallest gap found below ``lim`` or ``lim``) over the fine spheres
-    of groups ga and gb (placed); stops at the first collision unless ``exact``."""
+    of groups ga and gb (placed); stops at the first collision unless ``exact``. Without
+    ``exact``, a pair is measured only when its squared distance shows it may be below
+    the smallest gap so far; the others count as that gap (a lower bound of theirs)."""
     e, m = np.inf, lim
     u0, u1 = gr_sp[gb], gr_sp[gb + 1]
     gx, gy, gz, rg = G[gb, 0], G[gb, 1], G[gb, 2], gr_r[gb]
@@ -200,9 +202,22 @@ def _fine_pair(W, G, sp_r, gr_sp, gr_r, ga, gb, pad, lim, exact, tmp):
         if e0 >= m:
             e = min(e, e0)  # this sphere is far from all of group gb
             continue
-        for u in range(u0, u1):  # no branch: vectorised
-            tmp[u - u0] = math.sqrt((sx - W[0, u]) ** 2 + (sy - W[1, u]) ** 2 + (sz - W[2, u]) ** 2) - sp_r[u]
-        e1 = _row_min(tmp, u1 - u0) - rs
+        if exact:
+            for u in range(u0, u1):  # no branch: vectorised
+                tmp[u - u0] = math.sqrt((sx - W[0, u]) ** 2 + (sy - W[1, u]) ** 2 + (sz - W[2, u]) ** 2) - sp_r[u]
+            e1 = _row_min(tmp, u1 - u0) - rs
+        else:
+            e1, far, reach = np.inf, False, m + rs + 1e-12
+            for u in range(u0, u1):
+                d2 = (sx - W[0, u]) ** 2 + (sy - W[1, u]) ** 2 + (sz - W[2, u]) ** 2
+                r = reach + sp_r[u]
+                if r > 0.0 and d2 < r * r:
+                    e1 = min(e1, math.sqrt(d2) - sp_r[u])
+                else:
+                    far = True  # its gap exceeds m
+            e1 -= rs
+            if far:
+                e = min(e, m)
         if e1 < m:
             m = e1
             if m <= 0.0 and not exact:

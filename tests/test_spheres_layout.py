@@ -190,7 +190,7 @@ def test_tables_change_no_answer(cache):
     """The same points and segments are free with and without the tables (ur3)."""
     checker = _checker("ur3_shelf", cache)
     sc = checker.scene
-    bare = sc[:31] + layout._no_tables(len(sc[21]))
+    bare = sc[:31] + layout._no_tables(len(sc[21])) + sc[37:]
     rng = np.random.default_rng(13)
     q = rng.uniform(checker.lower, checker.upper, size=(3000, checker.dimension))
     np.testing.assert_array_equal(

@@ -18,7 +18,10 @@ the kernels index it by position, see ``_S_*`` in the checker):
 - per check a table (entries 31-36: its joints, their lower limits, cells per unit,
   cells per joint, the offsets of its pyramid levels, the values; offset -1: none) of
   lower bounds of its gap per cell of the joints it depends on
-  (:mod:`vcc_spheres.layout` builds them for checks on at most 2 joints).
+  (:mod:`vcc_spheres.layout` builds them for checks on at most 2 joints);
+- obstacle fields (entries 37-41): per unit the offset of its grid (-1: none), the
+  grids' lower corner, cells per unit length and cells per axis, the values: per cell
+  a lower bound of the distance from any point of it to the unit's checked obstacles.
 
 ``gap`` is the smallest (sphere surface to obstacle) or (sphere to sphere) distance
 minus the padding, negative in collision; against boxes, spheres, cylinders and
@@ -68,6 +71,21 @@ def _sd(kind, T, size, planes, p0, p1, x, y, z, enough):
         return out + min(max(qr, qz), 0.0)
     zc = min(max(lz, -size[1]), size[1])
     return math.sqrt(lx * lx + ly * ly + (lz - zc) ** 2) - size[0]
+
+
+@njit(cache=True, parallel=True)
+def obstacle_distance(X, scene, obs):
+    """Per world point X[i], the smallest distance (a lower bound for polytopes) to the
+    obstacles ``obs``."""
+    ob_kind, ob_T, ob_size, ob_pl, planes = scene[14], scene[15], scene[16], scene[17], scene[18]
+    out = np.empty(X.shape[0])
+    for i in prange(X.shape[0]):
+        m = np.inf
+        for b in obs:
+            x, y, z = X[i, 0], X[i, 1], X[i, 2]
+            m = min(m, _sd(ob_kind[b], ob_T[b], ob_size[b], planes, ob_pl[b], ob_pl[b + 1], x, y, z, np.inf))
+        out[i] = m
+    return out
 
 
 @njit(cache=True, inline="always")
@@ -144,17 +162,32 @@ def _scratch(scene):
         np.empty((3, ns)),
         mark,
         np.empty(big),
+        np.empty(L),
     )
 
 
 @njit(cache=True, inline="always")
 def _begin(q, scene, ws):
-    """Kinematics of ``q``: link poses, the links' bounding centres; no group placed."""
-    R, t, C, mark = ws[0], ws[1], ws[2], ws[5]
+    """Kinematics of ``q``: link poses, the links' bounding centres, each unit's lower
+    bound of its distance to its obstacles (its field's cell at its bounding centre,
+    minus its bounding radius; -inf without one); no group placed."""
+    R, t, C, mark, clr = ws[0], ws[1], ws[2], ws[5], ws[7]
     _fk(q, scene, R, t)
-    lb_c = scene[12]
+    lb_c, lb_r = scene[12], scene[13]
+    gd_off, gd_lo, gd_inv, gd_n, gd_val = scene[37], scene[38], scene[39], scene[40], scene[41]
     for lk in range(lb_c.shape[0]):
         _to_world(R, t, lk, lb_c, lk, C, lk)
+        clr[lk] = -np.inf
+        if gd_off[lk] >= 0:
+            idx = 0
+            for m in range(3):
+                f = (C[lk, m] - gd_lo[m]) * gd_inv[m]
+                if not (f >= 0.0 and f < gd_n[m]):  # also NaN
+                    idx = -1
+                    break
+                idx = idx * gd_n[m] + min(int(f), gd_n[m] - 1)
+            if idx >= 0:
+                clr[lk] = gd_val[gd_off[lk] + idx] - lb_r[lk]
     mark[-1] += 1
 
 
@@ -324,7 +357,7 @@ def _table_segment(Pi, Pj, k, tables, stack):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _gap(q, scene, cap, exact, ws, rates, scale, vout, perm):
     """Smallest gap (min with ``cap``) of configuration ``q``; without ``exact``, returns
     as soon as a collision (gap <= 0) is found. Every level of the hierarchy is skipped
@@ -342,7 +375,7 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout, perm):
     ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[14:21]
     ck_kind, ck_a, ck_b, ck_pad = scene[21], scene[22], scene[23], scene[24]
     tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val = scene[31:37]
-    R, t, C, G, W, mark, tmp = ws
+    R, t, C, G, W, mark, tmp, clr = ws
     L, best = R.shape[0], cap
     _begin(q, scene, ws)
     want, keep = rates.shape[0] > 0, vout.shape[0] > 0
@@ -358,7 +391,9 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout, perm):
                 continue
             lim = min(best, tb * rates[k] + 1e-12)
         tab = tb_off[k, 0] >= 0 and not exact
-        if ck_kind[k] == 0:  # unit a against obstacle b
+        if ck_kind[k] == 0 and clr[a] - pad >= lim:  # the unit's field clears it
+            v = clr[a] - pad
+        elif ck_kind[k] == 0:  # unit a against obstacle b
             kind, p0, p1 = ob_kind[b], ob_pl[b], ob_pl[b + 1]
             bx, by, bz, br = ob_bc[b, 0], ob_bc[b, 1], ob_bc[b, 2], ob_br[b]
             cx, cy, cz, ra = C[a, 0], C[a, 1], C[a, 2], lb_r[a] + pad

@@ -357,7 +357,8 @@ def compile_scene(model, spheres: LinkSpheres, cache_dir: Path | None = None) ->
     for u in range(U):
         sel = unit == u
         Wl[u] = joint_motion_bounds(tree, LinkSpheres(unit[sel], centre[sel], radius[sel], {}))
-    rows = _checks(model, tree, unit, Wl, obstacles, index, _reach(tree, moving, centre, radius, unit, U))
+    reach = _reach(tree, moving, centre, radius, unit, U)
+    rows = _checks(model, tree, unit, Wl, obstacles, index, reach)
     has = np.bincount(unit, minlength=U) > 0
     i64 = lambda x: np.ascontiguousarray(x, dtype=np.int64)  # noqa: E731
     f64 = lambda x: np.ascontiguousarray(x, dtype=float)  # noqa: E731
@@ -367,8 +368,9 @@ def compile_scene(model, spheres: LinkSpheres, cache_dir: Path | None = None) ->
     tail = (*_downstream(tree, has), f64(spread))
     checks = _check_arrays(rows, model.dimension)
     scene = head + body + obstacles + checks[:5] + tail + checks[5:] + _no_tables(len(rows))
-    scene = _ordered(scene, model, rows)
-    return scene[:31] + _tables(scene, model.lower, model.upper, sphere_cache_dir(cache_dir)), tree
+    scene = _ordered(scene + _no_fields(U), model, rows)
+    tables = _tables(scene, model.lower, model.upper, sphere_cache_dir(cache_dir))
+    return scene[:31] + tables + _fields(scene, reach), tree
 
 
 def _check_arrays(rows, n) -> tuple:
@@ -394,9 +396,51 @@ def _ordered(scene, model, rows) -> tuple:
 
 
 def single_check(scene, k: int) -> tuple:
-    """The scene with check k alone and no tables."""
+    """The scene with check k alone and no tables or obstacle fields."""
     one = tuple(np.ascontiguousarray(a[k : k + 1]) for a in scene[21:26])
-    return scene[:21] + one + scene[26:30] + (np.ascontiguousarray(scene[30][k : k + 1]),) + _no_tables(1)
+    sel = (np.ascontiguousarray(scene[30][k : k + 1]),)
+    return scene[:21] + one + scene[26:30] + sel + _no_tables(1) + _no_fields(len(scene[0]))
+
+
+# -- obstacle fields ------------------------------------------------------------------
+# Per unit with obstacle checks, a grid over the region its bounding centre can reach
+# holding in each cell a lower bound of the distance from any point of the cell to the
+# nearest of the unit's checked obstacles (the kernels' distance at the cell's centre
+# minus half the cell's diagonal: it is 1-Lipschitz). Units checked against the same
+# obstacles share a grid. One lookup per unit and configuration then clears all of the
+# unit's obstacle checks whose padding it exceeds by the limit.
+_FIELD_CELLS = 64  # per axis
+
+
+def _no_fields(U: int) -> tuple:
+    """Field arrays (see :mod:`vcc_spheres.kernels`) for U units without fields."""
+    return (np.full(U, -1, dtype=np.int64), np.zeros(3), np.zeros(3), np.ones(3, dtype=np.int64), np.zeros(0))
+
+
+def _fields(scene, reach) -> tuple:
+    """The obstacle field arrays of ``scene`` (``reach``: per unit a ball holding it)."""
+    U = len(scene[0])
+    p0, rad = reach
+    sets: dict[tuple, list[int]] = {}
+    for u in range(U):
+        obs = sorted(set(scene[23][(scene[21] == 0) & (scene[22] == u)].tolist()))
+        if obs and np.isfinite(rad[u]):
+            sets.setdefault(tuple(obs), []).append(u)
+    if not sets:
+        return _no_fields(U)
+    units = [u for us in sets.values() for u in us]
+    lo = np.min(p0[units] - rad[units, None], axis=0)
+    hi = np.max(p0[units] + rad[units, None], axis=0)
+    n = np.full(3, _FIELD_CELLS, dtype=np.int64)
+    h = (hi - lo) / n
+    axes = [lo[i] + (np.arange(n[i]) + 0.5) * h[i] for i in range(3)]
+    pts = np.ascontiguousarray(np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3))
+    half = 0.5 * float(np.linalg.norm(h)) * (1 + 1e-9) + 1e-9
+    off, values = np.full(U, -1, dtype=np.int64), []
+    for k, (obs, us) in enumerate(sets.items()):
+        off[us] = k * len(pts)
+        values.append(kernels.obstacle_distance(pts, scene, np.array(obs, dtype=np.int64)) - half)
+    return off, lo, 1.0 / h, n, np.ascontiguousarray(np.concatenate(values))
 
 
 # -- tables ---------------------------------------------------------------------------

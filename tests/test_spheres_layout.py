@@ -204,3 +204,47 @@ def test_tables_change_no_answer(cache):
         out.append(kernels.segments(P, ii, jj, *data, checker.weights, s, True, 0.05, 20000) > 0)
     np.testing.assert_array_equal(out[0], out[1])
     assert 0 < out[0].mean() < 1
+
+
+@pytest.mark.parametrize("name", ["ur3_shelf", "iiwa7_shelves"])
+def test_obstacle_fields_are_lower_bounds(name, cache):
+    """Every unit's field value is at most the distance from any point of its cell to
+    the unit's checked obstacles (random points in random cells, exact distances)."""
+    checker = _checker(name, cache)
+    sc = checker.scene
+    off, lo, inv, n, val = sc[37:42]
+    units = np.flatnonzero(off >= 0)
+    assert units.size > 0
+    rng = np.random.default_rng(14)
+    for u in units:
+        obs = np.unique(sc[23][(sc[21] == 0) & (sc[22] == u)])
+        cells = rng.integers(0, n, size=(4000, 3))
+        x = np.ascontiguousarray(lo + (cells + rng.uniform(0, 1, size=cells.shape)) / inv)
+        exact = kernels.obstacle_distance(x, sc, obs.astype(np.int64))
+        field = val[off[u] + (cells[:, 0] * n[1] + cells[:, 1]) * n[2] + cells[:, 2]]
+        assert np.all(field <= exact), f"{name}: unit {u} field above the distance"
+        assert np.mean(exact - field) < 0.1  # and not vacuous
+
+
+def test_fields_change_no_answer(cache):
+    """The same points are free, the same clearances found and the same segments free
+    with and without the obstacle fields (iiwa7)."""
+    checker = _checker("iiwa7_shelves", cache)
+    sc = checker.scene
+    bare = sc[:37] + layout._no_fields(len(sc[0]))
+    rng = np.random.default_rng(15)
+    q = rng.uniform(checker.lower, checker.upper, size=(3000, checker.dimension))
+    np.testing.assert_array_equal(
+        kernels.gaps(q, sc, 1e-9, False) > 0, kernels.gaps(q, bare, 1e-9, False) > 0
+    )
+    np.testing.assert_allclose(
+        kernels.gaps(q, sc, np.inf, True), kernels.gaps(q, bare, np.inf, True), rtol=0, atol=1e-12
+    )
+    P = np.ascontiguousarray(q[kernels.gaps(q, sc, 1e-9, False) > 0][:60])
+    ii, jj = np.triu_indices(len(P), 1)
+    out = []
+    for s in (sc, bare):
+        data = kernels.point_data(P, s)
+        out.append(kernels.segments(P, ii, jj, *data, checker.weights, s, True, 0.05, 20000) > 0)
+    np.testing.assert_array_equal(out[0], out[1])
+    assert 0 < out[0].mean() < 1

@@ -205,8 +205,9 @@ def _fine(lk, g, R, t, W, mark, L, gr_sp, sp_c):
     """World centres W[:, s] of group g's fine spheres (g belongs to unit lk), once per
     configuration."""
     if mark[L + g] != mark[-1]:
-        r00, r01, r02, r10, r11, r12 = R[lk, 0, 0], R[lk, 0, 1], R[lk, 0, 2], R[lk, 1, 0], R[lk, 1, 1], R[lk, 1, 2]
-        r20, r21, r22, t0, t1, t2 = R[lk, 2, 0], R[lk, 2, 1], R[lk, 2, 2], t[lk, 0], t[lk, 1], t[lk, 2]
+        r00, r01, r02, t0 = R[lk, 0, 0], R[lk, 0, 1], R[lk, 0, 2], t[lk, 0]
+        r10, r11, r12, t1 = R[lk, 1, 0], R[lk, 1, 1], R[lk, 1, 2], t[lk, 1]
+        r20, r21, r22, t2 = R[lk, 2, 0], R[lk, 2, 1], R[lk, 2, 2], t[lk, 2]
         for s in range(gr_sp[g], gr_sp[g + 1]):
             x, y, z = sp_c[s, 0], sp_c[s, 1], sp_c[s, 2]
             W[0, s] = r00 * x + r01 * y + r02 * z + t0
@@ -237,7 +238,8 @@ def _fine_pair(W, G, sp_r, gr_sp, gr_r, ga, gb, pad, lim, exact, tmp):
             continue
         if exact:
             for u in range(u0, u1):  # no branch: vectorised
-                tmp[u - u0] = math.sqrt((sx - W[0, u]) ** 2 + (sy - W[1, u]) ** 2 + (sz - W[2, u]) ** 2) - sp_r[u]
+                d2 = (sx - W[0, u]) ** 2 + (sy - W[1, u]) ** 2 + (sz - W[2, u]) ** 2
+                tmp[u - u0] = math.sqrt(d2) - sp_r[u]
             e1 = _row_min(tmp, u1 - u0) - rs
         else:
             e1, far, reach = np.inf, False, m + rs + 1e-12
@@ -257,6 +259,26 @@ def _fine_pair(W, G, sp_r, gr_sp, gr_r, ga, gb, pad, lim, exact, tmp):
                 return e1, m
         e = min(e, e1)
     return e, m
+
+
+@njit(cache=True, inline="always")
+def _fine_obstacle(kind, T, size, planes, p0, p1, W, s0, s1, sp_r, pad, lim, exact, tmp):
+    """(lower bound, smallest gap found below ``lim`` or ``lim``) of fine spheres
+    [s0, s1) (placed) against one obstacle; stops at the first collision unless
+    ``exact``."""
+    if kind == 0:
+        e = _box_row(T, size, W, s0, s1, sp_r, pad, tmp)
+        return e, min(e, lim)
+    lb, m = np.inf, lim
+    for s in range(s0, s1):
+        rs = sp_r[s] + pad
+        e = _sd(kind, T, size, planes, p0, p1, W[0, s], W[1, s], W[2, s], m + rs) - rs
+        if e < m:
+            m = e
+            if e <= 0.0 and not exact:
+                return e, m
+        lb = min(lb, e)
+    return lb, m
 
 
 @njit(cache=True, inline="always")
@@ -412,26 +434,14 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout, perm):
                         lb = _sd(kind, ob_T[b], ob_size[b], planes, p0, p1, gx, gy, gz, lim + rg) - rg
                     if lb < lim:
                         _fine(a, g, R, t, W, mark, L, gr_sp, sp_c)
-                        if kind == 0:
-                            e = _box_row(ob_T[b], ob_size[b], W, gr_sp[g], gr_sp[g + 1], sp_r, pad, tmp)
-                            if e < lim:
-                                best, lim = min(best, e), e
-                                if e <= 0.0 and not exact:
-                                    return e
-                            lb = e
-                        else:
-                            lb = np.inf
-                            for s in range(gr_sp[g], gr_sp[g + 1]):
-                                rs = sp_r[s] + pad
-                                e = _sd(
-                                    kind, ob_T[b], ob_size[b], planes, p0, p1, W[0, s], W[1, s], W[2, s], lim + rs
-                                )
-                                e -= rs
-                                if e < lim:
-                                    best, lim = min(best, e), e
-                                    if e <= 0.0 and not exact:
-                                        return e
-                                lb = min(lb, e)
+                        s0, s1 = gr_sp[g], gr_sp[g + 1]
+                        lb, m = _fine_obstacle(
+                            kind, ob_T[b], ob_size[b], planes, p0, p1, W, s0, s1, sp_r, pad, lim, exact, tmp
+                        )
+                        if m < lim:
+                            best, lim = min(best, m), m
+                            if m <= 0.0 and not exact:
+                                return m
                     v = min(v, lb)
         else:  # units a and b
             v = _dist(C, a, C, b) - lb_r[a] - lb_r[b] - pad

@@ -18,7 +18,10 @@ the kernels index it by position, see ``_S_*`` in the checker):
 - per check a table (entries 31-36: its joints, their lower limits, cells per unit,
   cells per joint, the offsets of its pyramid levels, the values; offset -1: none) of
   lower bounds of its gap per cell of the joints it depends on
-  (:mod:`vcc_spheres.layout` builds them for checks on at most 2 joints).
+  (:mod:`vcc_spheres.layout` builds them for checks on at most 2 joints);
+- obstacle fields (entries 37-41): per unit the offset of its grid (-1: none), the
+  grids' lower corner, cells per unit length and cells per axis, the values: per cell
+  a lower bound of the distance from any point of it to the unit's checked obstacles.
 
 ``gap`` is the smallest (sphere surface to obstacle) or (sphere to sphere) distance
 minus the padding, negative in collision; against boxes, spheres, cylinders and
@@ -70,7 +73,22 @@ def _sd(kind, T, size, planes, p0, p1, x, y, z, enough):
     return math.sqrt(lx * lx + ly * ly + (lz - zc) ** 2) - size[0]
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
+def obstacle_distance(X, scene, obs):
+    """Per world point X[i], the smallest distance (a lower bound for polytopes) to the
+    obstacles ``obs``."""
+    ob_kind, ob_T, ob_size, ob_pl, planes = scene[14], scene[15], scene[16], scene[17], scene[18]
+    out = np.empty(X.shape[0])
+    for i in prange(X.shape[0]):
+        m = np.inf
+        for b in obs:
+            x, y, z = X[i, 0], X[i, 1], X[i, 2]
+            m = min(m, _sd(ob_kind[b], ob_T[b], ob_size[b], planes, ob_pl[b], ob_pl[b + 1], x, y, z, np.inf))
+        out[i] = m
+    return out
+
+
+@njit(cache=True, inline="always")
 def _fk(q, scene, R, t):
     """World rotation R (L, 3, 3) and position t (L, 3) of every link."""
     parent, origin, jkind, axis, dof, order = scene[0], scene[1], scene[2], scene[3], scene[4], scene[5]
@@ -126,28 +144,50 @@ def _to_world(R, t, lk, src, s, dst, d):
 
 @njit(cache=True)
 def _scratch(scene):
-    """Work arrays of one thread: R, t, link centres C, group centres G, fine centres W,
-    the per-configuration marks of placed links and groups, and the mark counter."""
+    """Work arrays of one thread: R, t, link centres C, group centres G, fine centres W
+    (coordinate-major, (3, S), so the fine loops run over contiguous rows), the
+    per-configuration marks of placed links and groups (the last entry: the mark
+    counter) and a row of temporaries (one per fine sphere of the largest group)."""
     L, ng, ns = scene[0].shape[0], scene[9].shape[0], scene[6].shape[0]
     mark = np.zeros(L + ng + 1, dtype=np.int64)
+    gr_sp = scene[11]
+    big = 1
+    for g in range(gr_sp.shape[0] - 1):
+        big = max(big, gr_sp[g + 1] - gr_sp[g])
     return (
         np.empty((L, 3, 3)),
         np.empty((L, 3)),
         np.empty((L, 3)),
         np.empty((ng, 3)),
-        np.empty((ns, 3)),
+        np.empty((3, ns)),
         mark,
+        np.empty(big),
+        np.empty(L),
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _begin(q, scene, ws):
-    """Kinematics of ``q``: link poses, the links' bounding centres; no group placed."""
-    R, t, C, mark = ws[0], ws[1], ws[2], ws[5]
+    """Kinematics of ``q``: link poses, the links' bounding centres, each unit's lower
+    bound of its distance to its obstacles (its field's cell at its bounding centre,
+    minus its bounding radius; -inf without one); no group placed."""
+    R, t, C, mark, clr = ws[0], ws[1], ws[2], ws[5], ws[7]
     _fk(q, scene, R, t)
-    lb_c = scene[12]
+    lb_c, lb_r = scene[12], scene[13]
+    gd_off, gd_lo, gd_inv, gd_n, gd_val = scene[37], scene[38], scene[39], scene[40], scene[41]
     for lk in range(lb_c.shape[0]):
         _to_world(R, t, lk, lb_c, lk, C, lk)
+        clr[lk] = -np.inf
+        if gd_off[lk] >= 0:
+            idx = 0
+            for m in range(3):
+                f = (C[lk, m] - gd_lo[m]) * gd_inv[m]
+                if not (f >= 0.0 and f < gd_n[m]):  # also NaN
+                    idx = -1
+                    break
+                idx = idx * gd_n[m] + min(int(f), gd_n[m] - 1)
+            if idx >= 0:
+                clr[lk] = gd_val[gd_off[lk] + idx] - lb_r[lk]
     mark[-1] += 1
 
 
@@ -162,10 +202,17 @@ def _groups(lk, R, t, G, mark, gr_start, gr_c):
 
 @njit(cache=True, inline="always")
 def _fine(lk, g, R, t, W, mark, L, gr_sp, sp_c):
-    """World centres of group g's fine spheres (g belongs to unit lk), once per configuration."""
+    """World centres W[:, s] of group g's fine spheres (g belongs to unit lk), once per
+    configuration."""
     if mark[L + g] != mark[-1]:
+        r00, r01, r02, t0 = R[lk, 0, 0], R[lk, 0, 1], R[lk, 0, 2], t[lk, 0]
+        r10, r11, r12, t1 = R[lk, 1, 0], R[lk, 1, 1], R[lk, 1, 2], t[lk, 1]
+        r20, r21, r22, t2 = R[lk, 2, 0], R[lk, 2, 1], R[lk, 2, 2], t[lk, 2]
         for s in range(gr_sp[g], gr_sp[g + 1]):
-            _to_world(R, t, lk, sp_c, s, W, s)
+            x, y, z = sp_c[s, 0], sp_c[s, 1], sp_c[s, 2]
+            W[0, s] = r00 * x + r01 * y + r02 * z + t0
+            W[1, s] = r10 * x + r11 * y + r12 * z + t1
+            W[2, s] = r20 * x + r21 * y + r22 * z + t2
         mark[L + g] = mark[-1]
 
 
@@ -175,23 +222,88 @@ def _dist(A, i, B, j):
 
 
 @njit(cache=True, inline="always")
-def _fine_pair(W, G, sp_r, gr_sp, gr_r, ga, gb, pad, lim, exact):
+def _fine_pair(W, G, sp_r, gr_sp, gr_r, ga, gb, pad, lim, exact, tmp):
     """(lower bound, smallest gap found below ``lim`` or ``lim``) over the fine spheres
-    of groups ga and gb (placed); stops at the first collision unless ``exact``."""
+    of groups ga and gb (placed); stops at the first collision unless ``exact``. Without
+    ``exact``, a pair is measured only when its squared distance shows it may be below
+    the smallest gap so far; the others count as that gap (a lower bound of theirs)."""
     e, m = np.inf, lim
+    u0, u1 = gr_sp[gb], gr_sp[gb + 1]
+    gx, gy, gz, rg = G[gb, 0], G[gb, 1], G[gb, 2], gr_r[gb]
     for s in range(gr_sp[ga], gr_sp[ga + 1]):
-        e0 = _dist(W, s, G, gb) - sp_r[s] - gr_r[gb] - pad
+        sx, sy, sz, rs = W[0, s], W[1, s], W[2, s], sp_r[s] + pad
+        e0 = math.sqrt((sx - gx) ** 2 + (sy - gy) ** 2 + (sz - gz) ** 2) - rs - rg
         if e0 >= m:
             e = min(e, e0)  # this sphere is far from all of group gb
             continue
-        for u in range(gr_sp[gb], gr_sp[gb + 1]):
-            e1 = _dist(W, s, W, u) - sp_r[s] - sp_r[u] - pad
-            if e1 < m:
-                m = e1
-                if m <= 0.0 and not exact:
-                    return e1, m
-            e = min(e, e1)
+        if exact:
+            for u in range(u0, u1):  # no branch: vectorised
+                d2 = (sx - W[0, u]) ** 2 + (sy - W[1, u]) ** 2 + (sz - W[2, u]) ** 2
+                tmp[u - u0] = math.sqrt(d2) - sp_r[u]
+            e1 = _row_min(tmp, u1 - u0) - rs
+        else:
+            e1, far, reach = np.inf, False, m + rs + 1e-12
+            for u in range(u0, u1):
+                d2 = (sx - W[0, u]) ** 2 + (sy - W[1, u]) ** 2 + (sz - W[2, u]) ** 2
+                r = reach + sp_r[u]
+                if r > 0.0 and d2 < r * r:
+                    e1 = min(e1, math.sqrt(d2) - sp_r[u])
+                else:
+                    far = True  # its gap exceeds m
+            e1 -= rs
+            if far:
+                e = min(e, m)
+        if e1 < m:
+            m = e1
+            if m <= 0.0 and not exact:
+                return e1, m
+        e = min(e, e1)
     return e, m
+
+
+@njit(cache=True, inline="always")
+def _fine_obstacle(kind, T, size, planes, p0, p1, W, s0, s1, sp_r, pad, lim, exact, tmp):
+    """(lower bound, smallest gap found below ``lim`` or ``lim``) of fine spheres
+    [s0, s1) (placed) against one obstacle; stops at the first collision unless
+    ``exact``."""
+    if kind == 0:
+        e = _box_row(T, size, W, s0, s1, sp_r, pad, tmp)
+        return e, min(e, lim)
+    lb, m = np.inf, lim
+    for s in range(s0, s1):
+        rs = sp_r[s] + pad
+        e = _sd(kind, T, size, planes, p0, p1, W[0, s], W[1, s], W[2, s], m + rs) - rs
+        if e < m:
+            m = e
+            if e <= 0.0 and not exact:
+                return e, m
+        lb = min(lb, e)
+    return lb, m
+
+
+@njit(cache=True, inline="always")
+def _row_min(tmp, n):
+    m = np.inf
+    for i in range(n):
+        m = min(m, tmp[i])
+    return m
+
+
+@njit(cache=True, inline="always")
+def _box_row(T, size, W, s0, s1, sp_r, pad, tmp):
+    """tmp[s - s0]: the gap of fine sphere s (radius + pad) to box (T, size), for s in
+    [s0, s1); the smallest of them."""
+    r00, r01, r02, r10, r11, r12 = T[0, 0], T[0, 1], T[0, 2], T[1, 0], T[1, 1], T[1, 2]
+    r20, r21, r22, t0, t1, t2 = T[2, 0], T[2, 1], T[2, 2], T[0, 3], T[1, 3], T[2, 3]
+    hx, hy, hz = size[0], size[1], size[2]
+    for s in range(s0, s1):  # no branch: vectorised
+        dx, dy, dz = W[0, s] - t0, W[1, s] - t1, W[2, s] - t2
+        qx = abs(r00 * dx + r10 * dy + r20 * dz) - hx
+        qy = abs(r01 * dx + r11 * dy + r21 * dz) - hy
+        qz = abs(r02 * dx + r12 * dy + r22 * dz) - hz
+        out = math.sqrt(max(qx, 0.0) ** 2 + max(qy, 0.0) ** 2 + max(qz, 0.0) ** 2)
+        tmp[s - s0] = out + min(max(qx, max(qy, qz)), 0.0) - (sp_r[s] + pad)
+    return _row_min(tmp, s1 - s0)
 
 
 @njit(cache=True, inline="always")
@@ -267,8 +379,8 @@ def _table_segment(Pi, Pj, k, tables, stack):
     return True
 
 
-@njit(cache=True)
-def _gap(q, scene, cap, exact, ws, rates, scale, vout):
+@njit(cache=True, inline="always")
+def _gap(q, scene, cap, exact, ws, rates, scale, vout, perm):
     """Smallest gap (min with ``cap``) of configuration ``q``; without ``exact``, returns
     as soon as a collision (gap <= 0) is found. Every level of the hierarchy is skipped
     when its lower bound cannot beat the best gap so far. With ``rates`` (per check, how
@@ -279,17 +391,20 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
     the same along the whole segment): the result is then a lower bound only together
     with ``min(vout)``. Without ``exact``, a check whose table (:func:`_table_point`)
     bounds it at or above the limit is not refined. With ``vout`` of one entry per
-    check, it gets each check's lower bound (inf for a skipped check)."""
+    check, it gets each check's lower bound (inf for a skipped check). ``perm`` (empty:
+    the scene's order) is the order the checks are visited in."""
     sp_c, sp_r, gr_start, gr_c, gr_r, gr_sp, _, lb_r = scene[6:14]
     ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[14:21]
     ck_kind, ck_a, ck_b, ck_pad = scene[21], scene[22], scene[23], scene[24]
     tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val = scene[31:37]
-    R, t, C, G, W, mark = ws
+    R, t, C, G, W, mark, tmp, clr = ws
     L, best = R.shape[0], cap
     _begin(q, scene, ws)
     want, keep = rates.shape[0] > 0, vout.shape[0] > 0
     tb = scale  # the smallest (lower bound) / rate so far: refining past it certifies no more
-    for k in range(ck_kind.shape[0]):
+    ordered = perm.shape[0] > 0
+    for kk in range(ck_kind.shape[0]):
+        k = perm[kk] if ordered else kk
         a, b, pad, lim = ck_a[k], ck_b[k], ck_pad[k], best
         if want:
             if rates[k] <= 0.0:
@@ -298,7 +413,9 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
                 continue
             lim = min(best, tb * rates[k] + 1e-12)
         tab = tb_off[k, 0] >= 0 and not exact
-        if ck_kind[k] == 0:  # unit a against obstacle b
+        if ck_kind[k] == 0 and clr[a] - pad >= lim:  # the unit's field clears it
+            v = clr[a] - pad
+        elif ck_kind[k] == 0:  # unit a against obstacle b
             kind, p0, p1 = ob_kind[b], ob_pl[b], ob_pl[b + 1]
             bx, by, bz, br = ob_bc[b, 0], ob_bc[b, 1], ob_bc[b, 2], ob_br[b]
             cx, cy, cz, ra = C[a, 0], C[a, 1], C[a, 2], lb_r[a] + pad
@@ -317,18 +434,14 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
                         lb = _sd(kind, ob_T[b], ob_size[b], planes, p0, p1, gx, gy, gz, lim + rg) - rg
                     if lb < lim:
                         _fine(a, g, R, t, W, mark, L, gr_sp, sp_c)
-                        lb = np.inf
-                        for s in range(gr_sp[g], gr_sp[g + 1]):
-                            rs = sp_r[s] + pad
-                            e = _sd(
-                                kind, ob_T[b], ob_size[b], planes, p0, p1, W[s, 0], W[s, 1], W[s, 2], lim + rs
-                            )
-                            e -= rs
-                            if e < lim:
-                                best, lim = min(best, e), e
-                                if e <= 0.0 and not exact:
-                                    return e
-                            lb = min(lb, e)
+                        s0, s1 = gr_sp[g], gr_sp[g + 1]
+                        lb, m = _fine_obstacle(
+                            kind, ob_T[b], ob_size[b], planes, p0, p1, W, s0, s1, sp_r, pad, lim, exact, tmp
+                        )
+                        if m < lim:
+                            best, lim = min(best, m), m
+                            if m <= 0.0 and not exact:
+                                return m
                     v = min(v, lb)
         else:  # units a and b
             v = _dist(C, a, C, b) - lb_r[a] - lb_r[b] - pad
@@ -347,7 +460,7 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout):
                             if e < lim:
                                 _fine(a, ga, R, t, W, mark, L, gr_sp, sp_c)
                                 _fine(b, gb, R, t, W, mark, L, gr_sp, sp_c)
-                                e, m = _fine_pair(W, G, sp_r, gr_sp, gr_r, ga, gb, pad, lim, exact)
+                                e, m = _fine_pair(W, G, sp_r, gr_sp, gr_r, ga, gb, pad, lim, exact, tmp)
                                 if m < lim:
                                     best, lim = min(best, m), m
                                     if m <= 0.0 and not exact:
@@ -366,11 +479,11 @@ def gaps(Q, scene, cap, exact):
     """Gap of every configuration Q (N, n), capped at ``cap``."""
     N = Q.shape[0]
     out = np.empty(N)
-    none = np.empty(0)
+    none, same = np.empty(0), np.empty(0, dtype=np.int64)
     for blk in prange((N + _BLOCK - 1) // _BLOCK):
         ws = _scratch(scene)
         for i in range(blk * _BLOCK, min(N, (blk + 1) * _BLOCK)):
-            out[i] = _gap(Q[i], scene, cap, exact, ws, none, 0.0, none)
+            out[i] = _gap(Q[i], scene, cap, exact, ws, none, 0.0, none, same)
     return out
 
 
@@ -410,11 +523,11 @@ def point_data(Q, scene):
     distances of :func:`_rho` (N, n, U); what the certified segments reuse at their ends."""
     N, nc, n, U = Q.shape[0], scene[21].shape[0], Q.shape[1], scene[0].shape[0]
     D, V, RHO = np.empty(N), np.empty((N, nc)), np.empty((N, n, U))
-    none = np.empty(0)
+    none, same = np.empty(0), np.empty(0, dtype=np.int64)
     for blk in prange((N + _BLOCK - 1) // _BLOCK):
         ws = _scratch(scene)
         for i in range(blk * _BLOCK, min(N, (blk + 1) * _BLOCK)):
-            D[i] = _gap(Q[i], scene, np.inf, True, ws, none, 0.0, V[i])
+            D[i] = _gap(Q[i], scene, np.inf, True, ws, none, 0.0, V[i], same)
             _rho(scene, ws, RHO[i])
     return D, V, RHO
 
@@ -456,25 +569,38 @@ def _radius(d, V, P, w, dq, Lr, rates, scene):
             rk = max(rk, P[k, u])
         total += min(w[k], rk + d) * dq[k]
     e = d / total if total > 0.0 else np.inf
-    tmin = np.inf
+    # max(t1, t2) >= t1: a check whose t1 is not below the smallest so far cannot lower
+    # it, so the check of smallest t1 goes first and the others only where t1 < tmin
+    first, t1min = -1, np.inf
     for c in range(nc):
-        if rates[c] <= 0.0:
-            continue
-        t1 = V[c] / rates[c]
-        A, B = 0.0, 0.0
-        for k in range(n):
-            u = ck_sel[c, k]
-            if u < 0 or dq[k] == 0.0:
-                continue
-            A += min(ck_W[c, k], P[k, u]) * dq[k]
-            if jkind[dof_link[k]] == 1:
-                B += dq[k]
-        B *= Lr
-        t2 = 2.0 * V[c] / (A + math.sqrt(A * A + 2.0 * B * V[c])) if A + B > 0.0 else np.inf
-        tmin = min(tmin, max(t1, t2))
+        if rates[c] > 0.0 and V[c] / rates[c] < t1min:
+            first, t1min = c, V[c] / rates[c]
+    if first < 0:
+        return max(e, np.inf)
+    tmin = _check_radius(first, V[first], rates[first], dq, Lr, P, jkind, dof_link, ck_W, ck_sel)
+    for c in range(nc):
         if tmin <= e:
             return e
+        if c == first or rates[c] <= 0.0 or V[c] / rates[c] >= tmin:
+            continue
+        tmin = min(tmin, _check_radius(c, V[c], rates[c], dq, Lr, P, jkind, dof_link, ck_W, ck_sel))
     return max(e, tmin)
+
+
+@njit(cache=True, inline="always")
+def _check_radius(c, v, rate, dq, Lr, P, jkind, dof_link, ck_W, ck_sel):
+    """max(t1, t2) of check c (see :func:`_radius`)."""
+    A, B = 0.0, 0.0
+    for k in range(dq.shape[0]):
+        u = ck_sel[c, k]
+        if u < 0 or dq[k] == 0.0:
+            continue
+        A += min(ck_W[c, k], P[k, u]) * dq[k]
+        if jkind[dof_link[k]] == 1:
+            B += dq[k]
+    B *= Lr
+    t2 = 2.0 * v / (A + math.sqrt(A * A + 2.0 * B * v)) if A + B > 0.0 else np.inf
+    return max(v / rate, t2)
 
 
 _QMAX = 4096  # open intervals a certified segment keeps at once
@@ -504,6 +630,12 @@ def _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rat
             rates[c] += ck_W[c, k] * dq[k]
         if rates[c] > 0.0 and _table_segment(P[i], P[j], c, tables, stack):
             rates[c] = 0.0  # positive all along the segment
+    # checks visited closest first (the smaller end's V / rate): the radius bound falls
+    # early, so the others are refined less; the ones that collide come first too
+    keys = np.empty(ck_W.shape[0])
+    for c in range(ck_W.shape[0]):
+        keys[c] = min(V[i, c], V[j, c]) / rates[c] if rates[c] > 0.0 else np.inf
+    perm = np.argsort(keys, kind="mergesort")
     # ring buffer of intervals (t0, t1, certified radius at t0, at t1), in units of t
     head, size = 0, 1
     Qs[0, 0], Qs[0, 1] = 0.0, 1.0
@@ -520,7 +652,7 @@ def _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rat
         tm = 0.5 * (lo + hi)
         for k in range(n):
             q[k] = P[i, k] + tm * (P[j, k] - P[i, k])
-        d = _gap(q, scene, np.inf, False, ws, rates, 0.51 * (hi - lo), Vm)
+        d = _gap(q, scene, np.inf, False, ws, rates, 0.51 * (hi - lo), Vm, perm)
         evals += 1
         if d <= 0.0:
             return -evals
@@ -550,7 +682,7 @@ def _sampled(P, i, j, d0, d1, step, scene, ws, q):
         length += (P[j, k] - P[i, k]) ** 2
     m = max(1, int(math.ceil(math.sqrt(length) / step - 1e-12)))
     checked = 0
-    none = np.empty(0)
+    none, same = np.empty(0), np.empty(0, dtype=np.int64)
     s = 1
     while s * 2 < m:
         s *= 2
@@ -561,7 +693,7 @@ def _sampled(P, i, j, d0, d1, step, scene, ws, q):
             for k in range(n):
                 q[k] = P[i, k] + tm * (P[j, k] - P[i, k])
             checked += 1
-            if _gap(q, scene, 1e-9, False, ws, none, 0.0, none) <= 0.0:
+            if _gap(q, scene, 1e-9, False, ws, none, 0.0, none, same) <= 0.0:
                 return -checked
             kk += 2 * s
         s //= 2

@@ -77,7 +77,15 @@ AUTHORS_VILLAGE = ["visibility.padding=0.1", "inflator.padded_obstacles=false"]
 _PLAIN = ["pipeline.prune=none", "pipeline.overshoot=0"]
 PAPER_ALGORITHM = {
     env: {"vcc": _PLAIN, "ios": _PLAIN}
-    for env in ("village", "flipper3", "ur3-5dof", "iiwa7", "ur3-5dof-spheres", "iiwa7-spheres")
+    for env in (
+        "village",
+        "flipper3",
+        "ur3-5dof",
+        "iiwa7",
+        "ur3-5dof-spheres",
+        "iiwa7-spheres",
+        "iiwa7-paper-spheres",
+    )
 }
 PAPER_ALGORITHM["village"] = {"vcc": [*_PLAIN, "inflator.iterations=1"], "ios": _PLAIN}
 
@@ -129,6 +137,16 @@ ENVS = {
         "ios": [SPHERES, "pipeline.time_limit_s=1800"],
         "verify": (5000, 2000),
     },
+    # As iiwa7-spheres, on the paper's own 7-DOF scene (scenes/iiwa7_paper.urdf: the
+    # authors' iiwa7 with box collision geometry, gripper and shelves); ``paper``: the
+    # row of the paper's Table I it is compared with.
+    "iiwa7-paper-spheres": {
+        "pipeline": "iiwa7-paper",
+        "paper": "iiwa7",
+        "vcc": [SPHERES],
+        "ios": [SPHERES, "pipeline.time_limit_s=1800"],
+        "verify": (5000, 2000),
+    },
 }
 # Smaller budgets for every environment: not results, smoke runs.
 BUDGETS = {
@@ -139,7 +157,7 @@ TINY_VERIFY = (1000, 20)
 
 
 for _env, _settings in ENVS.items():  # the paper-setting variants of an environment
-    PAPER.setdefault(_env, PAPER[_settings.get("pipeline", _env)])
+    PAPER.setdefault(_env, PAPER[_settings.get("paper", _settings.get("pipeline", _env))])
 
 
 def pipeline_of(env: str) -> str:
@@ -578,6 +596,13 @@ def status_lines(rows: list[dict], envs: list[str]) -> list[str]:
     return out
 
 
+def table_envs(rows: list[dict]) -> list[str]:
+    """The environments of the table by default: those with rows, in the order of
+    ``ENVS`` (all of them when there are no rows)."""
+    have = {r["env"] for r in rows}
+    return [env for env in ENVS if env in have] or list(ENVS)
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
@@ -593,7 +618,7 @@ def main(argv: list[str] | None = None) -> None:
         "--table-envs",
         nargs="+",
         choices=list(ENVS),
-        help="environments in the table (default: all four, in order)",
+        help="environments in the table (default: those with rows, in the order of ENVS)",
     )
     ap.add_argument(
         "--no-run", action="store_true", help="run nothing: write the table from the --load rows only"
@@ -625,7 +650,7 @@ def main(argv: list[str] | None = None) -> None:
                     args.json.write_text(json.dumps(rows, indent=1))
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
-    envs = args.table_envs or list(ENVS)
+    envs = args.table_envs or table_envs(rows)
     write_table(rows, args.out, envs, cmd)
     print(f"wrote {args.out}")
 

@@ -1,6 +1,6 @@
 """The ``spheres`` checker against Drake on the exact geometry, in the same run.
 
-    python benchmarks/bench_spheres.py soundness [--scenes iiwa7 ur3 flipper3 test]
+    python benchmarks/bench_spheres.py soundness [--scenes iiwa7 iiwa7-paper ur3 flipper3 test]
         [--configs 100000] [--segments 10000] [--segment-length 0.5]
     python benchmarks/bench_spheres.py speed [--configs 20000]
     python benchmarks/bench_spheres.py graph [--k-iiwa 1500] [--k-ur3 1000] [--edge-mode certified]
@@ -29,8 +29,21 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-SCENES = {"iiwa7": "iiwa7_shelves", "ur3": "ur3_shelf", "flipper3": "flipper3", "test": "test"}
-PROTRUSION = {"iiwa7": 0.004, "ur3": 0.004, "flipper3": 0.004, "test": 0.004}  # the default
+# iiwa7-paper: the paper's own 7-DOF scene (scenes/iiwa7_paper.urdf, pipelines/iiwa7-paper.toml)
+SCENES = {
+    "iiwa7": "iiwa7_shelves",
+    "iiwa7-paper": "iiwa7_paper",
+    "ur3": "ur3_shelf",
+    "flipper3": "flipper3",
+    "test": "test",
+}
+PROTRUSION = {
+    "iiwa7": 0.004,
+    "iiwa7-paper": 0.004,
+    "ur3": 0.004,
+    "flipper3": 0.004,
+    "test": 0.004,
+}  # the default
 
 
 def build(name: str, protrusion: float | None, edge_mode: str = "certified", max_spheres: int = 1024):

@@ -1,6 +1,7 @@
 """The drake, pybullet and fcl checkers agree on the same URDF scenes (issue 4).
 
-5,000 uniform configurations of flipper3 (primitives) and iiwa7 (meshes): every pair
+5,000 uniform configurations of flipper3 (primitives), iiwa7 (meshes) and iiwa7-paper
+(boxes, the paper's scene): every pair
 of checkers agrees on at least 99.5% of them, and likewise on segments.
 """
 
@@ -15,7 +16,11 @@ from vcc_fcl.checker import FclChecker
 from vcc_pybullet.checker import PyBulletChecker
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENES = {"flipper3": ROOT / "scenes" / "flipper3.urdf", "iiwa7": ROOT / "scenes" / "iiwa7_shelves.urdf"}
+SCENES = {
+    "flipper3": ROOT / "scenes" / "flipper3.urdf",
+    "iiwa7": ROOT / "scenes" / "iiwa7_shelves.urdf",
+    "iiwa7-paper": ROOT / "scenes" / "iiwa7_paper.urdf",
+}
 
 
 @pytest.fixture(scope="module", params=sorted(SCENES))

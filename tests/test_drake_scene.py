@@ -180,10 +180,11 @@ def test_pipeline_loads_checker():
 
 
 @pytest.mark.parametrize(
-    "scene,dof", [("iiwa7_shelves.urdf", 7), ("ur3_shelf.urdf", 5), ("arm3_shelf.urdf", 3)]
+    "scene,dof",
+    [("iiwa7_shelves.urdf", 7), ("iiwa7_paper.urdf", 7), ("ur3_shelf.urdf", 5), ("arm3_shelf.urdf", 3)],
 )
 def test_robot_scenes_load(scene, dof):
-    pytest.importorskip("pybullet_data") if scene.startswith("iiwa") else None
+    pytest.importorskip("pybullet_data") if scene == "iiwa7_shelves.urdf" else None
     c = DrakeChecker(ROOT / "scenes" / scene, num_threads=1)
     assert c.dimension == dof
     rng = np.random.default_rng(0)
@@ -192,7 +193,14 @@ def test_robot_scenes_load(scene, dof):
 
 
 @pytest.mark.parametrize(
-    "name, checker", [("flipper3", "drake"), ("ur3-5dof", "spheres"), ("iiwa7", "spheres"), ("arm3", "drake")]
+    "name, checker",
+    [
+        ("flipper3", "drake"),
+        ("ur3-5dof", "spheres"),
+        ("iiwa7", "spheres"),
+        ("iiwa7-paper", "spheres"),
+        ("arm3", "drake"),
+    ],
 )
 def test_robot_pipelines_validate(name, checker):
     """The paper-scale arms build their graph with `spheres`, the small ones with Drake."""

@@ -205,7 +205,7 @@ def test_vcc_needs_fewer_regions_than_ios_on_rooms2d():
 
 
 def test_ios_pipelines_load():
-    for env in ("village", "flipper3", "ur3-5dof", "iiwa7"):
+    for env in ("village", "flipper3", "ur3-5dof", "iiwa7", "iiwa7-paper"):
         cfg = load_pipeline(ROOT / "pipelines" / f"ios-{env}.toml", [], seed=0)
         assert cfg.stages["clique_cover"].backend == "singletons"
         assert cfg.stages["ellipsoid"].backend == "sphere"

@@ -88,6 +88,7 @@ def cache(tmp_path_factory):
     "scene, target",
     [
         ("scenes/iiwa7_shelves.urdf", 0.03),
+        ("scenes/iiwa7_paper.urdf", 0.02),
         ("scenes/ur3_shelf.urdf", 0.02),
         ("scenes/flipper3.urdf", 0.03),
         ("small", 0.01),

@@ -42,9 +42,10 @@ TEST_URDF = """<?xml version="1.0"?>
 """
 EXTRA_BOX = ((0.0, 0.45, 0.2, 0.3, 0.1, 0.4, 0.0, 0.0, 0.5),)
 
-SCENES = ["flipper3", "ur3_shelf", "iiwa7_shelves", "test"]
-# ur3's links pass within 5-8 mm of its base: coarser spheres leave almost no free space
-PROTRUSION = {"flipper3": 0.02, "ur3_shelf": 0.005, "iiwa7_shelves": 0.03, "test": 0.02}
+SCENES = ["flipper3", "ur3_shelf", "iiwa7_shelves", "iiwa7_paper", "test"]
+# ur3's links pass within 5-8 mm of its base: coarser spheres leave almost no free space;
+# iiwa7_paper's links 5 and 7 are 5.5 cm apart upright (0.03 leaves no free space)
+PROTRUSION = {"flipper3": 0.02, "ur3_shelf": 0.005, "iiwa7_shelves": 0.03, "iiwa7_paper": 0.02, "test": 0.02}
 
 
 @pytest.fixture(scope="module")

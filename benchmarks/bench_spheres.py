@@ -37,13 +37,7 @@ SCENES = {
     "flipper3": "flipper3",
     "test": "test",
 }
-PROTRUSION = {
-    "iiwa7": 0.004,
-    "iiwa7-paper": 0.004,
-    "ur3": 0.004,
-    "flipper3": 0.004,
-    "test": 0.004,
-}  # the default
+PROTRUSION = dict.fromkeys(SCENES, 0.004)  # the default
 
 
 def build(name: str, protrusion: float | None, edge_mode: str = "certified", max_spheres: int = 1024):

@@ -22,7 +22,8 @@ from vcc_urdf.urdf import UrdfSceneOptions, load_urdf_model  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ["ur3_shelf", "iiwa7_shelves", "iiwa7_paper", "flipper3"]
-PROTRUSION = {"flipper3": 0.02, "ur3_shelf": 0.005, "iiwa7_shelves": 0.03, "iiwa7_paper": 0.02}  # test_spheres_soundness's sets
+# test_spheres_soundness's sets
+PROTRUSION = {"flipper3": 0.02, "ur3_shelf": 0.005, "iiwa7_shelves": 0.03, "iiwa7_paper": 0.02}
 
 
 @pytest.fixture(scope="module")

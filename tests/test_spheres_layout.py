@@ -197,6 +197,12 @@ def test_tables_change_no_answer(cache):
     np.testing.assert_array_equal(
         kernels.gaps(q, sc, 1e-9, False) > 0, kernels.gaps(q, bare, 1e-9, False) > 0
     )
+    _assert_same_segments(checker, q, sc, bare)
+
+
+def _assert_same_segments(checker, q, sc, bare):
+    """The segments between the first 60 free points of ``q`` are free under scene
+    tuple ``sc`` exactly where they are under ``bare`` (and some are, some are not)."""
     P = np.ascontiguousarray(q[kernels.gaps(q, sc, 1e-9, False) > 0][:60])
     ii, jj = np.triu_indices(len(P), 1)
     out = []
@@ -241,11 +247,4 @@ def test_fields_change_no_answer(cache):
     np.testing.assert_allclose(
         kernels.gaps(q, sc, np.inf, True), kernels.gaps(q, bare, np.inf, True), rtol=0, atol=1e-12
     )
-    P = np.ascontiguousarray(q[kernels.gaps(q, sc, 1e-9, False) > 0][:60])
-    ii, jj = np.triu_indices(len(P), 1)
-    out = []
-    for s in (sc, bare):
-        data = kernels.point_data(P, s)
-        out.append(kernels.segments(P, ii, jj, *data, checker.weights, s, True, 0.05, 20000) > 0)
-    np.testing.assert_array_equal(out[0], out[1])
-    assert 0 < out[0].mean() < 1
+    _assert_same_segments(checker, q, sc, bare)

@@ -191,3 +191,29 @@ def test_a_link_with_two_shapes_of_the_same_kind_and_size(tmp_path):
         sel = s.geometry == gi
         pts = link_frame(g, surface_and_volume_samples(g, 2000, np.random.default_rng(gi)))
         assert_contained(pts, s.centre[sel], s.radius[sel], f"twin box {gi}")
+
+
+def test_a_first_fit_says_so_once(tmp_path, caplog):
+    # The first fit of a robot's meshes can take minutes before a run starts: each fit
+    # not in the cache is announced (PROGRESS_LOGGER, which the CLI shows on stderr),
+    # a cached one is not.
+    import logging
+
+    from vcc_pipeline import PROGRESS_LOGGER
+
+    file = tmp_path / "small.urdf"
+    file.write_text(SMALL_URDF)
+    model = load_urdf_model(file)
+    moving = model.group != model.group[0]
+    cache = tmp_path / "cache"
+    with caplog.at_level(logging.INFO, logger=PROGRESS_LOGGER):
+        build_link_spheres(model, moving, protrusion_target=0.01, cache_dir=cache)
+        first = [r.getMessage() for r in caplog.records if r.name == PROGRESS_LOGGER]
+        caplog.clear()
+        build_link_spheres(model, moving, protrusion_target=0.01, cache_dir=cache)
+        again = [r.getMessage() for r in caplog.records if r.name == PROGRESS_LOGGER]
+    fitted = sum(1 for g in model.geometries if moving[g.link])
+    assert len(first) == fitted >= 2
+    assert all("spheres: fitting link" in m and str(cache) in m for m in first)
+    assert {m.split("'")[1] for m in first} == {"a", "b"}
+    assert again == []

@@ -6,6 +6,7 @@ from .context import RunContext
 from .errors import ConfigError, InputError, PluginError, SceneError, StageError, VccError
 from .geometry import CoverageEstimate, Ellipsoid, Region, in_any_region
 from .hookspecs import hookimpl, hookspec
+from .observers import PROGRESS_LOGGER
 from .params import NoParams, param
 
 __version__ = "0.1.0"
@@ -39,6 +40,7 @@ __all__ = [
     "in_any_region",
     "hookimpl",
     "hookspec",
+    "PROGRESS_LOGGER",
     "NoParams",
     "param",
 ]

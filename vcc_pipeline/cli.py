@@ -23,7 +23,7 @@ from .backends import ALL_STAGES, SCENE_STAGE, STAGES
 from .capabilities import describe as describe_capabilities
 from .config import load_pipeline, load_pipeline_data
 from .errors import ConfigError, InputError, VccError
-from .observers import ProgressDisplay, ProgressLines
+from .observers import PROGRESS_LOGGER, ProgressDisplay, ProgressLines
 from .params import describe_params
 from .registry import describe, load_registry
 from .results import (
@@ -183,6 +183,7 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.WARNING if args.verbose else logging.ERROR,
         format="vcc: %(levelname)s: %(message)s",
     )
+    _show_progress_log(not getattr(args, "quiet", False))
     try:
         if args.command == "run":
             return _run(args)
@@ -438,6 +439,27 @@ def _run(args) -> int:
         print(f"vcc: interrupted; continue with: vcc run --resume {out}", file=sys.stderr)
         return EXIT_FAILURE
     return EXIT_OK
+
+
+class _StderrHandler(logging.Handler):
+    """Writes to the ``sys.stderr`` of the moment (tests swap it between calls)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        sys.stderr.write(self.format(record) + "\n")
+        sys.stderr.flush()
+
+
+def _show_progress_log(show: bool) -> None:
+    """Messages on long work outside a run's stages (the first sphere fit of a robot's
+    meshes, logged to ``PROGRESS_LOGGER`` at INFO) on stderr, as ``vcc: MESSAGE``,
+    unless ``--quiet``."""
+    log = logging.getLogger(PROGRESS_LOGGER)
+    if not any(isinstance(h, _StderrHandler) for h in log.handlers):
+        handler = _StderrHandler()
+        handler.setFormatter(logging.Formatter("vcc: %(message)s"))
+        log.addHandler(handler)
+    log.setLevel(logging.INFO if show else logging.WARNING)
+    log.propagate = False
 
 
 def _progress_observers(verbose: bool) -> list:

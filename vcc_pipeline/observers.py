@@ -15,7 +15,12 @@ from typing import Any, TextIO
 from .backends import STAGES
 from .hookspecs import hookimpl
 
-__all__ = ["StageTimer", "ProgressDisplay", "ProgressLines"]
+__all__ = ["PROGRESS_LOGGER", "StageTimer", "ProgressDisplay", "ProgressLines"]
+
+#: The logger for progress on work outside a run's stages, where no run context is at
+#: hand (a plugin's first fit of a robot model): INFO messages, shown by the CLI on
+#: stderr unless ``--quiet``.
+PROGRESS_LOGGER = "vcc_pipeline.progress"
 
 
 class _AroundStages:

@@ -25,13 +25,14 @@ or ``cache_dir``), keyed by a hash of the geometry's content and the request.
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from vcc_pipeline import ConfigError
+from vcc_pipeline import PROGRESS_LOGGER, ConfigError
 
 __all__ = [
     "LinkSpheres",
@@ -43,6 +44,7 @@ __all__ = [
 ]
 
 _VERSION = "4"
+_progress = logging.getLogger(PROGRESS_LOGGER)
 _SLACK = 1e-7
 _PRISM_SIDES = 24
 
@@ -327,7 +329,7 @@ def _content_key(geom, k: int, target) -> str:
     return h.hexdigest()[:32]
 
 
-def _cached_enclose(geom, k: int, target, cache: Path | None) -> tuple[np.ndarray, np.ndarray]:
+def _cached_enclose(geom, k: int, target, cache: Path | None, name: str = "?"):
     if cache is None:
         return enclose(geom, k, target)
     path = cache / f"{_content_key(geom, k, target)}.npz"
@@ -337,6 +339,8 @@ def _cached_enclose(geom, k: int, target, cache: Path | None) -> tuple[np.ndarra
                 return data["centre"], data["radius"]
         except (OSError, ValueError, KeyError):
             pass  # a damaged entry: recompute it
+    what = geom.kind if geom.vertices is None else f"mesh hull of {len(geom.vertices)} vertices"
+    _progress.info("spheres: fitting link %r (%s); first use, cached in %s", name, what, cache)
     out = enclose(geom, k, target)
     if out is None:
         return None
@@ -349,7 +353,7 @@ def _cached_enclose(geom, k: int, target, cache: Path | None) -> tuple[np.ndarra
 
 
 def _fit_to_protrusion(geom, target: float, max_spheres: int, cache, name: str):
-    out = _cached_enclose(geom, max_spheres, target, cache)
+    out = _cached_enclose(geom, max_spheres, target, cache, name)
     c, r = out if out is not None else (np.zeros((0, 3)), np.zeros(0))
     p = protrusion(geom, c, r) if out is not None else np.inf
     if out is None or len(r) > max_spheres or p > target + 1e-6:
@@ -399,7 +403,7 @@ def build_link_spheres(
             if counts is None:
                 c, r, p = _fit_to_protrusion(g, protrusion_target, max_spheres, cache, name)
             else:
-                c, r = _cached_enclose(g, counts[gi], None, cache)
+                c, r = _cached_enclose(g, counts[gi], None, cache, name)
                 p = protrusion(g, c, r)
             prot[gidx] = p
             c_link = c @ g.origin[:3, :3].T + g.origin[:3, 3]

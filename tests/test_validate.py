@@ -82,6 +82,32 @@ def test_validate_robot_scene_names_dofs_links_and_boxes(capsys):
     assert elapsed < 20
 
 
+def test_validate_a_conservative_checker_against_its_exact_view(capsys):
+    # spheres gives up some free space; validate measures how much on its own samples,
+    # so a user choosing visibility.protrusion sees the price before a run.
+    pytest.importorskip("pydrake")
+    pytest.importorskip("numba")
+    path = ROOT / "pipelines" / "flipper3.toml"
+    shown = {}
+    for p in (0.004, 0.05):
+        sets = ["--set", "visibility.backend=spheres", "--set", f"visibility.protrusion={p}"]
+        assert main(["validate", str(path), *sets]) == 0
+        out = capsys.readouterr().out
+        line = re.search(
+            r"against drake \(the exact geometry\) on the same samples: ([\d.]+)% free; this "
+            r"checker gives up ([\d.]+)% of that free space, and (\d+) samples it calls free collide",
+            out,
+        )
+        assert line, out
+        shown[p] = (float(line[1]), float(line[2]), int(line[3]))
+    assert shown[0.004][0] == shown[0.05][0]  # the same samples for Drake
+    assert shown[0.004][2] == shown[0.05][2] == 0
+    assert shown[0.004][1] < 3 < shown[0.05][1]
+    drake = Pipeline(load_pipeline(path)).describe()
+    assert drake["exact_view"] is None and drake["free_space_loss"] is None
+    assert abs(drake["free_fraction"] - shown[0.004][0] / 100) < 1e-3  # printed to 0.1 %
+
+
 # -- the run's own final collision check -----------------------------------------------
 class _HalfPlane(CollisionChecker):
     """Free where x0 < 0 in [-1, 1]^2."""

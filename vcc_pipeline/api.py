@@ -149,8 +149,10 @@ class Pipeline:
 
     def describe(self, samples: int = 1000, seed: int = 0) -> dict:
         """What ``vcc validate`` prints: the DOFs and limits (or the dimension's bounds),
-        links and obstacles, the collision-free share of the box from ``samples`` draws,
-        measured check rates and the time they give for one iteration's graph."""
+        links and obstacles, the collision-free share of the box from ``samples`` draws
+        (for a conservative checker also its exact view's share on the same draws and
+        the ``free_space_loss`` between them), measured check rates and the time they
+        give for one iteration's graph."""
         return describe_pipeline(self.config, self.loaded, samples=samples, seed=seed)
 
 
@@ -215,10 +217,38 @@ def describe_pipeline(
         free_time_s=dt,
         point_checks_per_s=samples / max(dt, 1e-9),
     )
+    out.update(_against_exact_view(config, loaded, box, free))
     out.update(_segment_rate(checker, box[free], rng))
     k = getattr(config.stages["sampler"].params, "num_samples", None)
     out.update(_graph_rate(checker, box[free], k, out["segment_checks_per_s"]))
     out.update(_iteration_estimate(config, out))
+    return out
+
+
+def _against_exact_view(
+    config: PipelineConfig, loaded: LoadedScene, box: np.ndarray, free: np.ndarray
+) -> dict:
+    """For a conservative checker (its backend declares an exact view: ``spheres`` ->
+    ``drake``), the view's answers on the same samples: its free share, the share of
+    its free samples the run's checker gives up, and the samples the run's checker
+    calls free that collide (0 for a sound checker). None values without a view or
+    when the view's library is missing."""
+    from .scenes import build_checker
+
+    name = config.stages["visibility"].registered.spec.exact_view
+    out: dict[str, Any] = {"exact_view": name, "exact_free_fraction": None, "free_space_loss": None}
+    out["unsound_samples"] = None
+    if name is None:
+        return out
+    choice = config.choice("visibility", name)
+    if choice.registered.spec.missing_modules():
+        return out
+    exact = np.asarray(build_checker(config, loaded.scene, choice).check_points(box), dtype=bool)
+    out.update(
+        exact_free_fraction=float(exact.mean()),
+        free_space_loss=float((exact & ~free).sum() / max(int(exact.sum()), 1)),
+        unsound_samples=int((free & ~exact).sum()),
+    )
     return out
 
 

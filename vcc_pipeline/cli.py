@@ -257,6 +257,13 @@ def describe_lines(facts: dict) -> list[str]:
         f"collision-free: {100 * facts['free_fraction']:.1f}% of the box "
         f"({facts['free_samples']} samples, {facts['free_time_s']:.3f} s)"
     )
+    if facts.get("free_space_loss") is not None:
+        lines.append(
+            f"against {facts['exact_view']} (the exact geometry) on the same samples: "
+            f"{100 * facts['exact_free_fraction']:.1f}% free; this checker gives up "
+            f"{100 * facts['free_space_loss']:.1f}% of that free space, and "
+            f"{facts['unsound_samples']} samples it calls free collide"
+        )
     rates = [f"{facts['point_checks_per_s']:,.0f} points/s"]
     if facts["segment_checks_per_s"]:
         rates.append(f"{facts['segment_checks_per_s']:,.0f} segments/s")

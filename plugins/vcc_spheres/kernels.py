@@ -43,8 +43,9 @@ _BLOCK = 64  # configurations (or segments) per thread block
 
 
 @njit(cache=True, inline="always")
-def _sd(kind, T, size, planes, p0, p1, x, y, z, enough):
-    """Signed distance (a lower bound for polytopes) from a world point to an obstacle;
+def _sd(kind, T, size, b, planes, p0, p1, x, y, z, enough):
+    """Signed distance (a lower bound for polytopes) from a world point to obstacle b (pose
+    T[b], size size[b]);
     for a polytope, any value >= ``enough`` may be returned as soon as one plane shows it."""
     if kind == 4:
         m = -np.inf
@@ -55,22 +56,22 @@ def _sd(kind, T, size, planes, p0, p1, x, y, z, enough):
                 if m >= enough:
                     return m
         return m
-    dx, dy, dz = x - T[0, 3], y - T[1, 3], z - T[2, 3]
-    lx = T[0, 0] * dx + T[1, 0] * dy + T[2, 0] * dz
-    ly = T[0, 1] * dx + T[1, 1] * dy + T[2, 1] * dz
-    lz = T[0, 2] * dx + T[1, 2] * dy + T[2, 2] * dz
+    dx, dy, dz = x - T[b, 0, 3], y - T[b, 1, 3], z - T[b, 2, 3]
+    lx = T[b, 0, 0] * dx + T[b, 1, 0] * dy + T[b, 2, 0] * dz
+    ly = T[b, 0, 1] * dx + T[b, 1, 1] * dy + T[b, 2, 1] * dz
+    lz = T[b, 0, 2] * dx + T[b, 1, 2] * dy + T[b, 2, 2] * dz
     if kind == 0:
-        qx, qy, qz = abs(lx) - size[0], abs(ly) - size[1], abs(lz) - size[2]
+        qx, qy, qz = abs(lx) - size[b, 0], abs(ly) - size[b, 1], abs(lz) - size[b, 2]
         out = math.sqrt(max(qx, 0.0) ** 2 + max(qy, 0.0) ** 2 + max(qz, 0.0) ** 2)
         return out + min(max(qx, max(qy, qz)), 0.0)
     if kind == 1:
-        return math.sqrt(lx * lx + ly * ly + lz * lz) - size[0]
+        return math.sqrt(lx * lx + ly * ly + lz * lz) - size[b, 0]
     if kind == 2:
-        qr, qz = math.sqrt(lx * lx + ly * ly) - size[0], abs(lz) - size[1]
+        qr, qz = math.sqrt(lx * lx + ly * ly) - size[b, 0], abs(lz) - size[b, 1]
         out = math.sqrt(max(qr, 0.0) ** 2 + max(qz, 0.0) ** 2)
         return out + min(max(qr, qz), 0.0)
-    zc = min(max(lz, -size[1]), size[1])
-    return math.sqrt(lx * lx + ly * ly + (lz - zc) ** 2) - size[0]
+    zc = min(max(lz, -size[b, 1]), size[b, 1])
+    return math.sqrt(lx * lx + ly * ly + (lz - zc) ** 2) - size[b, 0]
 
 
 @njit(cache=True, parallel=True)
@@ -83,7 +84,7 @@ def obstacle_distance(X, scene, obs):
         m = np.inf
         for b in obs:
             x, y, z = X[i, 0], X[i, 1], X[i, 2]
-            m = min(m, _sd(ob_kind[b], ob_T[b], ob_size[b], planes, ob_pl[b], ob_pl[b + 1], x, y, z, np.inf))
+            m = min(m, _sd(ob_kind[b], ob_T, ob_size, b, planes, ob_pl[b], ob_pl[b + 1], x, y, z, np.inf))
         out[i] = m
     return out
 
@@ -262,17 +263,17 @@ def _fine_pair(W, G, sp_r, gr_sp, gr_r, ga, gb, pad, lim, exact, tmp):
 
 
 @njit(cache=True, inline="always")
-def _fine_obstacle(kind, T, size, planes, p0, p1, W, s0, s1, sp_r, pad, lim, exact, tmp):
+def _fine_obstacle(kind, T, size, b, planes, p0, p1, W, s0, s1, sp_r, pad, lim, exact, tmp):
     """(lower bound, smallest gap found below ``lim`` or ``lim``) of fine spheres
     [s0, s1) (placed) against one obstacle; stops at the first collision unless
     ``exact``."""
     if kind == 0:
-        e = _box_row(T, size, W, s0, s1, sp_r, pad, tmp)
+        e = _box_row(T, size, b, W, s0, s1, sp_r, pad, tmp)
         return e, min(e, lim)
     lb, m = np.inf, lim
     for s in range(s0, s1):
         rs = sp_r[s] + pad
-        e = _sd(kind, T, size, planes, p0, p1, W[0, s], W[1, s], W[2, s], m + rs) - rs
+        e = _sd(kind, T, size, b, planes, p0, p1, W[0, s], W[1, s], W[2, s], m + rs) - rs
         if e < m:
             m = e
             if e <= 0.0 and not exact:
@@ -290,12 +291,12 @@ def _row_min(tmp, n):
 
 
 @njit(cache=True, inline="always")
-def _box_row(T, size, W, s0, s1, sp_r, pad, tmp):
-    """tmp[s - s0]: the gap of fine sphere s (radius + pad) to box (T, size), for s in
+def _box_row(T, size, b, W, s0, s1, sp_r, pad, tmp):
+    """tmp[s - s0]: the gap of fine sphere s (radius + pad) to box b (T[b], size[b]), for s in
     [s0, s1); the smallest of them."""
-    r00, r01, r02, r10, r11, r12 = T[0, 0], T[0, 1], T[0, 2], T[1, 0], T[1, 1], T[1, 2]
-    r20, r21, r22, t0, t1, t2 = T[2, 0], T[2, 1], T[2, 2], T[0, 3], T[1, 3], T[2, 3]
-    hx, hy, hz = size[0], size[1], size[2]
+    r00, r01, r02, r10, r11, r12 = T[b, 0, 0], T[b, 0, 1], T[b, 0, 2], T[b, 1, 0], T[b, 1, 1], T[b, 1, 2]
+    r20, r21, r22, t0, t1, t2 = T[b, 2, 0], T[b, 2, 1], T[b, 2, 2], T[b, 0, 3], T[b, 1, 3], T[b, 2, 3]
+    hx, hy, hz = size[b, 0], size[b, 1], size[b, 2]
     for s in range(s0, s1):  # no branch: vectorised
         dx, dy, dz = W[0, s] - t0, W[1, s] - t1, W[2, s] - t2
         qx = abs(r00 * dx + r10 * dy + r20 * dz) - hx
@@ -332,7 +333,7 @@ def _table_point(q, k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val):
     return tb_val[off + idx]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _table_segment(Pi, Pj, k, tables, stack):
     """Whether check k's table shows its gap positive all along Pi -> Pj: pieces of the
     segment are bounded by the cells of their joint boxes at the coarsest pyramid level
@@ -342,31 +343,32 @@ def _table_segment(Pi, Pj, k, tables, stack):
         return False
     stack[0, 0], stack[0, 1] = 0.0, 1.0
     size, pieces = 1, 0
-    lo_i, hi_i = np.zeros(2, dtype=np.int64), np.zeros(2, dtype=np.int64)
     while size > 0:
         size -= 1
         pieces += 1
         if pieces > stack.shape[0] - 2:
             return False
         t0, t1 = stack[size, 0], stack[size, 1]
-        lev = 0
+        lev, lo0, hi0, lo1, hi1 = 0, 0, 0, 0, 0
         for m in range(2):
             j = tb_dim[k, m]
-            lo_i[m], hi_i[m] = 0, 0
             if j >= 0:
                 x0, x1 = Pi[j] + t0 * (Pj[j] - Pi[j]), Pi[j] + t1 * (Pj[j] - Pi[j])
                 a = _cell(min(x0, x1) - 1e-12, tb_lo[k, m], tb_inv[k, m], tb_n[k, m])
                 b = _cell(max(x0, x1) + 1e-12, tb_lo[k, m], tb_inv[k, m], tb_n[k, m])
                 if a < 0 or b < 0:
                     return False
-                lo_i[m], hi_i[m] = a, b
+                if m == 0:
+                    lo0, hi0 = a, b
+                else:
+                    lo1, hi1 = a, b
                 while (b >> lev) - (a >> lev) > 1:
                     lev += 1
         n1 = max(tb_n[k, 1] >> lev, 1) if tb_dim[k, 1] >= 0 else 1
         off = tb_off[k, lev]
         m = np.inf
-        for i0 in range(lo_i[0] >> lev, (hi_i[0] >> lev) + 1):
-            for i1 in range(lo_i[1] >> lev, (hi_i[1] >> lev) + 1):
+        for i0 in range(lo0 >> lev, (hi0 >> lev) + 1):
+            for i1 in range(lo1 >> lev, (hi1 >> lev) + 1):
                 m = min(m, tb_val[off + i0 * n1 + i1])
         if m > 0.0:
             continue
@@ -421,7 +423,7 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout, perm):
             cx, cy, cz, ra = C[a, 0], C[a, 1], C[a, 2], lb_r[a] + pad
             v = math.sqrt((cx - bx) ** 2 + (cy - by) ** 2 + (cz - bz) ** 2) - br - ra
             if v < lim:
-                v = _sd(kind, ob_T[b], ob_size[b], planes, p0, p1, cx, cy, cz, lim + ra) - ra
+                v = _sd(kind, ob_T, ob_size, b, planes, p0, p1, cx, cy, cz, lim + ra) - ra
             if v < lim and tab:
                 v = max(v, _table_point(q, k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val))
             if v < lim:
@@ -431,12 +433,12 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout, perm):
                     gx, gy, gz, rg = G[g, 0], G[g, 1], G[g, 2], gr_r[g] + pad
                     lb = math.sqrt((gx - bx) ** 2 + (gy - by) ** 2 + (gz - bz) ** 2) - br - rg
                     if lb < lim:
-                        lb = _sd(kind, ob_T[b], ob_size[b], planes, p0, p1, gx, gy, gz, lim + rg) - rg
+                        lb = _sd(kind, ob_T, ob_size, b, planes, p0, p1, gx, gy, gz, lim + rg) - rg
                     if lb < lim:
                         _fine(a, g, R, t, W, mark, L, gr_sp, sp_c)
                         s0, s1 = gr_sp[g], gr_sp[g + 1]
                         lb, m = _fine_obstacle(
-                            kind, ob_T[b], ob_size[b], planes, p0, p1, W, s0, s1, sp_r, pad, lim, exact, tmp
+                            kind, ob_T, ob_size, b, planes, p0, p1, W, s0, s1, sp_r, pad, lim, exact, tmp
                         )
                         if m < lim:
                             best, lim = min(best, m), m
@@ -487,7 +489,7 @@ def gaps(Q, scene, cap, exact):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _rho(scene, ws, P):
     """P[k, u]: the largest distance from DOF k's axis to a sphere centre of unit u now
     (through the unit's bounding sphere; inf for prismatic joints, 0 for units that
@@ -501,7 +503,9 @@ def _rho(scene, ws, P):
         scene[28],
         scene[29],
     )
-    P[:, :] = 0.0
+    for k in range(P.shape[0]):
+        for u in range(P.shape[1]):
+            P[k, u] = 0.0
     for k in range(dof_link.shape[0]):
         lk = dof_link[k]
         ax = R[lk, 0, 0] * axis[lk, 0] + R[lk, 0, 1] * axis[lk, 1] + R[lk, 0, 2] * axis[lk, 2]
@@ -547,7 +551,7 @@ def link_poses(Q, scene):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _radius(d, V, P, w, dq, Lr, rates, scene):
     """Parameter distance certified free around a configuration of gap d, check gaps V
     and axis distances P (:func:`_rho`), on the segment of joint steps dq (w-length Lr):
@@ -603,17 +607,43 @@ def _check_radius(c, v, rate, dq, Lr, P, jkind, dof_link, ck_W, ck_sel):
     return max(v / rate, t2)
 
 
+@njit(cache=True, _nrt=False)
+def _stable_order(keys, perm):
+    """perm: the indices of ``keys`` in increasing order, equal keys by index (a stable
+    sort: the finite keys by insertion, then the infinite ones, then any NaN)."""
+    m = 0
+    for c in range(keys.shape[0]):
+        x = keys[c]
+        if x < np.inf:
+            p = m
+            while p > 0 and keys[perm[p - 1]] > x:
+                perm[p] = perm[p - 1]
+                p -= 1
+            perm[p] = c
+            m += 1
+    for c in range(keys.shape[0]):
+        if keys[c] == np.inf:
+            perm[m] = c
+            m += 1
+    for c in range(keys.shape[0]):
+        if not (keys[c] <= np.inf):
+            perm[m] = c
+            m += 1
+
+
 _QMAX = 4096  # open intervals a certified segment keeps at once
 _PIECES = 8  # segment pieces a table query may bound before it gives up
 
 
-@njit(cache=True)
-def _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rates, stack):
+@njit(cache=True, _nrt=False)
+def _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rates, stack, keys, perm):
     """Certified check of the segment P[i] -> P[j] (end data D, V, RHO from
     :func:`point_data`): returns 1 + the number of configurations checked when free,
     minus that number when a checked configuration collides (0 for a colliding end),
     -2**40 when undecided (more than ``max_evals`` configurations or intervals; the
-    caller counts it as not free)."""
+    caller counts it as not free). Compiled without reference counting (it allocates
+    nothing; ``keys`` and ``perm`` are work rows of one entry per check): counting the
+    references of the scene's arrays cost about 15 % of the time."""
     if D[i] <= 0.0 or D[j] <= 0.0:
         return 0
     n = P.shape[1]
@@ -632,10 +662,9 @@ def _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rat
             rates[c] = 0.0  # positive all along the segment
     # checks visited closest first (the smaller end's V / rate): the radius bound falls
     # early, so the others are refined less; the ones that collide come first too
-    keys = np.empty(ck_W.shape[0])
     for c in range(ck_W.shape[0]):
         keys[c] = min(V[i, c], V[j, c]) / rates[c] if rates[c] > 0.0 else np.inf
-    perm = np.argsort(keys, kind="mergesort")
+    _stable_order(keys, perm)
     # ring buffer of intervals (t0, t1, certified radius at t0, at t1), in units of t
     head, size = 0, 1
     Qs[0, 0], Qs[0, 1] = 0.0, 1.0
@@ -714,10 +743,13 @@ def segments(P, ii, jj, D, V, RHO, w, scene, certified, step, max_evals):
         Qs = np.empty((_QMAX, 4))
         rates = np.empty(nc)
         stk = np.empty((_PIECES + 2, 2))
+        keys, perm = np.empty(nc), np.empty(nc, dtype=np.int64)
         for k in range(blk * _BLOCK, min(M, (blk + 1) * _BLOCK)):
             i, j = ii[k], jj[k]
             if certified:
-                out[k] = _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rates, stk)
+                out[k] = _certify(
+                    P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rates, stk, keys, perm
+                )
             else:
                 out[k] = _sampled(P, i, j, D[i], D[j], step, scene, ws, q)
     return out

@@ -78,6 +78,14 @@ def link_frame(g: Geometry, pts: np.ndarray) -> np.ndarray:
     return pts @ g.origin[:3, :3].T + g.origin[:3, 3]
 
 
+def urdf_model(tmp_path: Path, text: str):
+    """The model of a URDF ``text`` written under ``tmp_path``, and its moving-link mask."""
+    file = tmp_path / "model.urdf"
+    file.write_text(text)
+    model = load_urdf_model(file)
+    return model, model.group != model.group[0]
+
+
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory):
     # one folder for the whole session: test files asking for the same sets share them
@@ -149,10 +157,7 @@ def test_a_budget_that_cannot_reach_the_protrusion_names_link_and_key(tmp_path):
 
 
 def test_spheres_per_link_and_urdf_export(tmp_path):
-    file = tmp_path / "shapes.urdf"
-    file.write_text(SMALL_URDF)
-    model = load_urdf_model(file)
-    moving = model.group != model.group[0]
+    model, moving = urdf_model(tmp_path, SMALL_URDF)
     s = build_link_spheres(model, moving, spheres_per_link=10, use_cache=False)
     assert np.all(np.bincount(s.link)[[model.link_names.index("a"), model.link_names.index("b")]] <= 10)
     out = write_sphere_urdf(model, s, tmp_path / "spheres.urdf")
@@ -179,10 +184,7 @@ TWIN_URDF = """<?xml version="1.0"?>
 def test_a_link_with_two_shapes_of_the_same_kind_and_size(tmp_path):
     # example-robot-data's SO-101 has such links; the geometries (which hold arrays) were
     # once looked up with ==, which numpy cannot answer for two equal-sized boxes.
-    file = tmp_path / "twins.urdf"
-    file.write_text(TWIN_URDF)
-    model = load_urdf_model(file)
-    moving = model.group != model.group[0]
+    model, moving = urdf_model(tmp_path, TWIN_URDF)
     s = build_link_spheres(model, moving, protrusion_target=0.01, use_cache=False)
     a = [i for i, g in enumerate(model.geometries) if moving[g.link]]
     assert len(a) == 2 and set(s.protrusion) == set(a) and set(np.unique(s.geometry)) == set(a)
@@ -201,10 +203,7 @@ def test_a_first_fit_says_so_once(tmp_path, caplog):
 
     from vcc_pipeline import PROGRESS_LOGGER
 
-    file = tmp_path / "small.urdf"
-    file.write_text(SMALL_URDF)
-    model = load_urdf_model(file)
-    moving = model.group != model.group[0]
+    model, moving = urdf_model(tmp_path, SMALL_URDF)
     cache = tmp_path / "cache"
     with caplog.at_level(logging.INFO, logger=PROGRESS_LOGGER):
         build_link_spheres(model, moving, protrusion_target=0.01, cache_dir=cache)

@@ -40,6 +40,14 @@ import numpy as np
 from numba import njit, prange
 
 _BLOCK = 64  # configurations (or segments) per thread block
+# With rates (certified segments), a unit, group or group pair whose lower bound is at
+# least this share of the limit keeps that bound instead of being refined further: it
+# stays a lower bound, so a certified radius can only come out smaller (by at most this
+# factor for that check), never larger, and a collision is still always refined to the
+# fine spheres that show it. Graphs of K = 400 free samples, 2 threads, against 1.0:
+# 1.71x less time on ur3-5dof and 1.50x on iiwa7, the same edges, 13 % and 10 % more
+# configurations checked (0.6 and 0.5 gave no more; benchmarks/bench_spheres.py graph).
+_REFINE = 0.75
 
 
 @njit(cache=True, inline="always")
@@ -389,12 +397,13 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout, perm):
     fast its gap can change per unit of the segment parameter), check k is refined only
     below ``tb * rates[k]``, tb the smallest of ``scale`` (what would certify the rest of
     the interval) and (lower bound) / rate of the checks before it (past that, refining
-    cannot lower the certified radius), and skipped when its rate is 0 (its gap is then
-    the same along the whole segment): the result is then a lower bound only together
-    with ``min(vout)``. Without ``exact``, a check whose table (:func:`_table_point`)
-    bounds it at or above the limit is not refined. With ``vout`` of one entry per
-    check, it gets each check's lower bound (inf for a skipped check). ``perm`` (empty:
-    the scene's order) is the order the checks are visited in."""
+    cannot lower the certified radius), its groups refined only below ``_REFINE`` times
+    that, and skipped when its rate is 0 (its gap is then the same along the whole
+    segment): the result is then a lower bound only together with ``min(vout)``.
+    Without ``exact``, a check whose table (:func:`_table_point`) bounds it at or above
+    the limit is not refined. With ``vout`` of one entry per check, it gets each check's
+    lower bound (inf for a skipped check). ``perm`` (empty: the scene's order) is the
+    order the checks are visited in."""
     sp_c, sp_r, gr_start, gr_c, gr_r, gr_sp, _, lb_r = scene[6:14]
     ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[14:21]
     ck_kind, ck_a, ck_b, ck_pad = scene[21], scene[22], scene[23], scene[24]
@@ -402,9 +411,9 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout, perm):
     R, t, C, G, W, mark, tmp, clr = ws
     L, best = R.shape[0], cap
     _begin(q, scene, ws)
-    want, keep = rates.shape[0] > 0, vout.shape[0] > 0
+    want, keep, ordered = rates.shape[0] > 0, vout.shape[0] > 0, perm.shape[0] > 0
+    refine = _REFINE if want else 1.0
     tb = scale  # the smallest (lower bound) / rate so far: refining past it certifies no more
-    ordered = perm.shape[0] > 0
     for kk in range(ck_kind.shape[0]):
         k = perm[kk] if ordered else kk
         a, b, pad, lim = ck_a[k], ck_b[k], ck_pad[k], best
@@ -426,7 +435,7 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout, perm):
                 v = _sd(kind, ob_T, ob_size, b, planes, p0, p1, cx, cy, cz, lim + ra) - ra
             if v < lim and tab:
                 v = max(v, _table_point(q, k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val))
-            if v < lim:
+            if v < lim * refine:
                 _groups(a, R, t, G, mark, gr_start, gr_c)
                 v = np.inf
                 for g in range(gr_start[a], gr_start[a + 1]):
@@ -434,7 +443,7 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout, perm):
                     lb = math.sqrt((gx - bx) ** 2 + (gy - by) ** 2 + (gz - bz) ** 2) - br - rg
                     if lb < lim:
                         lb = _sd(kind, ob_T, ob_size, b, planes, p0, p1, gx, gy, gz, lim + rg) - rg
-                    if lb < lim:
+                    if lb < lim * refine:
                         _fine(a, g, R, t, W, mark, L, gr_sp, sp_c)
                         s0, s1 = gr_sp[g], gr_sp[g + 1]
                         lb, m = _fine_obstacle(
@@ -449,17 +458,17 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout, perm):
             v = _dist(C, a, C, b) - lb_r[a] - lb_r[b] - pad
             if v < lim and tab:
                 v = max(v, _table_point(q, k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val))
-            if v < lim:
+            if v < lim * refine:
                 _groups(a, R, t, G, mark, gr_start, gr_c)
                 _groups(b, R, t, G, mark, gr_start, gr_c)
                 v = np.inf
                 for ga in range(gr_start[a], gr_start[a + 1]):
                     lb = _dist(G, ga, C, b) - gr_r[ga] - lb_r[b] - pad
-                    if lb < lim:
+                    if lb < lim * refine:
                         lb = np.inf
                         for gb in range(gr_start[b], gr_start[b + 1]):
                             e = _dist(G, ga, G, gb) - gr_r[ga] - gr_r[gb] - pad
-                            if e < lim:
+                            if e < lim * refine:
                                 _fine(a, ga, R, t, W, mark, L, gr_sp, sp_c)
                                 _fine(b, gb, R, t, W, mark, L, gr_sp, sp_c)
                                 e, m = _fine_pair(W, G, sp_r, gr_sp, gr_r, ga, gb, pad, lim, exact, tmp)

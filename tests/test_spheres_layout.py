@@ -200,6 +200,23 @@ def test_tables_change_no_answer(cache):
     _assert_same_segments(checker, q, sc, bare)
 
 
+def test_coarser_bounds_change_no_segment(cache):
+    """``refine`` < 1 keeps bounds near their limit instead of refining them: the same
+    segments are free (ur3, where it checks a different number of configurations)."""
+    checker = _checker("ur3_shelf", cache)
+    sc = checker.scene
+    q = np.random.default_rng(14).uniform(checker.lower, checker.upper, size=(3000, checker.dimension))
+    P = np.ascontiguousarray(q[kernels.gaps(q, sc, 1e-9, False) > 0][:60])
+    ii, jj = np.triu_indices(len(P), 1)
+    data = kernels.point_data(P, sc)
+    status = [
+        kernels.segments(P, ii, jj, *data, checker.weights, sc, True, 0.05, 20000, r) for r in (1.0, 0.5)
+    ]
+    np.testing.assert_array_equal(status[0] > 0, status[1] > 0)
+    assert 0 < np.mean(status[0] > 0) < 1
+    assert np.abs(status[0]).sum() != np.abs(status[1]).sum()  # it did take another path
+
+
 def _assert_same_segments(checker, q, sc, bare):
     """The segments between the first 60 free points of ``q`` are free under scene
     tuple ``sc`` exactly where they are under ``bare`` (and some are, some are not)."""
@@ -208,7 +225,7 @@ def _assert_same_segments(checker, q, sc, bare):
     out = []
     for s in (sc, bare):
         data = kernels.point_data(P, s)
-        out.append(kernels.segments(P, ii, jj, *data, checker.weights, s, True, 0.05, 20000) > 0)
+        out.append(kernels.segments(P, ii, jj, *data, checker.weights, s, True, 0.05, 20000, 1.0) > 0)
     np.testing.assert_array_equal(out[0], out[1])
     assert 0 < out[0].mean() < 1
 

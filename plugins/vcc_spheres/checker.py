@@ -42,7 +42,9 @@ class SphereChecker(CollisionChecker):
     """Collision queries on the sphere model of a URDF scene (``model``: a
     :class:`vcc_urdf.urdf.UrdfModel`; ``file`` and ``options`` rebuild it in another
     process). Sphere parameters: ``protrusion`` (metres, per geometry) unless
-    ``spheres_per_link`` is given; ``max_spheres`` per geometry."""
+    ``spheres_per_link`` is given; ``max_spheres`` per geometry. ``refine``: in a
+    certified segment, bounds at least this share of what they must reach are kept
+    instead of refined (1: refine all; fewer configurations checked, each costs more)."""
 
     def __init__(
         self,
@@ -54,6 +56,7 @@ class SphereChecker(CollisionChecker):
         edge_mode: str = "certified",
         edge_step: float = 0.05,
         max_evals: int = 20000,
+        refine: float = 0.75,
         num_threads: int = 0,
         cache_dir: Path | None = None,
         export_urdf: Path | None = None,
@@ -65,6 +68,9 @@ class SphereChecker(CollisionChecker):
         self.model = model
         self.file, self.options = Path(model.file), options
         self.edge_mode, self.edge_step, self.max_evals = edge_mode, float(edge_step), int(max_evals)
+        if not 0.0 < refine <= 1.0:
+            raise ValueError(f"refine must be in (0, 1], not {refine!r}")
+        self.refine = float(refine)
         self._kw = dict(
             protrusion=protrusion,
             spheres_per_link=spheres_per_link,
@@ -72,6 +78,7 @@ class SphereChecker(CollisionChecker):
             edge_mode=edge_mode,
             edge_step=edge_step,
             max_evals=max_evals,
+            refine=refine,
             num_threads=num_threads,
             cache_dir=cache_dir,
         )
@@ -137,6 +144,7 @@ class SphereChecker(CollisionChecker):
             self.edge_mode == "certified",
             self.edge_step,
             self.max_evals,
+            self.refine,
         )
         self.undecided_segments += int(np.count_nonzero(status == -(1 << 40)))
         self.segment_configs += int(np.sum(np.abs(status[status != -(1 << 40)])))

@@ -40,14 +40,6 @@ import numpy as np
 from numba import njit, prange
 
 _BLOCK = 64  # configurations (or segments) per thread block
-# With rates (certified segments), a unit, group or group pair whose lower bound is at
-# least this share of the limit keeps that bound instead of being refined further: it
-# stays a lower bound, so a certified radius can only come out smaller (by at most this
-# factor for that check), never larger, and a collision is still always refined to the
-# fine spheres that show it. Graphs of K = 400 free samples, 2 threads, against 1.0:
-# 1.71x less time on ur3-5dof and 1.50x on iiwa7, the same edges, 13 % and 10 % more
-# configurations checked (0.6 and 0.5 gave no more; benchmarks/bench_spheres.py graph).
-_REFINE = 0.75
 
 
 @njit(cache=True, inline="always")
@@ -390,20 +382,22 @@ def _table_segment(Pi, Pj, k, tables, stack):
 
 
 @njit(cache=True, inline="always")
-def _gap(q, scene, cap, exact, ws, rates, scale, vout, perm):
+def _gap(q, scene, cap, exact, ws, rates, scale, refine, vout, perm):
     """Smallest gap (min with ``cap``) of configuration ``q``; without ``exact``, returns
     as soon as a collision (gap <= 0) is found. Every level of the hierarchy is skipped
     when its lower bound cannot beat the best gap so far. With ``rates`` (per check, how
     fast its gap can change per unit of the segment parameter), check k is refined only
     below ``tb * rates[k]``, tb the smallest of ``scale`` (what would certify the rest of
     the interval) and (lower bound) / rate of the checks before it (past that, refining
-    cannot lower the certified radius), its groups refined only below ``_REFINE`` times
-    that, and skipped when its rate is 0 (its gap is then the same along the whole
-    segment): the result is then a lower bound only together with ``min(vout)``.
-    Without ``exact``, a check whose table (:func:`_table_point`) bounds it at or above
-    the limit is not refined. With ``vout`` of one entry per check, it gets each check's
-    lower bound (inf for a skipped check). ``perm`` (empty: the scene's order) is the
-    order the checks are visited in."""
+    cannot lower the certified radius), and skipped when its rate is 0 (its gap is then
+    the same along the whole segment): the result is then a lower bound only together
+    with ``min(vout)``. With rates, a unit, group or group pair whose lower bound is at
+    least ``refine`` (in (0, 1]) times that limit keeps its bound: a lower bound still,
+    so the radius can only come out smaller, and a collision is always refined down to
+    the fine spheres that show it. Without ``exact``, a check whose table
+    (:func:`_table_point`) bounds it at or above the limit is not refined. With ``vout``
+    of one entry per check, it gets each check's lower bound (inf for a skipped check).
+    ``perm`` (empty: the scene's order) is the order the checks are visited in."""
     sp_c, sp_r, gr_start, gr_c, gr_r, gr_sp, _, lb_r = scene[6:14]
     ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[14:21]
     ck_kind, ck_a, ck_b, ck_pad = scene[21], scene[22], scene[23], scene[24]
@@ -412,7 +406,7 @@ def _gap(q, scene, cap, exact, ws, rates, scale, vout, perm):
     L, best = R.shape[0], cap
     _begin(q, scene, ws)
     want, keep, ordered = rates.shape[0] > 0, vout.shape[0] > 0, perm.shape[0] > 0
-    refine = _REFINE if want else 1.0
+    refine = refine if want else 1.0
     tb = scale  # the smallest (lower bound) / rate so far: refining past it certifies no more
     for kk in range(ck_kind.shape[0]):
         k = perm[kk] if ordered else kk
@@ -494,7 +488,7 @@ def gaps(Q, scene, cap, exact):
     for blk in prange((N + _BLOCK - 1) // _BLOCK):
         ws = _scratch(scene)
         for i in range(blk * _BLOCK, min(N, (blk + 1) * _BLOCK)):
-            out[i] = _gap(Q[i], scene, cap, exact, ws, none, 0.0, none, same)
+            out[i] = _gap(Q[i], scene, cap, exact, ws, none, 0.0, 1.0, none, same)
     return out
 
 
@@ -540,7 +534,7 @@ def point_data(Q, scene):
     for blk in prange((N + _BLOCK - 1) // _BLOCK):
         ws = _scratch(scene)
         for i in range(blk * _BLOCK, min(N, (blk + 1) * _BLOCK)):
-            D[i] = _gap(Q[i], scene, np.inf, True, ws, none, 0.0, V[i], same)
+            D[i] = _gap(Q[i], scene, np.inf, True, ws, none, 0.0, 1.0, V[i], same)
             _rho(scene, ws, RHO[i])
     return D, V, RHO
 
@@ -645,7 +639,9 @@ _PIECES = 8  # segment pieces a table query may bound before it gives up
 
 
 @njit(cache=True, _nrt=False)
-def _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rates, stack, keys, perm):
+def _certify(
+    P, i, j, D, V, RHO, w, scene, max_evals, refine, ws, q, dq, Vm, Pm, Qs, rates, stack, keys, perm
+):
     """Certified check of the segment P[i] -> P[j] (end data D, V, RHO from
     :func:`point_data`): returns 1 + the number of configurations checked when free,
     minus that number when a checked configuration collides (0 for a colliding end),
@@ -690,7 +686,7 @@ def _certify(P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rat
         tm = 0.5 * (lo + hi)
         for k in range(n):
             q[k] = P[i, k] + tm * (P[j, k] - P[i, k])
-        d = _gap(q, scene, np.inf, False, ws, rates, 0.51 * (hi - lo), Vm, perm)
+        d = _gap(q, scene, np.inf, False, ws, rates, 0.51 * (hi - lo), refine, Vm, perm)
         evals += 1
         if d <= 0.0:
             return -evals
@@ -731,7 +727,7 @@ def _sampled(P, i, j, d0, d1, step, scene, ws, q):
             for k in range(n):
                 q[k] = P[i, k] + tm * (P[j, k] - P[i, k])
             checked += 1
-            if _gap(q, scene, 1e-9, False, ws, none, 0.0, none, same) <= 0.0:
+            if _gap(q, scene, 1e-9, False, ws, none, 0.0, 1.0, none, same) <= 0.0:
                 return -checked
             kk += 2 * s
         s //= 2
@@ -739,10 +735,11 @@ def _sampled(P, i, j, d0, d1, step, scene, ws, q):
 
 
 @njit(cache=True, parallel=True)
-def segments(P, ii, jj, D, V, RHO, w, scene, certified, step, max_evals):
+def segments(P, ii, jj, D, V, RHO, w, scene, certified, step, max_evals, refine):
     """Status of the segments P[ii[k]] -> P[jj[k]] (end data D, V, RHO from
     :func:`point_data`): > 0 free, <= 0 colliding, -2**40 undecided (certified mode
-    only); the size is the number of configurations checked (+ 1 when free)."""
+    only); the size is the number of configurations checked (+ 1 when free).
+    ``refine``: see :func:`_gap` (1: refine every bound below its limit)."""
     M, n, nc, U = ii.shape[0], P.shape[1], scene[21].shape[0], scene[0].shape[0]
     out = np.empty(M, dtype=np.int64)
     for blk in prange((M + _BLOCK - 1) // _BLOCK):
@@ -757,7 +754,26 @@ def segments(P, ii, jj, D, V, RHO, w, scene, certified, step, max_evals):
             i, j = ii[k], jj[k]
             if certified:
                 out[k] = _certify(
-                    P, i, j, D, V, RHO, w, scene, max_evals, ws, q, dq, Vm, Pm, Qs, rates, stk, keys, perm
+                    P,
+                    i,
+                    j,
+                    D,
+                    V,
+                    RHO,
+                    w,
+                    scene,
+                    max_evals,
+                    refine,
+                    ws,
+                    q,
+                    dq,
+                    Vm,
+                    Pm,
+                    Qs,
+                    rates,
+                    stk,
+                    keys,
+                    perm,
                 )
             else:
                 out[k] = _sampled(P, i, j, D[i], D[j], step, scene, ws, q)

@@ -54,6 +54,14 @@ class SpheresParams:
         "configurations a certified segment may check; more: counted as not free",
         ge=1,
     )
+    refine: float = param(
+        0.75,
+        "certified mode: a lower bound at least this share of what a checked configuration "
+        "must show is kept instead of refined to finer spheres (1: refine every one); "
+        "smaller checks more configurations, each for less; no answer changes",
+        gt=0,
+        le=1,
+    )
     num_threads: int = param(0, "numba threads (0: every core)", ge=0)
     cache_dir: Path | None = param(
         None,
@@ -113,6 +121,7 @@ class SpheresVisibility(VisibilityBackend):
             edge_mode=p.edge_mode,
             edge_step=p.edge_step,
             max_evals=p.max_evals,
+            refine=p.refine,
             num_threads=p.num_threads,
             cache_dir=p.cache_dir,
             export_urdf=p.export_urdf,

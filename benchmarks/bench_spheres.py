@@ -4,6 +4,7 @@
         [--configs 100000] [--segments 10000] [--segment-length 0.5]
     python benchmarks/bench_spheres.py speed [--configs 20000]
     python benchmarks/bench_spheres.py graph [--k-iiwa 1500] [--k-ur3 1000] [--edge-mode certified]
+        [--refine 0.75]
 
 soundness: random configurations (uniform in the limits): spheres-free but Drake-colliding
 must be 0; the free-space loss is the fraction of Drake-free configurations spheres calls
@@ -40,7 +41,13 @@ SCENES = {
 PROTRUSION = dict.fromkeys(SCENES, 0.004)  # the default
 
 
-def build(name: str, protrusion: float | None, edge_mode: str = "certified", max_spheres: int = 1024):
+def build(
+    name: str,
+    protrusion: float | None,
+    edge_mode: str = "certified",
+    max_spheres: int = 1024,
+    refine: float | None = None,
+):
     from vcc_drake.checker import DrakeChecker
     from vcc_drake.scene import DrakeSceneOptions
     from vcc_spheres.checker import SphereChecker
@@ -57,8 +64,9 @@ def build(name: str, protrusion: float | None, edge_mode: str = "certified", max
         uopt, dopt = UrdfSceneOptions(), DrakeSceneOptions()
     p = PROTRUSION[name] if protrusion is None else protrusion
     t = time.perf_counter()
+    extra = {} if refine is None else {"refine": refine}
     spheres = SphereChecker(
-        load_urdf_model(file, uopt), protrusion=p, edge_mode=edge_mode, max_spheres=max_spheres
+        load_urdf_model(file, uopt), protrusion=p, edge_mode=edge_mode, max_spheres=max_spheres, **extra
     )
     built = time.perf_counter() - t
     spheres.check_points(spheres.lower[None])  # compile (or load the numba cache)
@@ -136,7 +144,7 @@ def speed(args) -> dict:
 
 
 def graph(name, k, args) -> dict:
-    spheres, _, info = build(name, args.protrusion, args.edge_mode)
+    spheres, _, info = build(name, args.protrusion, args.edge_mode, refine=args.refine)
     rng = np.random.default_rng(args.seed)
     pts = np.empty((0, spheres.dimension))
     while len(pts) < k:
@@ -150,6 +158,7 @@ def graph(name, k, args) -> dict:
         scene=name,
         **info,
         edge_mode=args.edge_mode,
+        refine=spheres.refine,
         K=k,
         graph_s=round(dt, 2),
         edges=int(g.nnz // 2),
@@ -172,6 +181,9 @@ def main() -> None:
     ap.add_argument("--k-iiwa", type=int, default=1500)
     ap.add_argument("--k-ur3", type=int, default=1000)
     ap.add_argument("--edge-mode", default="certified", choices=["certified", "sampled"])
+    ap.add_argument(
+        "--refine", type=float, default=None, help="graph: visibility.refine (default: the checker's)"
+    )
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     if args.what == "soundness":

@@ -14,6 +14,7 @@ from vcc_pipeline.config import load_pipeline
 from vcc_pipeline.context import RunContext
 from vcc_pipeline.errors import ConfigError
 from vcc_pipeline.geometry import Ellipsoid, Region
+from vcc_pipeline.polytope import uniform_samples
 from vcc_pipeline.repair import relax_to_contain, repair_polytope, repair_regions, tangent_plane
 from vcc_polytope.checker import PolytopeChecker
 
@@ -91,6 +92,52 @@ def test_the_tangent_plane_its_margin_and_the_points_kept():
     assert tangent_plane(xs, c, E, None, 10.0)[1] == pytest.approx(a @ xs)
 
 
+def _sliver(x):
+    """Collides in the strip x > 0.97 along the facet x <= 1 of the unit square."""
+    return np.atleast_2d(x)[:, 0] <= 0.97
+
+
+UNIT_A, UNIT_B = np.vstack([np.eye(2), -np.eye(2)]), np.array([1.0, 1.0, 0.0, 0.0])
+
+
+def test_the_facet_nearest_a_colliding_point_moves_through_the_boundary_point():
+    c = np.array([0.5, 0.5])
+    i, a, bb = repair.moved_facet(
+        UNIT_A, UNIT_B, np.array([0.97, 0.9]), np.array([0.99, 0.91]), c, None, 0.01
+    )
+    assert i == 0 and bb == pytest.approx(0.96)
+    # not past a point to keep: the facet stops at it, and where that leaves x* inside, none
+    keep = np.array([[0.965, 0.5]])
+    assert (
+        repair.moved_facet(UNIT_A, UNIT_B, np.array([0.97, 0.9]), np.array([0.99, 0.91]), c, keep, 0.01)[2]
+        == 0.965
+    )
+    keep = np.array([[0.98, 0.5]])
+    assert (
+        repair.moved_facet(UNIT_A, UNIT_B, np.array([0.97, 0.9]), np.array([0.99, 0.91]), c, keep, 0.01)
+        is None
+    )
+
+
+def test_a_sliver_along_a_facet_is_cut_by_moving_the_facet():
+    c = np.array([0.5, 0.5])
+    A, b, info = repair_polytope(
+        _sliver, UNIT_A, UNIT_B, c, np.eye(2), np.random.default_rng(0), samples=1000, rounds=5, margin=0.005
+    )
+    assert info["final_collisions"] == 0 and info["moved"] == 1 and info["planes"] == 0
+    np.testing.assert_array_equal(A, UNIT_A)
+    assert 0.96 <= b[0] <= 0.97 and np.array_equal(b[1:], UNIT_B[1:])
+    # tangent planes alone (no free samples to price the cuts) add rows and cut more
+    rng = np.random.default_rng(0)
+    x = uniform_samples(UNIT_A, UNIT_B, 1000, rng, start=c)
+    bad = x[~_sliver(x)]
+    A2, b2 = repair.cut_off(_sliver, UNIT_A, UNIT_B, c, np.eye(2), bad, margin=0.005)
+    assert A2.shape[0] > 4
+    grid = np.stack(np.meshgrid(np.linspace(0, 1, 201), np.linspace(0, 1, 201)), -1).reshape(-1, 2)
+    inside = lambda A_, b_: np.all(grid @ A_.T <= b_ + 1e-12, axis=1).mean()  # noqa: E731
+    assert inside(A, b) > inside(A2, b2)
+
+
 def test_relax_moves_only_the_planes_that_cut_a_point_and_just_enough():
     pts = np.array([[1.5, 0.2], [0.2, 0.2]])
     b, moved = relax_to_contain(BOX_A, np.array([1.0, 1.0, 0.0, 0.0]), pts)
@@ -126,7 +173,8 @@ def test_the_runner_step_repairs_and_is_deterministic(tiny2d):
     np.testing.assert_array_equal(outs[0].A, outs[1].A)
     np.testing.assert_array_equal(outs[0].b, outs[1].b)
     assert report["checker"] == "polytope" and report["regions"] == 1 and report["regions_repaired"] == 1
-    assert report["planes_added"] == outs[0].A.shape[0] - 4 > 0
+    added, moved = outs[0].A.shape[0] - 4, int(np.count_nonzero(outs[0].b[:4] < BOX_B))
+    assert report["planes_added"] == added and report["planes_moved"] == moved and added + moved > 0
     assert report["collisions_found"] > 0 and report["regions_left_colliding"] == 0 and not ctx.warnings
     assert report["samples_checked"] % 500 == 0 and report["samples_checked"] >= 1000
     assert _collision_fraction(outs[0], load_scene_2d()) < 2e-3
@@ -225,7 +273,7 @@ def test_robot_scenes_repair_by_default():
     assert repair.repair_samples(SimpleNamespace(config=off, scene=ctx.scene)) == 0
 
 
-def test_the_repair_only_adds_planes_to_a_shipped_robot_pipelines_regions():
+def test_the_repair_only_shrinks_a_shipped_robot_pipelines_regions():
     pytest.importorskip("pydrake")
     from tests.test_regions_unchanged import DATA, OVERRIDES, ROOT
     from vcc_pipeline.results import load_regions_yaml
@@ -235,14 +283,16 @@ def test_the_repair_only_adds_planes_to_a_shipped_robot_pipelines_regions():
     sets = [s for s in OVERRIDES["flipper3"] if not s.startswith("pipeline.region_repair")]
     result = Run(load_pipeline(ROOT / "pipelines" / "flipper3.toml", sets)).execute()
     assert len(result.regions) == len(before)
-    added = 0
+    added = moved = 0
     for a, b in zip(result.regions, before):
         m = b.A.shape[0]
         np.testing.assert_allclose(a.A[:m], b.A, rtol=1e-7, atol=1e-9)
-        np.testing.assert_allclose(a.b[:m], b.b, rtol=1e-7, atol=1e-9)
+        assert np.all(a.b[:m] <= b.b + 1e-9 * (1 + np.abs(b.b)))  # facets only move inward
         added += a.A.shape[0] - m
+        moved += int(np.count_nonzero(a.b[:m] < b.b - 1e-9 * (1 + np.abs(b.b))))
     report = result.analysis["region_repair"]
-    assert report["checker"] == "drake" and report["planes_added"] == added > 0
+    assert report["checker"] == "drake" and report["planes_added"] == added
+    assert report["planes_moved"] == moved and added + moved > 0
 
 
 def test_a_failing_repair_is_a_warning_and_keeps_the_regions(tiny2d, monkeypatch):

@@ -8,12 +8,18 @@ metric ``E``:
 1. draw ``samples`` about-uniform points in the region (hit-and-run chains from ``c``,
    :func:`vcc_pipeline.polytope.uniform_samples`) and check them with ``check_points``;
 2. cut off the colliding ones (:func:`cut_off`): bisect each towards ``c`` to a point
-   ``x*`` next to the collision boundary, then, nearest first in the metric ``E``, add
-   the plane through ``x*`` tangent to the ellipsoid's level set there, ``a = E (x* -
-   c)``, moved ``margin`` towards ``c`` (as Drake's ``remove_all_collisions_possible``);
-   with ``keep`` points (a clique the region must contain), a plane that would cut one
-   off is replaced by the plane through ``x*`` separating it from them and ``c`` with
-   the largest margin (one LP), and a point no plane separates is left;
+   ``x*`` next to the collision boundary, then, nearest first in the metric ``E``, cut
+   with the cheaper of two planes, the one that cuts off fewer of the check's free
+   samples (a tie: the first): the plane through ``x*`` tangent to the ellipsoid's
+   level set there, ``a = E (x* - c)``, moved ``margin`` towards ``c`` (as Drake's
+   ``remove_all_collisions_possible``), or the region's own facet nearest to the
+   colliding point moved inward through ``x*`` and ``margin`` further (sampled
+   collisions left by sampled inflators lie mostly just inside a facet, where the
+   obstacle bulges through it, so moving that facet removes a thin slab and with it
+   the other places where the same obstacle pokes through); with ``keep`` points (a
+   clique the region must contain), a plane that would cut one off is replaced by the
+   plane through ``x*`` separating it from them and ``c`` with the largest margin (one
+   LP), a facet is not moved past one, and a point no plane separates is left;
 3. repeat on fresh samples, at most ``rounds`` times, until a check finds nothing.
 
 The last check decides: ``final_collisions = 0`` means no sampled collision was left.
@@ -47,6 +53,7 @@ __all__ = [
     "separating_plane",
     "tangent_plane",
     "cut_off",
+    "moved_facet",
     "repair_polytope",
     "strictly_inside",
     "relax_to_contain",
@@ -126,14 +133,18 @@ def cut_off(
     bad: np.ndarray,
     keep: np.ndarray | None = None,
     *,
+    free: np.ndarray | None = None,
     bisection_steps: int = 10,
     margin: float = 0.0,
     limit: int = -1,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``{A x <= b}`` with planes that cut off the colliding points ``bad``: bisection
     of each towards ``center`` (free) to a point ``x*`` next to the collision boundary,
-    then, nearest first in the metric ``E``, :func:`tangent_plane` at ``x*``; a point
-    already cut off by an earlier plane gets none; at most ``limit`` planes (-1: all)."""
+    then, nearest first in the metric ``E``, :func:`tangent_plane` at ``x*``; with
+    ``free`` (free points of the region), instead the cheaper of that plane and
+    :func:`moved_facet`, the one that cuts off fewer of ``free`` (a tie: the tangent
+    plane). A point already cut off by an earlier plane gets none; at most ``limit``
+    planes added or moved (-1: all)."""
     if bad.shape[0] == 0:
         return A, b
     c = center
@@ -150,24 +161,74 @@ def cut_off(
     dist = np.einsum("ij,jk,ik->i", boundary - c, E, boundary - c)
     order = np.argsort(dist, kind="stable")
     alive = np.ones(boundary.shape[0], dtype=bool)
+    A, b = np.array(A, dtype=float), np.array(b, dtype=float)
     new_A: list[np.ndarray] = []
     new_b: list[float] = []
+    cuts = 0
     for j in order:
         if not alive[j]:
             continue
-        if limit >= 0 and len(new_A) >= limit:
+        if limit >= 0 and cuts >= limit:
             break
         plane = tangent_plane(boundary[j], c, E, keep, margin)
-        if plane is None:
+        facet = None
+        if free is not None:
+            facet = moved_facet(A, b, boundary[j], bad[j], c, keep, margin)
+            if facet is not None and plane is not None and _lost(free, *facet[1:]) >= _lost(free, *plane):
+                facet = None  # the tangent plane costs no more
+        if facet is not None:
+            i, a, bb = facet
+            b[i] = bb
+        elif plane is not None:
+            a, bb = plane
+            new_A.append(a)
+            new_b.append(bb)
+        else:
             alive[j] = False
             continue
-        a, bb = plane
-        new_A.append(a)
-        new_b.append(bb)
+        cuts += 1
         alive &= boundary @ a < bb
+        if free is not None:
+            free = free[free @ a <= bb]
     if not new_A:
         return A, b
     return np.vstack([A, np.array(new_A)]), np.r_[b, np.array(new_b)]
+
+
+def moved_facet(
+    A: np.ndarray,
+    b: np.ndarray,
+    xs: np.ndarray,
+    x: np.ndarray,
+    center: np.ndarray,
+    keep: np.ndarray | None,
+    margin: float,
+) -> tuple[int, np.ndarray, float] | None:
+    """``(i, A[i], b_i)``: the facet of ``{A y <= b}`` nearest to the colliding point
+    ``x`` among those it moves towards from ``center``, moved inward to pass through
+    ``xs`` (on the segment from ``center`` to ``x``) and ``margin`` (a distance) further
+    as far as ``center`` and ``keep`` stay inside; None when no facet can cut ``xs``
+    off that way."""
+    norms = np.linalg.norm(A, axis=1)
+    ahead = (A @ (x - center) > 0) & (norms > 0)
+    if not ahead.any():
+        return None
+    slack = np.where(ahead, (b - A @ x) / np.where(norms > 0, norms, 1.0), np.inf)
+    i = int(np.argmin(slack))
+    a = A[i]
+    through = float(a @ xs)
+    shifted = through - margin * float(norms[i])
+    if keep is not None and len(keep):
+        shifted = max(shifted, float((keep @ a).max()))
+    bb = shifted if a @ center < shifted else through
+    if not (a @ center < bb <= through):
+        return None
+    return i, a, bb
+
+
+def _lost(points: np.ndarray, a: np.ndarray, bb: float) -> int:
+    """How many of ``points`` the plane ``a . y <= bb`` cuts off."""
+    return int(np.count_nonzero(points @ a > bb))
 
 
 def strictly_inside(A: np.ndarray, b: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -200,26 +261,38 @@ def repair_polytope(
     ``center`` must be free and strictly inside; the chains (``chains`` of them, burn-in
     ``burn``, default ``20 n``) start there. Returns ``(A, b, info)``: ``info`` has
     ``samples`` (per check), ``checks`` (the collisions each check found), ``repairs``
-    (cuts made), ``planes`` (rows added), ``final_collisions`` (the last check's) and
-    ``unseparated`` (colliding points no plane could cut off: ``keep``)."""
-    info: dict[str, Any] = {"samples": samples, "checks": [], "repairs": 0, "planes": 0}
+    (cuts made), ``planes`` (rows added), ``moved`` (rows of ``A`` whose facet moved
+    inward), ``final_collisions`` (the last check's) and ``unseparated`` (colliding
+    points no plane could cut off: ``keep``)."""
+    info: dict[str, Any] = {"samples": samples, "checks": [], "repairs": 0, "planes": 0, "moved": 0}
     info["final_collisions"], info["unseparated"] = 0, 0
     if samples == 0:
         return A, b, info
-    rows = A.shape[0]
+    rows, b0 = A.shape[0], np.array(b, dtype=float)
     for r in range(rounds + 1):
         x = uniform_samples(A, b, samples, rng, start=center, chains=chains, burn=burn)
-        bad = x[~check_points(x)]
+        ok = np.asarray(check_points(x), dtype=bool)
+        bad = x[~ok]
         info["checks"].append(int(bad.shape[0]))
         info["final_collisions"] = int(bad.shape[0])
         if bad.shape[0] == 0 or r == rounds:
             break
         info["repairs"] = r + 1
         A, b = cut_off(
-            check_points, A, b, center, E, bad, keep, bisection_steps=bisection_steps, margin=margin
+            check_points,
+            A,
+            b,
+            center,
+            E,
+            bad,
+            keep,
+            free=x[ok],
+            bisection_steps=bisection_steps,
+            margin=margin,
         )
         info["unseparated"] = int(strictly_inside(A, b, bad).sum())
     info["planes"] = int(A.shape[0] - rows)
+    info["moved"] = int(np.count_nonzero(b[:rows] < b0))
     return A, b, info
 
 
@@ -357,6 +430,7 @@ def _report(rows: list[dict], samples: int, rounds: int, checker: str, seconds: 
         "regions_skipped": len(rows) - len(done),
         "collisions_found": sum(sum(r["checks"]) for r in done),
         "planes_added": sum(r["planes"] for r in done),
+        "planes_moved": sum(r["moved"] for r in done),
         "samples_checked": sum(samples * len(r["checks"]) for r in done),
         "time_s": seconds,
     }
@@ -370,6 +444,7 @@ _TOTALS = (
     "regions_skipped",
     "collisions_found",
     "planes_added",
+    "planes_moved",
     "samples_checked",
     "time_s",
 )
@@ -382,7 +457,7 @@ def repair_summary(records: Sequence[Any], bridge: dict | None = None) -> dict[s
     reports += list((bridge or {}).get("region_repair") or [])
     if not reports:
         return None
-    out: dict[str, Any] = {k: sum(r[k] for r in reports) for k in _TOTALS}
+    out: dict[str, Any] = {k: sum(r.get(k, 0) for r in reports) for k in _TOTALS}
     out["checker"] = reports[-1]["checker"]
     out["samples_per_check"] = reports[-1]["samples_per_check"]
     out["max_rounds"] = reports[-1]["max_rounds"]

@@ -98,10 +98,10 @@ def main() -> None:
     for run in args.runs:
         for r in load_regions(str(Path(run) / "regions.yaml")).values():
             rows.append(np.all(r.b + 1e-9 >= Q @ r.A.T, axis=1))
-    S = rng.uniform(checker.lower, checker.upper, size=(4 * args.seeds, n))
-    S = S[checker.check_points(S)][: args.seeds]
+    seeds = rng.uniform(checker.lower, checker.upper, size=(4 * args.seeds, n))
+    seeds = seeds[checker.check_points(seeds)][: args.seeds]
     for it in (1, 5):
-        for i, c in enumerate(S):
+        for i, c in enumerate(seeds):
             grow(c, 100.0 * np.eye(n), it, 1000 + i)
     best = report("random seeds")
     for rnd in range(args.rounds):

@@ -2,7 +2,9 @@
 
 For each seed, runs
 
-- ours: the pipeline (``vcc_pipeline.config.load_pipeline`` + ``vcc_pipeline.runner.Run``),
+- ours: the pipeline (``vcc_pipeline.config.load_pipeline`` + ``vcc_pipeline.runner.Run``)
+  on the loaded scene, as ``vcc run`` runs it, its region repair included (``--set
+  pipeline.region_repair_samples=0`` keeps the regions as grown, as Drake returns them),
 - Drake's: ``pydrake.planning.IrisInConfigurationSpaceFromCliqueCover`` with the same
   alpha (``coverage_termination_threshold``), K (``num_points_per_visibility_round``),
   s_min (``minimum_clique_size``), M (``num_points_per_coverage_check``), iteration
@@ -39,7 +41,7 @@ from vcc_drake.inflators import drake_iris_options
 from vcc_pipeline import Region
 from vcc_pipeline.config import load_pipeline
 from vcc_pipeline.runner import Run
-from vcc_pipeline.scenes import load_checker
+from vcc_pipeline.scenes import LoadedScene, load
 from vcc_pipeline.verify import VerifyOptions, verify_regions
 
 
@@ -65,9 +67,9 @@ def run_drake(cfg, checker, seed: int) -> tuple[list[Region], float]:
     return [Region(np.array(h.A(), dtype=float), np.array(h.b(), dtype=float)) for h in sets], wall
 
 
-def run_ours(cfg, checker) -> tuple[list[Region], float, dict]:
+def run_ours(cfg, loaded: LoadedScene) -> tuple[list[Region], float, dict]:
     t0 = time.perf_counter()
-    result = Run(cfg, checker=checker).execute()
+    result = Run(cfg, checker=loaded.checker, scene=loaded.scene).execute()
     wall = time.perf_counter() - t0
     if result.error:
         print(f"  ours: the run ended with an error: {result.error}", file=sys.stderr)
@@ -77,6 +79,7 @@ def run_ours(cfg, checker) -> tuple[list[Region], float, dict]:
         "own_coverage": None if result.coverage is None else result.coverage.fraction,
         "stage_time_s": {k: round(v, 3) for k, v in result.stage_time_s.items()},
         "warnings": len(result.warnings),
+        "region_repair": result.analysis.get("region_repair"),
     }
     return list(result.regions), wall, extra
 
@@ -116,7 +119,8 @@ def main(argv: list[str] | None = None) -> int:
         opts = cfg.scene_options
         if opts.lower is not None or opts.upper is not None:
             raise SystemExit("Drake's reference uses the model's joint limits; drop scene.lower/upper")
-        checker = load_checker(cfg)
+        loaded = load(cfg)
+        checker = loaded.checker
         verify = VerifyOptions(
             samples=args.verify_samples, region_samples=args.region_samples, seed=10_000 + seed
         )
@@ -126,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"seed {seed}: {method} ...", file=sys.stderr, flush=True)
             extra: dict = {}
             if method == "ours":
-                regions, wall, extra = run_ours(cfg, checker)
+                regions, wall, extra = run_ours(cfg, loaded)
             else:
                 regions, wall = run_drake(cfg, checker, seed)
             m = measure(regions, checker, verify)

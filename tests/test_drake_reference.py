@@ -58,5 +58,8 @@ def test_reference_benchmark_runs(tmp_path, capsys):
     assert [r["method"] for r in rows] == ["ours", "drake"]
     for r in rows:
         assert r["regions"] >= 1 and 0.0 < r["coverage"] <= 1.0 and r["wall_s"] > 0
+    # ours runs on the loaded scene, as `vcc run` does: a robot scene's regions are repaired
+    repair = rows[0]["region_repair"]
+    assert repair is not None and repair["regions"] >= rows[0]["regions"]  # pruning drops some
     table = capsys.readouterr().out
     assert "ours" in table and "drake" in table and "coverage" in table

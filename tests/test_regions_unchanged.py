@@ -77,7 +77,15 @@ def record() -> None:
         print(name, len(regions), flush=True)
 
 
-@pytest.mark.parametrize("name", sorted(OVERRIDES))
+#: The longest cases (the 5- and 7-DOF arms: IRIS-NP on them takes about a minute each)
+#: run with ``-m slow`` (``make test-all``); the default suite keeps flipper3, arm3 and
+#: ios-flipper3, which take the same path (Drake's graph, IRIS-NP, IOS) in seconds.
+SLOW = {"ur3-5dof", "iiwa7", "ios-iiwa7"}
+
+
+@pytest.mark.parametrize(
+    "name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in sorted(OVERRIDES)]
+)
 def test_regions_unchanged(name):
     from vcc_pipeline.results import load_regions_yaml
 

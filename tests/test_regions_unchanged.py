@@ -77,7 +77,7 @@ def record() -> None:
         print(name, len(regions), flush=True)
 
 
-#: The longest cases (the 5- and 7-DOF arms: IRIS-NP on them takes about a minute each)
+#: The longest cases (IRIS-NP on the 5- and 7-DOF arms: 75 s together alone, minutes under load)
 #: run with ``-m slow`` (``make test-all``); the default suite keeps flipper3, arm3 and
 #: ios-flipper3, which take the same path (Drake's graph, IRIS-NP, IOS) in seconds.
 SLOW = {"ur3-5dof", "iiwa7", "ios-iiwa7"}

@@ -13,8 +13,8 @@ starts, swapping one region at a time for the one that adds the most) gives the 
 finds on 8,000 free samples (seed 12345). A lower bound of what k regions of this kind
 can cover, not a proof of the best. Prints one JSON line per step.
 
-``--grow`` then tries to enlarge the best k by local moves: each facet in turn is
-dropped (the joint limits stay) and the relaxed region is cut free again by the region
+``--grow`` then tries to enlarge the best k by local moves: each facet but the joint
+limits in turn is dropped (the joint limits stay) and the relaxed region is cut free again by the region
 repair (:func:`vcc_pipeline.repair.repair_polytope`, 2000 samples, up to 6 rounds, the
 pipeline's checker); the move is kept when the repair's last check finds no collision
 and the region then holds more of 20,000 training free samples (another stream) that
@@ -54,7 +54,9 @@ def best_subset(M: np.ndarray, k: int, starts: int = 300, seed: int = 0) -> tupl
 
 
 def _inside(A: np.ndarray, b: np.ndarray, X: np.ndarray) -> np.ndarray:
-    return np.all(b + 1e-9 >= X @ A.T, axis=1)
+    from vcc_pipeline.polytope import contains
+
+    return contains(A, b, X, tol=1e-9)
 
 
 def grow_one(checker, A, b, others, T, rng):
@@ -68,6 +70,9 @@ def grow_one(checker, A, b, others, T, rng):
     score = int((_inside(A, b, T) & ~others).sum())
     i = 0
     while i < A.shape[0]:
+        if any(np.array_equal(A[i], a) and b[i] >= c for a, c in zip(box_A, box_b)):
+            i += 1  # a joint limit (or a copy of one the relaxations added): dropping it is no move
+            continue
         A2, b2 = np.vstack([np.delete(A, i, 0), box_A]), np.r_[np.delete(b, i), box_b]
         A3, b3, info = repair_polytope(
             checker.check_points, A2, b2, center, np.eye(n), rng, samples=2000, rounds=6
@@ -137,7 +142,7 @@ def main() -> None:
             )
         except RuntimeError:  # IrisNp: the seed is within the margin of a collision
             return
-        rows.append(np.all(b + 1e-9 >= Q @ A.T, axis=1))
+        rows.append(_inside(A, b, Q))
         polytopes.append((A, b))
 
     def report(step):
@@ -161,7 +166,7 @@ def main() -> None:
 
     for run in args.runs:
         for r in load_regions(str(Path(run) / "regions.yaml")).values():
-            rows.append(np.all(r.b + 1e-9 >= Q @ r.A.T, axis=1))
+            rows.append(_inside(r.A, r.b, Q))
             polytopes.append((r.A, r.b))
     seeds = rng.uniform(checker.lower, checker.upper, size=(4 * args.seeds, n))
     seeds = seeds[checker.check_points(seeds)][: args.seeds]

@@ -2,7 +2,7 @@
 
     python benchmarks/bench_spheres.py soundness [--scenes iiwa7 iiwa7-paper ur3 flipper3 test]
         [--configs 100000] [--segments 10000] [--segment-length 0.5]
-    python benchmarks/bench_spheres.py speed [--configs 20000]
+    python benchmarks/bench_spheres.py speed [--configs 20000] [--repeats 5]
     python benchmarks/bench_spheres.py graph [--k-iiwa 1500] [--k-ur3 1000] [--edge-mode certified]
         [--refine 0.75]
 
@@ -11,8 +11,9 @@ must be 0; the free-space loss is the fraction of Drake-free configurations sphe
 colliding. Random segments (from a spheres-free start, a random direction, the given
 length in radians, clipped to the limits): every one spheres calls free is checked by
 Drake at 0.005 rad steps. speed: point checks per second on iiwa7, spheres and Drake's
-CheckConfigsCollisionFree on the same configurations. graph: the visibility graph of K
-spheres-free samples (time, edges, configurations checked).
+CheckConfigsCollisionFree on the same configurations, measured in turn --repeats times
+(medians; the ratio's range over the repeats, and the CPU numba compiled for). graph:
+the visibility graph of K spheres-free samples (time, edges, configurations checked).
 """
 
 from __future__ import annotations
@@ -125,22 +126,41 @@ def speed(args) -> dict:
     q = np.random.default_rng(args.seed).uniform(
         spheres.lower, spheres.upper, size=(args.configs, spheres.dimension)
     )
-    t = time.perf_counter()
-    spheres.check_points(q)
-    ts = time.perf_counter() - t
-    t = time.perf_counter()
-    drake.check_points(q[: max(1, args.configs // 10)])
-    td = (time.perf_counter() - t) * 10
+    few = q[: max(1, args.configs // 10)]  # Drake is slow: a tenth, scaled
+    ts, td = [], []
+    # Interleaved, so both see the same load. Each timed call follows an untimed one of
+    # its own: after a parallel call, OpenMP threads spin for a while, and the first
+    # spheres call after Drake's took 25 ms instead of 18.5 ms (40,000 configurations).
+    for _ in range(args.repeats):
+        spheres.check_points(q)
+        t = time.perf_counter()
+        spheres.check_points(q)
+        ts.append(time.perf_counter() - t)
+        drake.check_points(few[:500])
+        t = time.perf_counter()
+        drake.check_points(few)
+        td.append((time.perf_counter() - t) * args.configs / len(few))
+    ratios = sorted(d / s for d, s in zip(td, ts))
     return dict(
         scene="iiwa7",
         **info,
         configs=args.configs,
-        spheres_per_s=round(args.configs / ts),
-        drake_per_s=round(args.configs / td),
-        ratio=round(td / ts, 1),
+        repeats=args.repeats,
+        spheres_per_s=round(args.configs / float(np.median(ts))),
+        drake_per_s=round(args.configs / float(np.median(td))),
+        ratio=round(float(np.median(ratios)), 1),
+        ratio_range=[round(ratios[0], 1), round(ratios[-1], 1)],
+        cpu=_cpu(),
         cpus=os.cpu_count(),
         load=round(os.getloadavg()[0], 1),
     )
+
+
+def _cpu() -> str:
+    """The host's CPU, as numba compiles for it (the ratio depends on it)."""
+    import llvmlite.binding as llvm
+
+    return llvm.get_host_cpu_name()
 
 
 def graph(name, k, args) -> dict:
@@ -184,6 +204,7 @@ def main() -> None:
     ap.add_argument(
         "--refine", type=float, default=None, help="graph: visibility.refine (default: the checker's)"
     )
+    ap.add_argument("--repeats", type=int, default=5, help="speed: interleaved repeats (median)")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     if args.what == "soundness":

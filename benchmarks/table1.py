@@ -246,8 +246,15 @@ def run_one(env: str, method: str, seed: int, budget: str | None, checkers: dict
         ],
         "warnings": len(result.warnings),
         "verify": asdict(options),
-        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs",
+        "machine": f"{platform.machine()} ({_cpu()}), {os.cpu_count()} CPUs",
     }
+
+
+def _cpu() -> str:
+    """The host's CPU as LLVM names it (numba compiles for it; times depend on it)."""
+    import llvmlite.binding as llvm
+
+    return llvm.get_host_cpu_name()
 
 
 def _budget(row: dict) -> str | None:

@@ -164,6 +164,26 @@ def test_tables_bound_their_checks_from_below(name, cache):
     assert positive[0] >= 0.8 * positive[1], "the tables should prove most free cells free"
 
 
+def test_a_nearly_touching_pair_gets_a_finer_table_that_still_bounds_it(cache):
+    """On the paper's iiwa7 scene link 6 nearly touches the gripper (1-7 mm, less than a
+    256 x 256 cell loses): its table is made finer, still bounds the gap from below, and
+    proves nearly every configuration where the check is free (256 x 256: 73 %)."""
+    model = load_urdf_model(ROOT / "scenes" / "iiwa7_paper.urdf", UrdfSceneOptions())
+    checker = SphereChecker(model, protrusion=0.004, cache_dir=cache)
+    sc = checker.scene
+    two = np.flatnonzero((sc[35][:, 0] >= 0) & (sc[31][:, 1] >= 0))
+    finer = [k for k in two if sc[34][k, 0] > 256]
+    assert finer, "the link-6 / gripper check should have a finer table"
+    rng = np.random.default_rng(14)
+    q = rng.uniform(checker.lower, checker.upper, size=(1000, checker.dimension))
+    for k in finer:
+        assert sc[34][k, 0] <= layout._TABLE_MAX_CELLS
+        exact = kernels.gaps(q, single_check(sc, k), np.inf, True)
+        table = np.array([kernels._table_point(x, k, *sc[31:37]) for x in q])
+        assert np.all(table <= exact), f"check {k}'s table exceeds its gap"
+        assert np.mean(table[exact > 0] > 0) >= 0.95
+
+
 @pytest.mark.parametrize("name", ["iiwa7_shelves", "ur3_shelf"])
 def test_a_segment_its_table_certifies_is_positive_all_along(name, cache):
     """Where a table says its check is positive along a segment, the check's exact gap

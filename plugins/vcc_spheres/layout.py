@@ -23,7 +23,8 @@
   configurations (seed 0), so a colliding configuration exits early.
 - **Tables.** A check whose gap depends on at most 2 joints (a nonzero rate) gets a
   grid over those joints' limits (4096 cells for one joint, 256 x 256 for two, one for
-  none) whose every cell holds a lower bound of the gap anywhere in the cell (the
+  none; a 2-joint grid is made finer, up to 1024 x 1024, while more than 2 % of its
+  free cells get no positive bound) whose every cell holds a lower bound of the gap anywhere in the cell (the
   capped gap at its centre minus what the rates let it fall within the cell, -inf where
   the centre collides), and a pyramid of minima over 2 x 2 cells. A point check skips
   the check's spheres where its cell proves it clear; a certified segment drops the
@@ -451,6 +452,12 @@ def _fields(scene, reach) -> tuple:
 # cell; coarser levels (a pyramid,
 # 2 x 2 cells into one, each the minimum) bound boxes of cells.
 _TABLE_CELLS = {0: 1, 1: 4096, 2: 256}  # cells per joint, by the number of joints
+# A 2-joint table doubles its cells per joint (up to _TABLE_MAX_CELLS) while more than
+# _TABLE_LOST of its free cells have no positive bound: a link pair that nearly touches
+# (the paper's iiwa7 scene, link 6 against the gripper: a gap of 1-7 mm against 2.2 mm
+# lost per 256 x 256 cell) otherwise goes to its spheres at most configurations.
+_TABLE_MAX_CELLS = 1024
+_TABLE_LOST = 0.02
 _TABLE_CAP = 0.1
 _LEVELS = 13  # log2(4096) + 1
 _TABLE_VERSION = "1"
@@ -479,9 +486,13 @@ def _tables(scene, lower, upper, cache: Path) -> tuple:
         if len(J) > 2:
             continue
         N = _TABLE_CELLS[len(J)]
-        width = (upper[J] - lower[J]) / N
         base = _cell_bounds(scene, k, J, N, lower, upper, cache)
-        fall = 0.5 * float(np.sum(scene[25][k, J] * width)) * (1 + 1e-6) + 1e-9
+        fall = _fall(scene[25][k, J], (upper[J] - lower[J]) / N)
+        while len(J) == 2 and N < _TABLE_MAX_CELLS and _lost(base, fall) > _TABLE_LOST:
+            N *= 2
+            base = _cell_bounds(scene, k, J, N, lower, upper, cache)
+            fall = _fall(scene[25][k, J], (upper[J] - lower[J]) / N)
+        width = (upper[J] - lower[J]) / N
         base = np.where(base > 0.0, base - fall, -np.inf)  # a collision stops the kernel early
         dim[k, : len(J)], lo[k, : len(J)], inv[k, : len(J)], cells[k, : len(J)] = J, lower[J], 1 / width, N
         for lev, level in enumerate(_pyramid(base.reshape((N,) * len(J)))):
@@ -490,6 +501,17 @@ def _tables(scene, lower, upper, cache: Path) -> tuple:
             at += level.size
     flat = np.concatenate(values) if values else np.zeros(0)
     return dim, lo, inv, cells, off, np.ascontiguousarray(flat)
+
+
+def _fall(rates: np.ndarray, width: np.ndarray) -> float:
+    """The most a check's gap can fall from a cell's centre to anywhere in the cell."""
+    return 0.5 * float(np.sum(rates * width)) * (1 + 1e-6) + 1e-9
+
+
+def _lost(centre: np.ndarray, fall: float) -> float:
+    """The share of the cells with a free centre whose lower bound is not positive."""
+    free = centre > 0.0
+    return float(np.count_nonzero(free & (centre <= fall)) / max(1, np.count_nonzero(free)))
 
 
 def _pyramid(base: np.ndarray) -> list[np.ndarray]:

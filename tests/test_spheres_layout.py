@@ -165,7 +165,7 @@ def test_tables_bound_their_checks_from_below(name, cache):
 
 
 def test_a_nearly_touching_pair_gets_a_finer_table_that_still_bounds_it(cache):
-    """On the paper's iiwa7 scene link 6 nearly touches the gripper (1-7 mm, less than a
+    """On the paper's iiwa7 scene iiwa_link_5 nearly touches iiwa_link_7 (1-7 mm, less than a
     256 x 256 cell loses): its table is made finer, still bounds the gap from below, and
     proves nearly every configuration where the check is free (256 x 256: 73 %)."""
     model = load_urdf_model(ROOT / "scenes" / "iiwa7_paper.urdf", UrdfSceneOptions())
@@ -173,7 +173,7 @@ def test_a_nearly_touching_pair_gets_a_finer_table_that_still_bounds_it(cache):
     sc = checker.scene
     two = np.flatnonzero((sc[35][:, 0] >= 0) & (sc[31][:, 1] >= 0))
     finer = [k for k in two if sc[34][k, 0] > 256]
-    assert finer, "the link-6 / gripper check should have a finer table"
+    assert finer, "the iiwa_link_5 / iiwa_link_7 check should have a finer table"
     rng = np.random.default_rng(14)
     q = rng.uniform(checker.lower, checker.upper, size=(1000, checker.dimension))
     for k in finer:

@@ -454,7 +454,7 @@ def _fields(scene, reach) -> tuple:
 _TABLE_CELLS = {0: 1, 1: 4096, 2: 256}  # cells per joint, by the number of joints
 # A 2-joint table doubles its cells per joint (up to _TABLE_MAX_CELLS) while more than
 # _TABLE_LOST of its free cells have no positive bound: a link pair that nearly touches
-# (the paper's iiwa7 scene, link 6 against the gripper: a gap of 1-7 mm against 2.2 mm
+# (the paper's iiwa7 scene, iiwa_link_5 against iiwa_link_7: a gap of 1-7 mm against 2.2 mm
 # lost per 256 x 256 cell) otherwise goes to its spheres at most configurations.
 _TABLE_MAX_CELLS = 1024
 _TABLE_LOST = 0.02

@@ -5,6 +5,16 @@ The regions in ``tests/data/regions_before/`` were recorded with this module's
 the scene-loading, capability and polytope-toolkit changes, at small budgets so the
 whole comparison runs in CI. A change that alters what any shipped pipeline computes
 for a given seed fails here.
+
+Regions are reproducible on one CPU, not across CPUs: on an AMD Zen 5 host (LLVM's
+``znver5``) the convex-IRIS pipelines (village, rooms2d, ios-village) differ from the
+recording (made on Zen 1) from the first region on, by up to 2.6e-4 in a normal's
+coefficient and 6e-3 in an offset (the same regions and facet counts), and IRIS-NP's
+first regions on ur3-5dof and iiwa7 have other facets (iiwa7: 147 against 140); flipper3,
+arm3 and the other IOS cases agree. So a CPU can have its own recording in
+``regions_before/<cpu>/``, made with ``python tests/test_regions_unchanged.py --cpu
+NAME ...`` from code that reproduces the main recording on the CPU it came from (the
+znver5 one: fd5b367's code, which CI passed on Zen 1); the test uses it where it exists.
 """
 
 from __future__ import annotations
@@ -67,14 +77,33 @@ def run_regions(name: str):
     return result.regions
 
 
+def host_cpu() -> str:
+    """This host's CPU as LLVM names it (``znver1``, ``znver5``, ``skylake-avx512``...)."""
+    try:
+        import llvmlite.binding as llvm
+    except ImportError:
+        return "unknown"
+    return llvm.get_host_cpu_name()
+
+
+def reference(name: str) -> Path:
+    """The recording of ``name`` for this host's CPU where there is one, else the main one."""
+    own = DATA / host_cpu() / f"{name}.yaml"
+    return own if own.is_file() else DATA / f"{name}.yaml"
+
+
 def record() -> None:
     from vcc_pipeline.results import write_regions_yaml
 
-    DATA.mkdir(parents=True, exist_ok=True)
-    for name in sys.argv[1:] or OVERRIDES:
+    args = sys.argv[1:]
+    out = DATA
+    if args[:1] == ["--cpu"]:
+        out, args = DATA / host_cpu(), args[1:]
+    out.mkdir(parents=True, exist_ok=True)
+    for name in args or OVERRIDES:
         regions = run_regions(name)
-        write_regions_yaml(DATA / f"{name}.yaml", regions)
-        print(name, len(regions), flush=True)
+        write_regions_yaml(out / f"{name}.yaml", regions)
+        print(name, len(regions), out, flush=True)
 
 
 #: The longest cases (IRIS-NP on the 5- and 7-DOF arms: 75 s together alone, minutes under load)
@@ -89,13 +118,15 @@ SLOW = {"ur3-5dof", "iiwa7", "ios-iiwa7"}
 def test_regions_unchanged(name):
     from vcc_pipeline.results import load_regions_yaml
 
-    before = list(load_regions_yaml(DATA / f"{name}.yaml").values())
+    ref = reference(name)
+    before = list(load_regions_yaml(ref).values())
     after = run_regions(name)
-    assert len(after) == len(before)
+    where = f"against {ref.relative_to(ROOT)} on CPU {host_cpu()} (see the module docstring)"
+    assert len(after) == len(before), where
     for i, (a, b) in enumerate(zip(after, before)):
-        assert a.A.shape == b.A.shape, f"region {i}"
-        np.testing.assert_allclose(a.A, b.A, rtol=1e-7, atol=1e-9, err_msg=f"region {i}")
-        np.testing.assert_allclose(a.b, b.b, rtol=1e-7, atol=1e-9, err_msg=f"region {i}")
+        assert a.A.shape == b.A.shape, f"region {i}, {where}"
+        np.testing.assert_allclose(a.A, b.A, rtol=1e-7, atol=1e-9, err_msg=f"region {i}, {where}")
+        np.testing.assert_allclose(a.b, b.b, rtol=1e-7, atol=1e-9, err_msg=f"region {i}, {where}")
 
 
 if __name__ == "__main__":

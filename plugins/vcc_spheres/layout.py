@@ -24,12 +24,12 @@
 - **Tables.** A check whose gap depends on at most 2 joints (a nonzero rate) gets a
   grid over those joints' limits (4096 cells for one joint, 256 x 256 for two, one for
   none; a 2-joint grid is made finer, up to 1024 x 1024, while more than 2 % of its
-  free cells get no positive bound) whose every cell holds a lower bound of the gap anywhere in the cell (the
-  capped gap at its centre minus what the rates let it fall within the cell, -inf where
-  the centre collides), and a pyramid of minima over 2 x 2 cells. A point check skips
-  the check's spheres where its cell proves it clear; a certified segment drops the
-  check when the cells along the segment prove it positive all the way (its rate is
-  then 0 there). Cached on disk beside the sphere sets.
+  free cells get no positive bound) whose every cell holds a lower bound of the gap
+  anywhere in the cell (the capped gap at its centre minus what the rates let it fall
+  within the cell, -inf where the centre collides), and a pyramid of minima over 2 x 2
+  cells. A point check skips the check's spheres where its cell proves it clear; a
+  certified segment drops the check when the cells along the segment prove it positive
+  all the way (its rate is then 0 there). Cached on disk beside the sphere sets.
 """
 
 from __future__ import annotations

@@ -122,6 +122,8 @@ def soundness(name, args) -> dict:
 
 
 def speed(args) -> dict:
+    from vcc_pipeline.results import host_cpu
+
     spheres, drake, info = build("iiwa7", args.protrusion)
     q = np.random.default_rng(args.seed).uniform(
         spheres.lower, spheres.upper, size=(args.configs, spheres.dimension)
@@ -150,17 +152,10 @@ def speed(args) -> dict:
         drake_per_s=round(args.configs / float(np.median(td))),
         ratio=round(float(np.median(ratios)), 1),
         ratio_range=[round(ratios[0], 1), round(ratios[-1], 1)],
-        cpu=_cpu(),
+        cpu=host_cpu(),
         cpus=os.cpu_count(),
         load=round(os.getloadavg()[0], 1),
     )
-
-
-def _cpu() -> str:
-    """The host's CPU, as numba compiles for it (the ratio depends on it)."""
-    import llvmlite.binding as llvm
-
-    return llvm.get_host_cpu_name()
 
 
 def graph(name, k, args) -> dict:

@@ -36,6 +36,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from vcc_pipeline.config import load_pipeline
+from vcc_pipeline.results import host_cpu
 from vcc_pipeline.runner import Run
 from vcc_pipeline.scenes import load_checker
 from vcc_pipeline.verify import VerifyOptions, verify_regions
@@ -246,15 +247,8 @@ def run_one(env: str, method: str, seed: int, budget: str | None, checkers: dict
         ],
         "warnings": len(result.warnings),
         "verify": asdict(options),
-        "machine": f"{platform.machine()} ({_cpu()}), {os.cpu_count()} CPUs",
+        "machine": f"{platform.machine()} ({host_cpu()}), {os.cpu_count()} CPUs",
     }
-
-
-def _cpu() -> str:
-    """The host's CPU as LLVM names it (numba compiles for it; times depend on it)."""
-    import llvmlite.binding as llvm
-
-    return llvm.get_host_cpu_name()
 
 
 def _budget(row: dict) -> str | None:

@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from vcc_pipeline.results import host_cpu
+
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "regions_before"
 
@@ -75,15 +77,6 @@ def run_regions(name: str):
     result = Run(config).execute()
     assert result.error is None, result.error
     return result.regions
-
-
-def host_cpu() -> str:
-    """This host's CPU as LLVM names it (``znver1``, ``znver5``, ``skylake-avx512``...)."""
-    try:
-        import llvmlite.binding as llvm
-    except ImportError:
-        return "unknown"
-    return llvm.get_host_cpu_name()
 
 
 def reference(name: str) -> Path:

@@ -41,7 +41,18 @@ __all__ = [
     "RUN_START",
     "start_run_dir",
     "load_run_state",
+    "host_cpu",
 ]
+
+
+def host_cpu() -> str:
+    """This host's CPU as LLVM names it (``znver1``, ``znver5``, ``skylake-avx512``...;
+    ``"unknown"`` without llvmlite). Times, and the regions' last digits, depend on it."""
+    try:
+        import llvmlite.binding as llvm
+    except ImportError:
+        return "unknown"
+    return str(llvm.get_host_cpu_name())
 
 
 def region_names(count: int) -> list[str]:

@@ -486,13 +486,13 @@ def _tables(scene, lower, upper, cache: Path) -> tuple:
         if len(J) > 2:
             continue
         N = _TABLE_CELLS[len(J)]
-        base = _cell_bounds(scene, k, J, N, lower, upper, cache)
-        fall = _fall(scene[25][k, J], (upper[J] - lower[J]) / N)
-        while len(J) == 2 and N < _TABLE_MAX_CELLS and _lost(base, fall) > _TABLE_LOST:
-            N *= 2
+        while True:
+            width = (upper[J] - lower[J]) / N
             base = _cell_bounds(scene, k, J, N, lower, upper, cache)
-            fall = _fall(scene[25][k, J], (upper[J] - lower[J]) / N)
-        width = (upper[J] - lower[J]) / N
+            fall = 0.5 * float(np.sum(scene[25][k, J] * width)) * (1 + 1e-6) + 1e-9
+            if len(J) < 2 or N >= _TABLE_MAX_CELLS or _lost(base, fall) <= _TABLE_LOST:
+                break
+            N *= 2
         base = np.where(base > 0.0, base - fall, -np.inf)  # a collision stops the kernel early
         dim[k, : len(J)], lo[k, : len(J)], inv[k, : len(J)], cells[k, : len(J)] = J, lower[J], 1 / width, N
         for lev, level in enumerate(_pyramid(base.reshape((N,) * len(J)))):
@@ -501,11 +501,6 @@ def _tables(scene, lower, upper, cache: Path) -> tuple:
             at += level.size
     flat = np.concatenate(values) if values else np.zeros(0)
     return dim, lo, inv, cells, off, np.ascontiguousarray(flat)
-
-
-def _fall(rates: np.ndarray, width: np.ndarray) -> float:
-    """The most a check's gap can fall from a cell's centre to anywhere in the cell."""
-    return 0.5 * float(np.sum(rates * width)) * (1 + 1e-6) + 1e-9
 
 
 def _lost(centre: np.ndarray, fall: float) -> float:

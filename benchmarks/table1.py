@@ -39,7 +39,7 @@ from vcc_pipeline.config import load_pipeline
 from vcc_pipeline.results import host_cpu
 from vcc_pipeline.runner import Run
 from vcc_pipeline.scenes import load_checker
-from vcc_pipeline.verify import VerifyOptions, verify_regions
+from vcc_pipeline.verify import VerifyOptions, coverage_sampler, verify_regions
 
 ROOT = Path(__file__).resolve().parents[1]
 # The hand-written discussion of the results (the generated file holds only the rows' numbers).
@@ -86,6 +86,7 @@ PAPER_ALGORITHM = {
         "ur3-5dof-spheres",
         "iiwa7-spheres",
         "iiwa7-paper-spheres",
+        "iiwa7-paper-authors",
     )
 }
 PAPER_ALGORITHM["village"] = {"vcc": [*_PLAIN, "inflator.iterations=1"], "ios": _PLAIN}
@@ -148,6 +149,21 @@ ENVS = {
         "ios": [SPHERES, "pipeline.time_limit_s=1800"],
         "verify": (5000, 2000),
     },
+    # As iiwa7-paper-spheres, with the samples and the coverage of the VCC authors' code:
+    # only configurations 1 cm clear of every collision count as free there (their
+    # checker is Drake's minimum-distance constraint at 0.01), and their IRIS-NP margin.
+    "iiwa7-paper-authors": {
+        "pipeline": "iiwa7-paper",
+        "paper": "iiwa7",
+        "vcc": [SPHERES, "pipeline.sample_clearance=0.01", "inflator.configuration_space_margin=0.002"],
+        "ios": [
+            SPHERES,
+            "pipeline.sample_clearance=0.01",
+            "inflator.configuration_space_margin=0.002",
+            "pipeline.time_limit_s=1800",
+        ],
+        "verify": (5000, 2000),
+    },
 }
 # Smaller budgets for every environment: not results, smoke runs.
 BUDGETS = {
@@ -178,11 +194,15 @@ def merge_overrides(*groups: list[str]) -> list[str]:
     return list(merged.values())
 
 
+def _exact_name(cfg) -> str | None:
+    """The exact view of the run's checker (``spheres``: ``drake``), None when it is exact."""
+    return getattr(cfg.stages["visibility"].registered.spec, "exact_view", None)
+
+
 def _exact_checker(cfg, overrides: list[str]):
     """The checker of the independent check: the exact view where the run's checker is
     conservative (``spheres``: Drake on the same scene), else the run's own."""
-    visibility = cfg.stages["visibility"]
-    exact = getattr(visibility.registered.spec, "exact_view", None)
+    exact = _exact_name(cfg)
     if exact is None:
         return load_checker(cfg)
     exact_cfg = load_pipeline(cfg.source, [*overrides, f"visibility.backend={exact}"], seed=cfg.seed)
@@ -213,7 +233,7 @@ def run_one(env: str, method: str, seed: int, budget: str | None, checkers: dict
     t0 = time.perf_counter()
     report = verify_regions(
         {f"r{i}": r for i, r in enumerate(result.regions)},
-        checker,
+        coverage_sampler(cfg, checker, _exact_name(cfg) or cfg.stages["visibility"].backend),
         options,
         collision_checker=_region_checker(cfg, checker),
     )

@@ -124,11 +124,12 @@ class Pipeline:
         ``checker``: ``"exact"`` (the exact counterpart of a conservative visibility
         checker, e.g. drake for spheres) or ``"run"`` (the pipeline's own); the report's
         ``checker`` names the one used."""
-        from .verify import VerifyOptions, verify_checker, verify_regions
+        from .verify import VerifyOptions, coverage_sampler, verify_checker, verify_regions
 
         options = VerifyOptions(samples, region_samples, confidence, seed)
         used, name = verify_checker(self.config, self.scene, checker, own=self.checker)
-        report = verify_regions(_named(regions), used, options)
+        sampler = coverage_sampler(self.config, used, name)
+        report = verify_regions(_named(regions), sampler, options, collision_checker=used)
         return {**report, "checker": name, "run_checker": self.config.stages["visibility"].backend}
 
     def check_points(self, configurations: np.ndarray) -> np.ndarray:

@@ -16,7 +16,7 @@ from collections.abc import Callable
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["CollisionChecker", "visibility_graph_reporting"]
+__all__ = ["ClearanceFilter", "CollisionChecker", "visibility_graph_reporting"]
 
 #: Pairs per batch of the default graph: the most, and what a reporting graph aims at
 #: (batches of about this many seconds, so progress reaches the status line often).
@@ -115,6 +115,26 @@ class CollisionChecker:
         if pts.ndim != 2 or pts.shape[1] != self.dimension:
             raise ValueError(f"expected configurations of shape (N, {self.dimension}), got {pts.shape}")
         return pts
+
+
+class ClearanceFilter(CollisionChecker):
+    """``base``'s answers, except that a point is free only when ``clear`` (a checker
+    of the same space with grown padding) also calls it free; segments are ``base``'s.
+    What ``pipeline.sample_clearance`` samples with."""
+
+    def __init__(self, base: CollisionChecker, clear: CollisionChecker) -> None:
+        super().__init__()
+        self.base, self.clear = base, clear
+        self.lower, self.upper = base.lower, base.upper
+
+    def _points_free(self, points: np.ndarray) -> np.ndarray:
+        free = self.base.check_points(points)
+        if free.any():
+            free[free] = self.clear.check_points(points[free])
+        return free
+
+    def _segments_free(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        return self.base.check_segments(starts, ends)
 
 
 def visibility_graph_reporting(

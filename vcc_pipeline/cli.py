@@ -509,7 +509,7 @@ def _print_warnings(warnings) -> None:
 
 def _verify(args) -> int:
     from .results import load_regions_yaml
-    from .verify import VerifyOptions, verify_checker, verify_regions
+    from .verify import VerifyOptions, coverage_sampler, verify_checker, verify_regions
 
     if args.samples < 1 or args.region_samples < 1 or not 0 < args.confidence < 1:
         raise InputError("--samples and --region-samples must be >= 1 and 0 < --confidence < 1")
@@ -522,7 +522,10 @@ def _verify(args) -> int:
     except Exception as exc:
         raise InputError(f"{args.regions}: not a regions file ({type(exc).__name__}: {exc})") from None
     report = verify_regions(
-        regions, checker, VerifyOptions(args.samples, args.region_samples, args.confidence, args.seed)
+        regions,
+        coverage_sampler(config, checker, checker_name),
+        VerifyOptions(args.samples, args.region_samples, args.confidence, args.seed),
+        collision_checker=checker,
     )
     report["regions_file"] = str(args.regions)
     report["pipeline"] = str(args.pipeline)

@@ -93,6 +93,15 @@ class PipelineParams:
         "region (the run's inflator) around a free segment from each smaller component "
         "to the largest (with the inflator's containment on, the region contains it)",
     )
+    sample_clearance: float = param(
+        0.0,
+        "free samples (the sampler's, the coverage estimate's, the fresh coverage's and "
+        "pruning's) must also be this far (metres) from every collision, on the exact "
+        "geometry with the [scene] padding grown by it; the graph, the inflator and the "
+        "region repair see the scene as it is (URDF scenes; 0: off; 0.01 is the VCC "
+        "authors' robot setting, docs/robot-scenes.md)",
+        ge=0,
+    )
     overshoot: float = param(
         0.0,
         "keep iterating until the coverage estimate reaches alpha + overshoot, then let "

@@ -153,6 +153,19 @@ class RunContext:
         name = self.exact_view_name
         return self.checker if name is None else self.view(name)
 
+    def sampling_checker(self, base: CollisionChecker) -> CollisionChecker:
+        """``base`` for drawing free samples: itself, or with ``pipeline.sample_clearance``
+        its free points must also clear the exact geometry by that much (built once)."""
+        if self.config.pipeline.sample_clearance == 0:
+            return base
+        from .checker import ClearanceFilter
+        from .scenes import clearance_checker
+
+        name = self.exact_view_name
+        exact = self.config.stages["visibility"] if name is None else self.config.choice("visibility", name)
+        clear = self.memo(("clearance",), lambda: clearance_checker(self.config, exact))
+        return self.memo(("clearance", id(base)), lambda: ClearanceFilter(base, clear))
+
     @property
     def seed(self) -> int:
         return self.config.seed

@@ -9,15 +9,16 @@ call :func:`load`.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
 from .backends import stage_protocol_problem
 from .checker import CollisionChecker
 from .config import PipelineConfig, StageChoice
-from .errors import InputError, SceneError, StageError
+from .errors import ConfigError, InputError, SceneError, StageError
 
-__all__ = ["LoadedScene", "load", "load_checker", "build_checker", "instantiate"]
+__all__ = ["LoadedScene", "load", "load_checker", "build_checker", "clearance_checker", "instantiate"]
 
 
 @dataclass(frozen=True)
@@ -97,3 +98,24 @@ def load(config: PipelineConfig) -> LoadedScene:
 def load_checker(config: PipelineConfig) -> CollisionChecker:
     """Shorthand for ``load(config).checker``."""
     return load(config).checker
+
+
+def clearance_checker(config: PipelineConfig, exact: StageChoice) -> CollisionChecker:
+    """The checker of the visibility backend ``exact`` on the scene loaded again with its
+    ``padding`` and ``self_padding`` grown by ``pipeline.sample_clearance``: what free
+    samples must also pass (:class:`~vcc_pipeline.checker.ClearanceFilter`). Raises
+    ConfigError for a scene whose ``[scene]`` keys have no padding."""
+    clearance = config.pipeline.sample_clearance
+    options = config.scene_options
+    if not hasattr(options, "padding"):
+        raise ConfigError(
+            f"the {config.scene.backend!r} scene has no [scene] padding to grow",
+            file=config.source,
+            key="pipeline.sample_clearance",
+            value=clearance,
+            allowed="0 for this scene; a clearance for URDF scenes",
+        )
+    robot = getattr(options, "robot_padding", options.padding)
+    grown = dataclasses.replace(options, padding=options.padding + clearance, self_padding=robot + clearance)
+    padded = dataclasses.replace(config, scene=dataclasses.replace(config.scene, params=grown))
+    return build_checker(padded, load_scene_object(padded), exact)

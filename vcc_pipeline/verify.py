@@ -31,7 +31,14 @@ from .sampling import draw_free_points
 if TYPE_CHECKING:
     from .config import PipelineConfig
 
-__all__ = ["VerifyOptions", "verify_regions", "uniform_in_polytope", "verify_checker", "CHECKER_CHOICES"]
+__all__ = [
+    "VerifyOptions",
+    "verify_regions",
+    "uniform_in_polytope",
+    "verify_checker",
+    "coverage_sampler",
+    "CHECKER_CHOICES",
+]
 
 #: ``vcc verify --checker``: ``exact`` (default) the exact view of a conservative checker,
 #: else the run's; ``run`` always the pipeline's own checker
@@ -88,6 +95,18 @@ def uniform_in_polytope(
     ``chains`` chains start at the Chebyshev centre, take a burn-in of ``20 n`` steps and
     then emit a point every ``thin`` (default ``n``) steps. Returns (count, n)."""
     return polytope.uniform_samples(region.A, region.b, count, rng, chains=chains, thin=thin)
+
+
+def coverage_sampler(config: PipelineConfig, checker: CollisionChecker, name: str) -> CollisionChecker:
+    """What draws verify's coverage samples: ``checker`` (of visibility backend ``name``),
+    whose free points must also clear the geometry by ``pipeline.sample_clearance``
+    (:func:`vcc_pipeline.scenes.clearance_checker`), as the run's samples did."""
+    if config.pipeline.sample_clearance == 0:
+        return checker
+    from .checker import ClearanceFilter
+    from .scenes import clearance_checker
+
+    return ClearanceFilter(checker, clearance_checker(config, config.choice("visibility", name)))
 
 
 def verify_regions(

@@ -17,11 +17,15 @@ from __future__ import annotations
 import atexit
 import contextlib
 import contextvars
+import ctypes
+import ctypes.util
 import importlib
 import multiprocessing
 import os
 import re
+import signal
 import socket
+import sys
 import threading
 import time
 import weakref
@@ -197,8 +201,14 @@ class RayPool(Executor):
 
 
 def exit_with_parent(poll_s: float = 0.5) -> None:
-    """Call in a worker process: a daemon thread ends the worker once its parent is gone."""
+    """Call in a worker process: it ends once its parent is gone. On Linux the kernel
+    sends it SIGTERM then (``PR_SET_PDEATHSIG``), which also stops a worker busy in a
+    native call that holds the GIL (a long IrisNp solve); elsewhere, and as a fallback,
+    a daemon thread polls the parent's pid."""
     parent = os.getppid()
+    _signal_on_parent_death(signal.SIGTERM)
+    if os.getppid() != parent:  # the parent died before the kernel was told
+        os._exit(1)
 
     def watch() -> None:
         while os.getppid() == parent:
@@ -206,6 +216,20 @@ def exit_with_parent(poll_s: float = 0.5) -> None:
         os._exit(1)
 
     threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+#: prctl(2) option: the signal the kernel sends this process when its parent ends.
+_PR_SET_PDEATHSIG = 1
+
+
+def _signal_on_parent_death(signum: int) -> None:
+    """Ask Linux to send ``signum`` to this process when its parent ends (a no-op
+    elsewhere or when libc is not found)."""
+    if not sys.platform.startswith("linux"):
+        return
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, int(signum), 0, 0, 0)
 
 
 def _bootstrap(initializer: Callable | None, initargs: tuple) -> None:

@@ -71,17 +71,18 @@ class MonteCarloCoverage:
         self.params = params
 
     def coverage_checker(self, ctx):
-        """The checker that draws and labels the samples (``checker`` parameter)."""
-        return ctx.exact_checker() if self.params.checker == "exact" else ctx.checker
+        """The checker that draws and labels the samples (``checker`` parameter; with
+        ``pipeline.sample_clearance``, only points that clear the geometry by it)."""
+        return ctx.sampling_checker(ctx.exact_checker() if self.params.checker == "exact" else ctx.checker)
 
     def check_inputs(self, ctx) -> None:
         """With ``checker = "exact"`` and a conservative run checker, build the exact
-        view now, so a missing library is an input error before any work."""
+        view now, so a missing library is an input error before any work (and the
+        padded scene of ``pipeline.sample_clearance``, so a scene without padding is)."""
         name = ctx.exact_view_name
-        if self.params.checker != "exact" or name is None:
-            return
-        registered = ctx.config.choice("visibility", name).registered.spec
-        if registered.missing_modules():
+        exact = self.params.checker == "exact" and name is not None
+        registered = ctx.config.choice("visibility", name).registered.spec if exact else None
+        if registered is not None and registered.missing_modules():
             raise ConfigError(
                 f"the run's visibility checker ({ctx.config.stages['visibility'].backend!r}) is "
                 f"conservative; coverage is measured with its exact counterpart {name!r}, "

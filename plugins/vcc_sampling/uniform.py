@@ -84,7 +84,7 @@ class UniformSampler:
         p = self.params
         max_draws = max(k, int(np.ceil(p.max_draws_factor * k)))
         points, draws = draw_free_points(
-            ctx.checker,
+            ctx.sampling_checker(ctx.checker),
             ctx.rng("sampler"),
             k,
             max_draws,

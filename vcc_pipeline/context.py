@@ -155,8 +155,10 @@ class RunContext:
 
     def sampling_checker(self, base: CollisionChecker) -> CollisionChecker:
         """``base`` for drawing free samples: itself, or with ``pipeline.sample_clearance``
-        its free points must also clear the exact geometry by that much (built once)."""
-        if self.config.pipeline.sample_clearance == 0:
+        its free points must also clear the exact geometry by that much (built once;
+        a hand-made context whose config has no ``pipeline`` keys samples with ``base``)."""
+        pipeline = getattr(self.config, "pipeline", None)
+        if pipeline is None or pipeline.sample_clearance == 0:
             return base
         from .checker import ClearanceFilter
         from .scenes import clearance_checker

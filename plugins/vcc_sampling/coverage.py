@@ -80,19 +80,19 @@ class MonteCarloCoverage:
         view now, so a missing library is an input error before any work (and the
         padded scene of ``pipeline.sample_clearance``, so a scene without padding is)."""
         name = ctx.exact_view_name
-        exact = self.params.checker == "exact" and name is not None
-        registered = ctx.config.choice("visibility", name).registered.spec if exact else None
-        if registered is not None and registered.missing_modules():
-            raise ConfigError(
-                f"the run's visibility checker ({ctx.config.stages['visibility'].backend!r}) is "
-                f"conservative; coverage is measured with its exact counterpart {name!r}, "
-                f"which needs {', '.join(registered.missing_modules())}: "
-                f"{registered.install_hint()}, or set coverage.checker = 'run'",
-                file=ctx.config.source,
-                key="coverage.checker",
-                value=self.params.checker,
-                allowed=["exact", "run"],
-            )
+        if self.params.checker == "exact" and name is not None:
+            registered = ctx.config.choice("visibility", name).registered.spec
+            if registered.missing_modules():
+                raise ConfigError(
+                    f"the run's visibility checker ({ctx.config.stages['visibility'].backend!r}) is "
+                    f"conservative; coverage is measured with its exact counterpart {name!r}, "
+                    f"which needs {', '.join(registered.missing_modules())}: "
+                    f"{registered.install_hint()}, or set coverage.checker = 'run'",
+                    file=ctx.config.source,
+                    key="coverage.checker",
+                    value=self.params.checker,
+                    allowed=["exact", "run"],
+                )
         self.coverage_checker(ctx)
 
     def samples(self, ctx) -> np.ndarray:

@@ -166,6 +166,8 @@ def graph(name, k, args) -> dict:
         q = rng.uniform(spheres.lower, spheres.upper, size=(4 * k, spheres.dimension))
         pts = np.vstack([pts, q[spheres.check_points(q)]])
     pts = pts[:k]
+    spheres.visibility_graph(pts[:3])  # compile (or load the numba cache) outside the timing
+    spheres.segment_configs = spheres.undecided_segments = 0
     t = time.perf_counter()
     g = spheres.visibility_graph(pts)
     dt = time.perf_counter() - t

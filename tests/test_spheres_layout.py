@@ -137,21 +137,30 @@ def test_culled_checks_never_come_close(name, cache):
 
 
 @pytest.mark.parametrize("name", ["iiwa7_shelves", "ur3_shelf"])
-def test_tables_bound_their_checks_from_below(name, cache):
+def test_tables_bound_their_checks_from_below_and_above(name, cache):
     """Every table value is at most its check's exact gap at random configurations of
-    its cell; each coarser level is the minimum of the cells it merges."""
+    its cell, every upper table value at least; each coarser level is the minimum of the
+    cells it merges."""
     checker = _checker(name, cache)
     sc = checker.scene
     tab = np.flatnonzero(sc[35][:, 0] >= 0)
     assert tab.size >= 10, "the checks on at most 2 joints should have tables"
     rng = np.random.default_rng(11)
     q = rng.uniform(checker.lower, checker.upper, size=(400, checker.dimension))
-    positive = np.zeros(2)
+    positive, hits = np.zeros(2), 0
     for k in tab:
         exact = kernels.gaps(q, single_check(sc, k), np.inf, True)
         table = np.array([kernels._table_point(x, k, *sc[31:37]) for x in q])
         assert np.all(table <= exact), f"{name}: check {k}'s table exceeds its gap"
         positive += np.count_nonzero(table > 0), np.count_nonzero(exact > 0)
+        cell = np.array([kernels._table_cell(x, k, *sc[31:35]) for x in q])
+        at, lev = sc[42][k]
+        if at >= 0:  # coarse cells of the finest level's (i0, i1)
+            n1 = int(sc[34][k, 1]) if sc[31][k, 1] >= 0 else 1
+            upper = sc[43][at + ((cell // n1) >> lev) * max(n1 >> lev, 1) + ((cell % n1) >> lev)]
+            capped = np.minimum(exact, layout._TABLE_CAP)  # the tables' centre gaps are capped
+            assert np.all(cell >= 0) and np.all(upper >= capped), f"{name}: check {k}'s upper table below its gap"
+            hits += np.count_nonzero(upper <= 0.0)
         dims = int(np.sum(sc[31][k] >= 0))
         n, off = int(sc[34][k, 0]) if dims else 1, sc[35][k]
         fine = sc[36][off[0] : off[0] + n**dims].reshape((n,) * dims)
@@ -162,6 +171,7 @@ def test_tables_bound_their_checks_from_below(name, cache):
                 merged = fine.reshape(n // 2, 2, n // 2, 2).min(axis=(1, 3))
             np.testing.assert_array_equal(coarse, merged.reshape(coarse.shape))
     assert positive[0] >= 0.8 * positive[1], "the tables should prove most free cells free"
+    assert hits > 0, "the upper tables should prove some collisions"
 
 
 def test_a_nearly_touching_pair_gets_a_finer_table_that_still_bounds_it(cache):
@@ -251,12 +261,14 @@ def _assert_same_segments(checker, q, sc, bare):
 
 
 @pytest.mark.parametrize("name", ["ur3_shelf", "iiwa7_shelves"])
-def test_obstacle_fields_are_lower_bounds(name, cache):
+def test_obstacle_fields_are_lower_bounds_and_upper_fields_upper_bounds(name, cache):
     """Every unit's field value is at most the distance from any point of its cell to
-    the unit's checked obstacles (random points in random cells, exact distances)."""
+    the unit's checked obstacles, its upper field value at least (random points in
+    random cells, exact distances)."""
     checker = _checker(name, cache)
     sc = checker.scene
     off, lo, inv, n, val = sc[37:42]
+    up = sc[44]
     units = np.flatnonzero(off >= 0)
     assert units.size > 0
     rng = np.random.default_rng(14)
@@ -265,9 +277,11 @@ def test_obstacle_fields_are_lower_bounds(name, cache):
         cells = rng.integers(0, n, size=(4000, 3))
         x = np.ascontiguousarray(lo + (cells + rng.uniform(0, 1, size=cells.shape)) / inv)
         exact = kernels.obstacle_distance(x, sc, obs.astype(np.int64))
-        field = val[off[u] + (cells[:, 0] * n[1] + cells[:, 1]) * n[2] + cells[:, 2]]
+        idx = off[u] + (cells[:, 0] * n[1] + cells[:, 1]) * n[2] + cells[:, 2]
+        field = val[idx]
         assert np.all(field <= exact), f"{name}: unit {u} field above the distance"
-        assert np.mean(exact - field) < 0.1  # and not vacuous
+        assert np.all(up[idx] >= exact), f"{name}: unit {u} upper field below the distance"
+        assert np.mean(exact - field) < 0.1 and np.mean(up[idx] - exact) < 0.1  # and not vacuous
 
 
 def test_fields_change_no_answer(cache):

@@ -5,6 +5,7 @@
 - :mod:`vcc_spheres.kernels`: numba kernels batched over configurations (forward
   kinematics, broad phase, sphere-obstacle and sphere-sphere tests, clearance,
   certified and sampled segments);
+- :mod:`vcc_spheres.lanes`: point checks with configurations in SIMD lanes;
 - :mod:`vcc_spheres.checker`: :class:`~vcc_spheres.checker.SphereChecker`;
 - :mod:`vcc_spheres.plugin`: the ``spheres`` visibility backend.
 """

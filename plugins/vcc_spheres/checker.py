@@ -29,7 +29,7 @@ import scipy.sparse as sp
 
 from vcc_pipeline.checker import CollisionChecker, adjacency_from_pairs
 
-from . import kernels
+from . import kernels, lanes
 from .layout import compile_scene, joint_motion_bounds
 from .model import build_link_spheres, write_sphere_urdf
 
@@ -93,6 +93,7 @@ class SphereChecker(CollisionChecker):
             cache_dir=cache_dir,
         )
         self.scene, self.tree = compile_scene(model, self.spheres, cache_dir)
+        self._check_groups = lanes.check_groups(self.scene)
         self.weights = joint_motion_bounds(model, self.spheres)
         self.undecided_segments = 0
         self.segment_configs = 0  # configurations checked inside segments (about)
@@ -119,7 +120,7 @@ class SphereChecker(CollisionChecker):
         return kernels.gaps(np.ascontiguousarray(points, dtype=float), self.scene, cap, exact)
 
     def _points_free(self, points: np.ndarray) -> np.ndarray:
-        return self._gaps(points, cap=1e-9) > 0.0
+        return lanes.points_free(np.ascontiguousarray(points, dtype=float), self.scene, self._check_groups)
 
     def clearance(self, points: np.ndarray) -> np.ndarray:
         """Per configuration, the smallest gap (metres) between robot spheres and the
@@ -157,10 +158,10 @@ class SphereChecker(CollisionChecker):
         k = pts.shape[0]
         self.segment_checks += k * (k - 1) // 2
         inside = np.all((pts >= self.lower) & (pts <= self.upper), axis=1)
-        D = np.full(k, -1.0)
+        free = np.zeros(k, dtype=bool)
         if inside.any():
-            D[inside] = self._gaps(pts[inside])
-        idx = np.flatnonzero(D > 0)
+            free[inside] = self._points_free(pts[inside])
+        idx = np.flatnonzero(free)
         if idx.size < 2:
             return sp.csr_array((k, k), dtype=bool)
         sub = np.ascontiguousarray(pts[idx], dtype=float)

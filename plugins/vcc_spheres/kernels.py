@@ -21,7 +21,13 @@ the kernels index it by position, see ``_S_*`` in the checker):
   (:mod:`vcc_spheres.layout` builds them for checks on at most 2 joints);
 - obstacle fields (entries 37-41): per unit the offset of its grid (-1: none), the
   grids' lower corner, cells per unit length and cells per axis, the values: per cell
-  a lower bound of the distance from any point of it to the unit's checked obstacles.
+  a lower bound of the distance from any point of it to the unit's checked obstacles;
+- upper bounds (entries 42-44), which only :mod:`vcc_spheres.lanes` reads: per check
+  with a table that can show a collision, the offset of its upper bounds of the gap
+  per cell and their pyramid level (at most 64 cells per joint; -1: none), the values
+  (a cell whose bound is not positive collides everywhere), and per obstacle field cell
+  an upper bound of the distance from any point of it to the unit's checked obstacles
+  (same offsets as the field).
 
 ``gap`` is the smallest (sphere surface to obstacle) or (sphere to sphere) distance
 minus the padding, negative in collision; against boxes, spheres, cylinders and
@@ -148,13 +154,18 @@ def _scratch(scene):
     """Work arrays of one thread: R, t, link centres C, group centres G, fine centres W
     (coordinate-major, (3, S), so the fine loops run over contiguous rows), the
     per-configuration marks of placed links and groups (the last entry: the mark
-    counter) and a row of temporaries (one per fine sphere of the largest group)."""
+    counter), a row of temporaries (one per fine sphere of the largest group), the
+    units' field bounds and two rows of temporaries (one per group of the largest
+    unit)."""
     L, ng, ns = scene[0].shape[0], scene[9].shape[0], scene[6].shape[0]
     mark = np.zeros(L + ng + 1, dtype=np.int64)
     gr_sp = scene[11]
     big = 1
     for g in range(gr_sp.shape[0] - 1):
         big = max(big, gr_sp[g + 1] - gr_sp[g])
+    most = 1
+    for u in range(scene[8].shape[0] - 1):
+        most = max(most, scene[8][u + 1] - scene[8][u])
     return (
         np.empty((L, 3, 3)),
         np.empty((L, 3)),
@@ -164,6 +175,7 @@ def _scratch(scene):
         mark,
         np.empty(big),
         np.empty(L),
+        np.empty((2, most)),
     )
 
 
@@ -308,6 +320,25 @@ def _box_row(T, size, b, W, s0, s1, sp_r, pad, tmp):
 
 
 @njit(cache=True, inline="always")
+def _box_groups(T, size, b, G, gr_r, pad, g0, g1, bx, by, bz, br, out):
+    """out[0, g - g0]: the bounding sphere bound of group g (radius + pad) against box b,
+    out[1, g - g0] its exact gap to the box, for g in [g0, g1) (the two values
+    :func:`_gap` picks from)."""
+    r00, r01, r02, r10, r11, r12 = T[b, 0, 0], T[b, 0, 1], T[b, 0, 2], T[b, 1, 0], T[b, 1, 1], T[b, 1, 2]
+    r20, r21, r22, t0, t1, t2 = T[b, 2, 0], T[b, 2, 1], T[b, 2, 2], T[b, 0, 3], T[b, 1, 3], T[b, 2, 3]
+    hx, hy, hz = size[b, 0], size[b, 1], size[b, 2]
+    for g in range(g0, g1):  # no branch: vectorised
+        gx, gy, gz, rg = G[g, 0], G[g, 1], G[g, 2], gr_r[g] + pad
+        out[0, g - g0] = math.sqrt((gx - bx) ** 2 + (gy - by) ** 2 + (gz - bz) ** 2) - br - rg
+        dx, dy, dz = gx - t0, gy - t1, gz - t2
+        qx = abs(r00 * dx + r10 * dy + r20 * dz) - hx
+        qy = abs(r01 * dx + r11 * dy + r21 * dz) - hy
+        qz = abs(r02 * dx + r12 * dy + r22 * dz) - hz
+        out_ = math.sqrt(max(qx, 0.0) ** 2 + max(qy, 0.0) ** 2 + max(qz, 0.0) ** 2)
+        out[1, g - g0] = out_ + min(max(qx, max(qy, qz)), 0.0) - rg
+
+
+@njit(cache=True, inline="always")
 def _cell(x, lo, inv, n):
     """Index of joint value x among n cells of width 1 / inv from lo; -1 outside."""
     f = (x - lo) * inv
@@ -317,20 +348,33 @@ def _cell(x, lo, inv, n):
 
 
 @njit(cache=True, inline="always")
+def _table_cell(q, k, tb_dim, tb_lo, tb_inv, tb_n):
+    """Index of q's cell in the finest level of check k's table (-1 outside it)."""
+    return _joint_cell(q[max(tb_dim[k, 0], 0)], q[max(tb_dim[k, 1], 0)], k, tb_dim, tb_lo, tb_inv, tb_n)
+
+
+@njit(cache=True, inline="always")
+def _joint_cell(x0, x1, k, tb_dim, tb_lo, tb_inv, tb_n):
+    """:func:`_table_cell` from the values of check k's table joints (x1 is ignored
+    for a table on one joint, both for one on none)."""
+    idx = 0
+    for m in range(2):
+        if tb_dim[k, m] >= 0:
+            i = _cell(x0 if m == 0 else x1, tb_lo[k, m], tb_inv[k, m], tb_n[k, m])
+            if i < 0:
+                return -1
+            idx = idx * tb_n[k, m] + i
+    return idx
+
+
+@njit(cache=True, inline="always")
 def _table_point(q, k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val):
     """Lower bound of check k's gap at q from its table (-inf without one, or outside it)."""
     off = tb_off[k, 0]
     if off < 0:
         return -np.inf
-    idx = 0
-    for m in range(2):
-        j = tb_dim[k, m]
-        if j >= 0:
-            i = _cell(q[j], tb_lo[k, m], tb_inv[k, m], tb_n[k, m])
-            if i < 0:
-                return -np.inf
-            idx = idx * tb_n[k, m] + i
-    return tb_val[off + idx]
+    idx = _table_cell(q, k, tb_dim, tb_lo, tb_inv, tb_n)
+    return -np.inf if idx < 0 else tb_val[off + idx]
 
 
 @njit(cache=True, _nrt=False)
@@ -383,7 +427,16 @@ def _table_segment(Pi, Pj, k, tables, stack):
 
 @njit(cache=True, inline="always")
 def _gap(q, scene, cap, exact, ws, rates, scale, refine, vout, perm):
-    """Smallest gap (min with ``cap``) of configuration ``q``; without ``exact``, returns
+    """Smallest gap (min with ``cap``) of configuration ``q``: its kinematics, then
+    :func:`_visit`."""
+    _begin(q, scene, ws)
+    return _visit(q, scene, cap, exact, ws, rates, scale, refine, vout, perm)
+
+
+@njit(cache=True, inline="always")
+def _visit(q, scene, cap, exact, ws, rates, scale, refine, vout, perm):
+    """Smallest gap (min with ``cap``) of configuration ``q``, placed in ``ws`` by
+    :func:`_begin`; without ``exact``, returns
     as soon as a collision (gap <= 0) is found. Every level of the hierarchy is skipped
     when its lower bound cannot beat the best gap so far. With ``rates`` (per check, how
     fast its gap can change per unit of the segment parameter), check k is refined only
@@ -397,18 +450,18 @@ def _gap(q, scene, cap, exact, ws, rates, scale, refine, vout, perm):
     the fine spheres that show it. Without ``exact``, a check whose table
     (:func:`_table_point`) bounds it at or above the limit is not refined. With ``vout``
     of one entry per check, it gets each check's lower bound (inf for a skipped check).
-    ``perm`` (empty: the scene's order) is the order the checks are visited in."""
+    ``perm`` (empty: the scene's order, all checks) is the order the checks are visited
+    in; the checks it leaves out are not visited."""
     sp_c, sp_r, gr_start, gr_c, gr_r, gr_sp, _, lb_r = scene[6:14]
     ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[14:21]
     ck_kind, ck_a, ck_b, ck_pad = scene[21], scene[22], scene[23], scene[24]
     tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val = scene[31:37]
-    R, t, C, G, W, mark, tmp, clr = ws
+    R, t, C, G, W, mark, tmp, clr, gtmp = ws
     L, best = R.shape[0], cap
-    _begin(q, scene, ws)
     want, keep, ordered = rates.shape[0] > 0, vout.shape[0] > 0, perm.shape[0] > 0
     refine = refine if want else 1.0
     tb = scale  # the smallest (lower bound) / rate so far: refining past it certifies no more
-    for kk in range(ck_kind.shape[0]):
+    for kk in range(perm.shape[0] if ordered else ck_kind.shape[0]):
         k = perm[kk] if ordered else kk
         a, b, pad, lim = ck_a[k], ck_b[k], ck_pad[k], best
         if want:
@@ -431,12 +484,18 @@ def _gap(q, scene, cap, exact, ws, rates, scale, refine, vout, perm):
                 v = max(v, _table_point(q, k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val))
             if v < lim * refine:
                 _groups(a, R, t, G, mark, gr_start, gr_c)
+                g0 = gr_start[a]
+                if kind == 0:
+                    _box_groups(ob_T, ob_size, b, G, gr_r, pad, g0, gr_start[a + 1], bx, by, bz, br, gtmp)
                 v = np.inf
-                for g in range(gr_start[a], gr_start[a + 1]):
+                for g in range(g0, gr_start[a + 1]):
                     gx, gy, gz, rg = G[g, 0], G[g, 1], G[g, 2], gr_r[g] + pad
-                    lb = math.sqrt((gx - bx) ** 2 + (gy - by) ** 2 + (gz - bz) ** 2) - br - rg
-                    if lb < lim:
-                        lb = _sd(kind, ob_T, ob_size, b, planes, p0, p1, gx, gy, gz, lim + rg) - rg
+                    if kind == 0:
+                        lb = gtmp[0, g - g0] if gtmp[0, g - g0] >= lim else gtmp[1, g - g0]
+                    else:
+                        lb = math.sqrt((gx - bx) ** 2 + (gy - by) ** 2 + (gz - bz) ** 2) - br - rg
+                        if lb < lim:
+                            lb = _sd(kind, ob_T, ob_size, b, planes, p0, p1, gx, gy, gz, lim + rg) - rg
                     if lb < lim * refine:
                         _fine(a, g, R, t, W, mark, L, gr_sp, sp_c)
                         s0, s1 = gr_sp[g], gr_sp[g + 1]

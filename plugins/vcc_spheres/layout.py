@@ -369,9 +369,10 @@ def compile_scene(model, spheres: LinkSpheres, cache_dir: Path | None = None) ->
     tail = (*_downstream(tree, has), f64(spread))
     checks = _check_arrays(rows, model.dimension)
     scene = head + body + obstacles + checks[:5] + tail + checks[5:] + _no_tables(len(rows))
-    scene = _ordered(scene + _no_fields(U), model, rows)
+    scene = _ordered(scene + _no_fields(U) + _no_upper(len(rows)), model, rows)
     tables = _tables(scene, model.lower, model.upper, sphere_cache_dir(cache_dir))
-    return scene[:31] + tables + _fields(scene, reach), tree
+    fields = _fields(scene, reach)
+    return scene[:31] + tables[:6] + fields[:5] + tables[6:] + fields[5:], tree
 
 
 def _check_arrays(rows, n) -> tuple:
@@ -400,7 +401,7 @@ def single_check(scene, k: int) -> tuple:
     """The scene with check k alone and no tables or obstacle fields."""
     one = tuple(np.ascontiguousarray(a[k : k + 1]) for a in scene[21:26])
     sel = (np.ascontiguousarray(scene[30][k : k + 1]),)
-    return scene[:21] + one + scene[26:30] + sel + _no_tables(1) + _no_fields(len(scene[0]))
+    return scene[:21] + one + scene[26:30] + sel + _no_tables(1) + _no_fields(len(scene[0])) + _no_upper(1)
 
 
 # -- obstacle fields ------------------------------------------------------------------
@@ -419,7 +420,9 @@ def _no_fields(U: int) -> tuple:
 
 
 def _fields(scene, reach) -> tuple:
-    """The obstacle field arrays of ``scene`` (``reach``: per unit a ball holding it)."""
+    """The obstacle field arrays of ``scene`` (``reach``: per unit a ball holding it),
+    then the upper field (per cell an upper bound of the distance from any point of it
+    to the unit's checked obstacles)."""
     U = len(scene[0])
     p0, rad = reach
     sets: dict[tuple, list[int]] = {}
@@ -428,7 +431,7 @@ def _fields(scene, reach) -> tuple:
         if obs and np.isfinite(rad[u]):
             sets.setdefault(tuple(obs), []).append(u)
     if not sets:
-        return _no_fields(U)
+        return _no_fields(U) + (np.zeros(0),)
     units = [u for us in sets.values() for u in us]
     lo = np.min(p0[units] - rad[units, None], axis=0)
     hi = np.max(p0[units] + rad[units, None], axis=0)
@@ -440,8 +443,9 @@ def _fields(scene, reach) -> tuple:
     off, values = np.full(U, -1, dtype=np.int64), []
     for k, (obs, us) in enumerate(sets.items()):
         off[us] = k * len(pts)
-        values.append(kernels.obstacle_distance(pts, scene, np.array(obs, dtype=np.int64)) - half)
-    return off, lo, 1.0 / h, n, np.ascontiguousarray(np.concatenate(values))
+        values.append(kernels.obstacle_distance(pts, scene, np.array(obs, dtype=np.int64)))
+    centre = np.concatenate(values)
+    return off, lo, 1.0 / h, n, np.ascontiguousarray(centre - half), np.ascontiguousarray(centre + half)
 
 
 # -- tables ---------------------------------------------------------------------------
@@ -461,6 +465,7 @@ _TABLE_LOST = 0.02
 _TABLE_CAP = 0.1
 _LEVELS = 13  # log2(4096) + 1
 _TABLE_VERSION = "1"
+_UPPER_CELLS = 64  # upper tables: at most this many cells per joint
 
 
 def _no_tables(nc: int) -> tuple:
@@ -475,12 +480,20 @@ def _no_tables(nc: int) -> tuple:
     )
 
 
+def _no_upper(nc: int) -> tuple:
+    """Upper table and upper field arrays (see :mod:`vcc_spheres.kernels`) for nc checks
+    and no fields."""
+    return np.full((nc, 2), -1, dtype=np.int64), np.zeros(0), np.zeros(0)
+
+
 def _tables(scene, lower, upper, cache: Path) -> tuple:
-    """The table arrays of every check of ``scene`` with at most 2 joints."""
+    """The table arrays of every check of ``scene`` with at most 2 joints, then its upper
+    table arrays (the finest level's cell centre gaps plus what the rates let them rise
+    within the cell: upper bounds of the gap anywhere in the cell)."""
     nc = len(scene[21])
     dim, lo, inv, cells, off = (np.array(a) for a in _no_tables(nc)[:5])
-    values = []
-    at = 0
+    up_off, values, up_values = np.array(_no_upper(nc)[0]), [], []
+    at = up_at = 0
     for k in range(nc):
         J = np.flatnonzero(scene[25][k] > 0)
         if len(J) > 2:
@@ -493,6 +506,18 @@ def _tables(scene, lower, upper, cache: Path) -> tuple:
             if len(J) < 2 or N >= _TABLE_MAX_CELLS or _lost(base, fall) <= _TABLE_LOST:
                 break
             N *= 2
+        # a found collision's gap is at least the smallest; the bound is kept at a
+        # coarser level (the maximum over the cells it merges) that stays in the cache
+        up, lev = (base + fall).reshape((N,) * len(J)), 0
+        while up.shape and up.shape[0] > _UPPER_CELLS:
+            up = up.reshape(tuple(x for n in up.shape for x in (n // 2, 2))).max(
+                axis=tuple(range(1, up.ndim * 2, 2))
+            )
+            lev += 1
+        if np.any(up <= 0.0):
+            up_off[k] = up_at, lev
+            up_values.append(up.ravel())
+            up_at += up.size
         base = np.where(base > 0.0, base - fall, -np.inf)  # a collision stops the kernel early
         dim[k, : len(J)], lo[k, : len(J)], inv[k, : len(J)], cells[k, : len(J)] = J, lower[J], 1 / width, N
         for lev, level in enumerate(_pyramid(base.reshape((N,) * len(J)))):
@@ -500,7 +525,8 @@ def _tables(scene, lower, upper, cache: Path) -> tuple:
             values.append(level.ravel())
             at += level.size
     flat = np.concatenate(values) if values else np.zeros(0)
-    return dim, lo, inv, cells, off, np.ascontiguousarray(flat)
+    up = np.concatenate(up_values) if up_values else np.zeros(0)
+    return dim, lo, inv, cells, off, np.ascontiguousarray(flat), up_off, np.ascontiguousarray(up)
 
 
 def _lost(centre: np.ndarray, fall: float) -> float:

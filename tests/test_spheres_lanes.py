@@ -1,0 +1,127 @@
+"""Point checks with configurations in SIMD lanes (vcc_spheres.lanes): the same answer as
+the scalar kernel on every scene, near contacts included; its sine and cosine; its
+collision certificates (upper tables, probe spheres) fire, and only on collisions."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("numba")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from numba import njit  # noqa: E402
+from test_spheres_soundness import EXTRA_BOX, PROTRUSION, TEST_URDF  # noqa: E402
+
+from vcc_spheres import kernels, lanes  # noqa: E402
+from vcc_spheres.checker import SphereChecker  # noqa: E402
+from vcc_urdf.urdf import UrdfSceneOptions, load_urdf_model  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = ["test", "flipper3", "ur3_shelf", "iiwa7_shelves", "iiwa7_paper"]
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.getbasetemp() / "spheres-cache"
+
+
+def _checker(name, tmp_path, cache):
+    if name == "test":
+        file = tmp_path / "arm.urdf"
+        file.write_text(TEST_URDF)
+        model = load_urdf_model(file, UrdfSceneOptions(boxes=EXTRA_BOX))
+    else:
+        model = load_urdf_model(ROOT / "scenes" / f"{name}.urdf", UrdfSceneOptions())
+    return SphereChecker(model, protrusion=PROTRUSION[name], cache_dir=cache)
+
+
+@njit
+def _sincos_all(x):
+    s, c = np.empty_like(x), np.empty_like(x)
+    for i in range(x.shape[0]):
+        s[i], c[i] = lanes._sincos(x[i])
+    return s, c
+
+
+def test_sincos_matches_numpy():
+    x = np.concatenate(
+        [
+            np.random.default_rng(0).uniform(-4 * np.pi, 4 * np.pi, 200_000),
+            np.arange(-16, 17) * np.pi / 4,  # quadrant edges
+            [0.0, -0.0, 1e-300, np.nextafter(np.pi / 4, 0), np.nextafter(np.pi / 4, 1)],
+        ]
+    )
+    s, c = _sincos_all(x)
+    assert np.max(np.abs(s - np.sin(x))) <= 4e-16
+    assert np.max(np.abs(c - np.cos(x))) <= 4e-16
+
+
+def _near_contact(checker, rng, n: int) -> np.ndarray:
+    """Configurations about 1e-6 of a joint step from a contact: bisection between
+    random free and colliding configurations."""
+    q = rng.uniform(checker.lower, checker.upper, size=(4 * n, checker.dimension))
+    free = kernels.gaps(q, checker.scene, 1e-9, False) > 0
+    a, b = q[free][:n], q[~free][:n]
+    m = min(len(a), len(b))
+    a, b = a[:m], b[:m]
+    for _ in range(20):
+        mid = 0.5 * (a + b)
+        ok = kernels.gaps(mid, checker.scene, 1e-9, False) > 0
+        a, b = np.where(ok[:, None], mid, a), np.where(ok[:, None], b, mid)
+    return np.vstack([a, b])
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_lanes_give_the_scalar_kernels_answer(name, tmp_path, cache):
+    """Random configurations, configurations near a contact and every block size."""
+    checker = _checker(name, tmp_path, cache)
+    rng = np.random.default_rng(21)
+    q = np.vstack(
+        [
+            rng.uniform(checker.lower, checker.upper, size=(20_000, checker.dimension)),
+            _near_contact(checker, rng, 2000),
+        ]
+    )
+    scalar = kernels.gaps(q, checker.scene, 1e-9, False) > 0
+    assert 0.05 < scalar.mean() < 0.95
+    np.testing.assert_array_equal(lanes.points_free(q, checker.scene, checker._check_groups), scalar)
+    for n in (1, lanes.LANES - 1, lanes.LANES + 1):  # a partly filled last block
+        np.testing.assert_array_equal(
+            lanes.points_free(np.ascontiguousarray(q[-n:]), checker.scene, checker._check_groups), scalar[-n:]
+        )
+    np.testing.assert_array_equal(checker.check_points(q[:500]), scalar[:500])
+
+
+@njit
+def _certified(Q, scene, groups):
+    """Per configuration: whether the upper tables or the probe spheres show it colliding."""
+    N, n, L, nl = Q.shape[0], Q.shape[1], scene[0].shape[0], lanes.LANES
+    out = np.zeros(N, dtype=np.bool_)
+    X, cs, sn = np.empty((n, nl)), np.empty((n, nl)), np.empty((n, nl))
+    R, t, C, clr = np.empty((L, 3, 3, nl)), np.empty((L, 3, nl)), np.empty((L, 3, nl)), np.empty((L, nl))
+    dead, cell = np.empty(nl, dtype=np.bool_), np.empty(nl)
+    for i0 in range(0, N, nl):
+        lanes._load(Q, i0, X)
+        lanes._certain(X, scene, dead)
+        lanes._trig(X, cs, sn)
+        lanes._fk_lanes(X, scene, R, t, cs, sn)
+        lanes._centres(scene, R, t, C, clr)
+        lanes._probes(scene, groups, R, t, dead, cell)
+        for lane in range(min(nl, N - i0)):
+            out[i0 + lane] = dead[lane]
+    return out
+
+
+@pytest.mark.parametrize("name", ["ur3_shelf", "iiwa7_shelves"])
+def test_collision_certificates_fire_only_on_collisions(name, tmp_path, cache):
+    """A configuration certified colliding collides for the scalar kernel, and the
+    certificates decide a real share of the collisions (else they would only cost)."""
+    checker = _checker(name, tmp_path, cache)
+    q = np.random.default_rng(22).uniform(checker.lower, checker.upper, size=(20_000, checker.dimension))
+    scalar = kernels.gaps(q, checker.scene, 1e-9, False) > 0
+    certified = _certified(q, checker.scene, checker._check_groups)
+    assert not np.any(certified & scalar)
+    assert certified.sum() >= 0.2 * (~scalar).sum()

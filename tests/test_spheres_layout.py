@@ -159,7 +159,9 @@ def test_tables_bound_their_checks_from_below_and_above(name, cache):
             n1 = int(sc[34][k, 1]) if sc[31][k, 1] >= 0 else 1
             upper = sc[43][at + ((cell // n1) >> lev) * max(n1 >> lev, 1) + ((cell % n1) >> lev)]
             capped = np.minimum(exact, layout._TABLE_CAP)  # the tables' centre gaps are capped
-            assert np.all(cell >= 0) and np.all(upper >= capped), f"{name}: check {k}'s upper table below its gap"
+            assert np.all(cell >= 0) and np.all(upper >= capped), (
+                f"{name}: check {k}'s upper table below its gap"
+            )
             hits += np.count_nonzero(upper <= 0.0)
         dims = int(np.sum(sc[31][k] >= 0))
         n, off = int(sc[34][k, 0]) if dims else 1, sc[35][k]

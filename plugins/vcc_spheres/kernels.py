@@ -155,17 +155,13 @@ def _scratch(scene):
     (coordinate-major, (3, S), so the fine loops run over contiguous rows), the
     per-configuration marks of placed links and groups (the last entry: the mark
     counter), a row of temporaries (one per fine sphere of the largest group), the
-    units' field bounds and two rows of temporaries (one per group of the largest
-    unit)."""
+    units' field bounds and two rows of temporaries (one per group)."""
     L, ng, ns = scene[0].shape[0], scene[9].shape[0], scene[6].shape[0]
     mark = np.zeros(L + ng + 1, dtype=np.int64)
     gr_sp = scene[11]
     big = 1
     for g in range(gr_sp.shape[0] - 1):
         big = max(big, gr_sp[g + 1] - gr_sp[g])
-    most = 1
-    for u in range(scene[8].shape[0] - 1):
-        most = max(most, scene[8][u + 1] - scene[8][u])
     return (
         np.empty((L, 3, 3)),
         np.empty((L, 3)),
@@ -175,7 +171,7 @@ def _scratch(scene):
         mark,
         np.empty(big),
         np.empty(L),
-        np.empty((2, most)),
+        np.empty((2, ng)),
     )
 
 
@@ -320,22 +316,27 @@ def _box_row(T, size, b, W, s0, s1, sp_r, pad, tmp):
 
 
 @njit(cache=True, inline="always")
-def _box_groups(T, size, b, G, gr_r, pad, g0, g1, bx, by, bz, br, out):
-    """out[0, g - g0]: the bounding sphere bound of group g (radius + pad) against box b,
-    out[1, g - g0] its exact gap to the box, for g in [g0, g1) (the two values
-    :func:`_gap` picks from)."""
+def _group_bounds(kind, T, size, b, G, gr_r, pad, gr_start, a, bx, by, bz, br, out):
+    """out[0, g]: the bounding sphere bound of group g (radius + pad) of unit a against
+    obstacle b, and for a box out[1, g] its exact gap to it (the values :func:`_visit`
+    picks from)."""
     r00, r01, r02, r10, r11, r12 = T[b, 0, 0], T[b, 0, 1], T[b, 0, 2], T[b, 1, 0], T[b, 1, 1], T[b, 1, 2]
     r20, r21, r22, t0, t1, t2 = T[b, 2, 0], T[b, 2, 1], T[b, 2, 2], T[b, 0, 3], T[b, 1, 3], T[b, 2, 3]
     hx, hy, hz = size[b, 0], size[b, 1], size[b, 2]
+    g0, g1 = gr_start[a], gr_start[a + 1]
     for g in range(g0, g1):  # no branch: vectorised
         gx, gy, gz, rg = G[g, 0], G[g, 1], G[g, 2], gr_r[g] + pad
-        out[0, g - g0] = math.sqrt((gx - bx) ** 2 + (gy - by) ** 2 + (gz - bz) ** 2) - br - rg
+        out[0, g] = math.sqrt((gx - bx) ** 2 + (gy - by) ** 2 + (gz - bz) ** 2) - br - rg
+    if kind != 0:
+        return
+    for g in range(g0, g1):  # as _sd for a box: vectorised
+        gx, gy, gz, rg = G[g, 0], G[g, 1], G[g, 2], gr_r[g] + pad
         dx, dy, dz = gx - t0, gy - t1, gz - t2
         qx = abs(r00 * dx + r10 * dy + r20 * dz) - hx
         qy = abs(r01 * dx + r11 * dy + r21 * dz) - hy
         qz = abs(r02 * dx + r12 * dy + r22 * dz) - hz
         out_ = math.sqrt(max(qx, 0.0) ** 2 + max(qy, 0.0) ** 2 + max(qz, 0.0) ** 2)
-        out[1, g - g0] = out_ + min(max(qx, max(qy, qz)), 0.0) - rg
+        out[1, g] = out_ + min(max(qx, max(qy, qz)), 0.0) - rg
 
 
 @njit(cache=True, inline="always")
@@ -436,22 +437,19 @@ def _gap(q, scene, cap, exact, ws, rates, scale, refine, vout, perm):
 @njit(cache=True, inline="always")
 def _visit(q, scene, cap, exact, ws, rates, scale, refine, vout, perm):
     """Smallest gap (min with ``cap``) of configuration ``q``, placed in ``ws`` by
-    :func:`_begin`; without ``exact``, returns
-    as soon as a collision (gap <= 0) is found. Every level of the hierarchy is skipped
-    when its lower bound cannot beat the best gap so far. With ``rates`` (per check, how
-    fast its gap can change per unit of the segment parameter), check k is refined only
-    below ``tb * rates[k]``, tb the smallest of ``scale`` (what would certify the rest of
-    the interval) and (lower bound) / rate of the checks before it (past that, refining
-    cannot lower the certified radius), and skipped when its rate is 0 (its gap is then
-    the same along the whole segment): the result is then a lower bound only together
-    with ``min(vout)``. With rates, a unit, group or group pair whose lower bound is at
-    least ``refine`` (in (0, 1]) times that limit keeps its bound: a lower bound still,
-    so the radius can only come out smaller, and a collision is always refined down to
-    the fine spheres that show it. Without ``exact``, a check whose table
-    (:func:`_table_point`) bounds it at or above the limit is not refined. With ``vout``
-    of one entry per check, it gets each check's lower bound (inf for a skipped check).
-    ``perm`` (empty: the scene's order, all checks) is the order the checks are visited
-    in; the checks it leaves out are not visited."""
+    :func:`_begin`; without ``exact``, returns at the first collision (gap <= 0). A
+    level of the hierarchy is skipped when its lower bound cannot beat the best gap so
+    far. With ``rates`` (per check, how fast its gap can change per unit of the segment
+    parameter), check k is refined only below ``tb * rates[k]``, tb the smallest of
+    ``scale`` (what would certify the rest of the interval) and (lower bound) / rate of
+    the checks before it (past that, refining cannot lower the certified radius), and
+    skipped when its rate is 0 (its gap is then the same along the whole segment): the
+    result is then a lower bound only together with ``min(vout)``. With rates, a level
+    whose bound is at least ``refine`` (in (0, 1]) times that limit keeps it (a
+    collision is always refined down to fine spheres). Without ``exact``, a check whose
+    table bounds it at or above the limit is not refined. ``vout`` (one entry per
+    check) gets each check's lower bound (inf: skipped). ``perm`` (empty: all checks, in
+    order) is the order the checks are visited in; those it leaves out are not."""
     sp_c, sp_r, gr_start, gr_c, gr_r, gr_sp, _, lb_r = scene[6:14]
     ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[14:21]
     ck_kind, ck_a, ck_b, ck_pad = scene[21], scene[22], scene[23], scene[24]
@@ -484,18 +482,13 @@ def _visit(q, scene, cap, exact, ws, rates, scale, refine, vout, perm):
                 v = max(v, _table_point(q, k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val))
             if v < lim * refine:
                 _groups(a, R, t, G, mark, gr_start, gr_c)
-                g0 = gr_start[a]
-                if kind == 0:
-                    _box_groups(ob_T, ob_size, b, G, gr_r, pad, g0, gr_start[a + 1], bx, by, bz, br, gtmp)
+                _group_bounds(kind, ob_T, ob_size, b, G, gr_r, pad, gr_start, a, bx, by, bz, br, gtmp)
                 v = np.inf
-                for g in range(g0, gr_start[a + 1]):
-                    gx, gy, gz, rg = G[g, 0], G[g, 1], G[g, 2], gr_r[g] + pad
-                    if kind == 0:
-                        lb = gtmp[0, g - g0] if gtmp[0, g - g0] >= lim else gtmp[1, g - g0]
-                    else:
-                        lb = math.sqrt((gx - bx) ** 2 + (gy - by) ** 2 + (gz - bz) ** 2) - br - rg
-                        if lb < lim:
-                            lb = _sd(kind, ob_T, ob_size, b, planes, p0, p1, gx, gy, gz, lim + rg) - rg
+                for g in range(gr_start[a], gr_start[a + 1]):
+                    lb = gtmp[0, g] if gtmp[0, g] >= lim or kind != 0 else gtmp[1, g]
+                    if lb < lim and kind != 0:
+                        gx, gy, gz, rg = G[g, 0], G[g, 1], G[g, 2], gr_r[g] + pad
+                        lb = _sd(kind, ob_T, ob_size, b, planes, p0, p1, gx, gy, gz, lim + rg) - rg
                     if lb < lim * refine:
                         _fine(a, g, R, t, W, mark, L, gr_sp, sp_c)
                         s0, s1 = gr_sp[g], gr_sp[g + 1]

@@ -291,7 +291,7 @@ def test_fields_change_no_answer(cache):
     with and without the obstacle fields (iiwa7)."""
     checker = _checker("iiwa7_shelves", cache)
     sc = checker.scene
-    bare = sc[:37] + layout._no_fields(len(sc[0]))
+    bare = sc[:37] + layout._no_fields(len(sc[0])) + layout._no_upper(len(sc[21]))  # the same tuple type
     rng = np.random.default_rng(15)
     q = rng.uniform(checker.lower, checker.upper, size=(3000, checker.dimension))
     np.testing.assert_array_equal(

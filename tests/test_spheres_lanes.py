@@ -13,29 +13,20 @@ import pytest
 pytest.importorskip("numba")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from numba import njit  # noqa: E402
-from test_spheres_soundness import EXTRA_BOX, PROTRUSION, TEST_URDF  # noqa: E402
+from test_spheres_soundness import _pair  # noqa: E402
 
 from vcc_spheres import kernels, lanes  # noqa: E402
-from vcc_spheres.checker import SphereChecker  # noqa: E402
-from vcc_urdf.urdf import UrdfSceneOptions, load_urdf_model  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
 SCENES = ["test", "flipper3", "ur3_shelf", "iiwa7_shelves", "iiwa7_paper"]
 
 
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory):
-    return tmp_path_factory.getbasetemp() / "spheres-cache"
+    return tmp_path_factory.getbasetemp() / "spheres-cache"  # test_spheres_soundness's
 
 
 def _checker(name, tmp_path, cache):
-    if name == "test":
-        file = tmp_path / "arm.urdf"
-        file.write_text(TEST_URDF)
-        model = load_urdf_model(file, UrdfSceneOptions(boxes=EXTRA_BOX))
-    else:
-        model = load_urdf_model(ROOT / "scenes" / f"{name}.urdf", UrdfSceneOptions())
-    return SphereChecker(model, protrusion=PROTRUSION[name], cache_dir=cache)
+    return _pair(name, tmp_path, cache)[0]
 
 
 @njit

@@ -1,3 +1,4 @@
+# ruff: noqa: E501  (URDF text)
 """Point checks with configurations in SIMD lanes (vcc_spheres.lanes): the same answer as
 the scalar kernel on every scene, near contacts included; its sine and cosine; its
 collision certificates (upper tables, probe spheres) fire, and only on collisions."""
@@ -116,3 +117,42 @@ def test_collision_certificates_fire_only_on_collisions(name, tmp_path, cache):
     certified = _certified(q, checker.scene, checker._check_groups)
     assert not np.any(certified & scalar)
     assert certified.sum() >= 0.2 * (~scalar).sum()
+
+
+# A slider (prismatic, along x) carrying a 2-joint arm among a post and a wall: none of
+# the shipped scenes has a prismatic joint.
+SLIDER_URDF = """<?xml version="1.0"?>
+<robot name="slider_arm">
+  <link name="base"><collision><geometry><box size="0.8 0.2 0.05"/></geometry></collision></link>
+  <link name="carriage"><collision><origin xyz="0 0 0.06"/><geometry><box size="0.1 0.1 0.07"/></geometry></collision></link>
+  <link name="upper"><collision><origin xyz="0 0 0.2"/><geometry><cylinder radius="0.03" length="0.3"/></geometry></collision></link>
+  <link name="fore"><collision><origin xyz="0.12 0 0"/><geometry><box size="0.24 0.04 0.04"/></geometry></collision></link>
+  <link name="post"><collision><origin xyz="0.15 0.1 0.35"/><geometry><box size="0.1 0.1 0.7"/></geometry></collision></link>
+  <link name="wall"><collision><origin xyz="-0.1 -0.15 0.35"/><geometry><box size="0.6 0.04 0.6"/></geometry></collision></link>
+  <joint name="fix_post" type="fixed"><parent link="base"/><child link="post"/></joint>
+  <joint name="fix_wall" type="fixed"><parent link="base"/><child link="wall"/></joint>
+  <joint name="slide" type="prismatic"><parent link="base"/><child link="carriage"/><origin xyz="0 0 0.03"/>
+    <axis xyz="1 0 0"/><limit lower="-0.3" upper="0.3"/></joint>
+  <joint name="j1" type="revolute"><parent link="carriage"/><child link="upper"/><origin xyz="0 0 0.1"/>
+    <axis xyz="0 0 1"/><limit lower="-3.1" upper="3.1"/></joint>
+  <joint name="j2" type="revolute"><parent link="upper"/><child link="fore"/><origin xyz="0 0 0.35"/>
+    <axis xyz="0 1 0"/><limit lower="-2.5" upper="2.5"/></joint>
+</robot>
+"""
+
+
+def test_lanes_give_the_scalar_kernels_answer_with_a_prismatic_joint(tmp_path, cache):
+    from vcc_spheres.checker import SphereChecker
+    from vcc_urdf.urdf import UrdfSceneOptions, load_urdf_model
+
+    file = tmp_path / "slider.urdf"
+    file.write_text(SLIDER_URDF)
+    checker = SphereChecker(load_urdf_model(file, UrdfSceneOptions()), protrusion=0.01, cache_dir=cache)
+    assert 2 in checker.scene[2]  # the slider is a prismatic unit
+    rng = np.random.default_rng(23)
+    q = np.vstack(
+        [rng.uniform(checker.lower, checker.upper, size=(20_000, 3)), _near_contact(checker, rng, 2000)]
+    )
+    scalar = kernels.gaps(q, checker.scene, 1e-9, False) > 0
+    assert 0.05 < scalar.mean() < 0.95
+    np.testing.assert_array_equal(lanes.points_free(q, checker.scene, checker._check_groups), scalar)

@@ -9,11 +9,17 @@ over the lanes (structure of arrays), so the compiler vectorises it:
    some check's table has a gap bound at most 0 collides, and skips the rest;
 1. sine and cosine of every joint (a polynomial, as numba's ``math.sin`` is a scalar
    library call: Cody-Waite reduction by pi/2, Taylor series on [-pi/4, pi/4], error
-   below 1e-16);
-2. forward kinematics, each unit's bounding centre and its obstacle field cell;
-3. per check, the unit-level lower bounds of :func:`vcc_spheres.kernels._visit` (field,
-   bounding spheres, the bounding centre's distance to the obstacle, the check's table);
-   a check none of them clears joins its lane's list.
+   about 1e-16);
+2. forward kinematics, each unit's bounding centre and its obstacle field cell, and
+   each unit's ``PROBES`` largest fine spheres against the upper field (entry 44): a
+   probe it shows reaching an obstacle makes the lane collide;
+3. per unit, the lanes its field does not clear take its obstacle checks' unit-level
+   lower bounds of :func:`vcc_spheres.kernels._visit` (bounding spheres, the bounding
+   centre's distance to the obstacle, the check's table), per unit pair all lanes; a
+   check none of them clears joins its lane's list.
+
+Cell indices are computed in float arithmetic and looked up in separate scalar loops:
+LLVM does not vectorise gathers for Zen, and a loop with one stays scalar whole.
 
 Each lane with a listed check then goes, alone, through ``_visit`` on just those checks
 (group and fine spheres), in the scene's order, stopping at the first collision. The

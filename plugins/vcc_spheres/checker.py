@@ -116,9 +116,6 @@ class SphereChecker(CollisionChecker):
         return (_rebuild, (str(self.file), self.options, self._kw))
 
     # -- queries ------------------------------------------------------------------------
-    def _gaps(self, points: np.ndarray, exact: bool = False, cap: float = np.inf) -> np.ndarray:
-        return kernels.gaps(np.ascontiguousarray(points, dtype=float), self.scene, cap, exact)
-
     def _points_free(self, points: np.ndarray) -> np.ndarray:
         return lanes.points_free(np.ascontiguousarray(points, dtype=float), self.scene, self._check_groups)
 
@@ -126,7 +123,7 @@ class SphereChecker(CollisionChecker):
         """Per configuration, the smallest gap (metres) between robot spheres and the
         obstacles or the other checked links, minus the pair's padding; negative in
         collision (a lower bound against mesh obstacles). Joint limits are not applied."""
-        return self._gaps(self._as_points(points), exact=True)
+        return kernels.gaps(np.ascontiguousarray(self._as_points(points)), self.scene, np.inf, True)
 
     def _segments_free(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
         M = starts.shape[0]

@@ -316,27 +316,19 @@ def _box_row(T, size, b, W, s0, s1, sp_r, pad, tmp):
 
 
 @njit(cache=True, inline="always")
-def _group_bounds(kind, T, size, b, G, gr_r, pad, gr_start, a, bx, by, bz, br, out):
+def _group_bounds(kind, T, size, b, planes, G, gr_r, pad, gr_start, a, bx, by, bz, br, out):
     """out[0, g]: the bounding sphere bound of group g (radius + pad) of unit a against
     obstacle b, and for a box out[1, g] its exact gap to it (the values :func:`_visit`
     picks from)."""
-    r00, r01, r02, r10, r11, r12 = T[b, 0, 0], T[b, 0, 1], T[b, 0, 2], T[b, 1, 0], T[b, 1, 1], T[b, 1, 2]
-    r20, r21, r22, t0, t1, t2 = T[b, 2, 0], T[b, 2, 1], T[b, 2, 2], T[b, 0, 3], T[b, 1, 3], T[b, 2, 3]
-    hx, hy, hz = size[b, 0], size[b, 1], size[b, 2]
     g0, g1 = gr_start[a], gr_start[a + 1]
     for g in range(g0, g1):  # no branch: vectorised
         gx, gy, gz, rg = G[g, 0], G[g, 1], G[g, 2], gr_r[g] + pad
         out[0, g] = math.sqrt((gx - bx) ** 2 + (gy - by) ** 2 + (gz - bz) ** 2) - br - rg
     if kind != 0:
         return
-    for g in range(g0, g1):  # as _sd for a box: vectorised
-        gx, gy, gz, rg = G[g, 0], G[g, 1], G[g, 2], gr_r[g] + pad
-        dx, dy, dz = gx - t0, gy - t1, gz - t2
-        qx = abs(r00 * dx + r10 * dy + r20 * dz) - hx
-        qy = abs(r01 * dx + r11 * dy + r21 * dz) - hy
-        qz = abs(r02 * dx + r12 * dy + r22 * dz) - hz
-        out_ = math.sqrt(max(qx, 0.0) ** 2 + max(qy, 0.0) ** 2 + max(qz, 0.0) ** 2)
-        out[1, g] = out_ + min(max(qx, max(qy, qz)), 0.0) - rg
+    for g in range(g0, g1):  # _sd of a box has no branch: vectorised
+        rg = gr_r[g] + pad
+        out[1, g] = _sd(0, T, size, b, planes, 0, 0, G[g, 0], G[g, 1], G[g, 2], np.inf) - rg
 
 
 @njit(cache=True, inline="always")
@@ -351,17 +343,11 @@ def _cell(x, lo, inv, n):
 @njit(cache=True, inline="always")
 def _table_cell(q, k, tb_dim, tb_lo, tb_inv, tb_n):
     """Index of q's cell in the finest level of check k's table (-1 outside it)."""
-    return _joint_cell(q[max(tb_dim[k, 0], 0)], q[max(tb_dim[k, 1], 0)], k, tb_dim, tb_lo, tb_inv, tb_n)
-
-
-@njit(cache=True, inline="always")
-def _joint_cell(x0, x1, k, tb_dim, tb_lo, tb_inv, tb_n):
-    """:func:`_table_cell` from the values of check k's table joints (x1 is ignored
-    for a table on one joint, both for one on none)."""
     idx = 0
     for m in range(2):
-        if tb_dim[k, m] >= 0:
-            i = _cell(x0 if m == 0 else x1, tb_lo[k, m], tb_inv[k, m], tb_n[k, m])
+        j = tb_dim[k, m]
+        if j >= 0:
+            i = _cell(q[j], tb_lo[k, m], tb_inv[k, m], tb_n[k, m])
             if i < 0:
                 return -1
             idx = idx * tb_n[k, m] + i
@@ -482,7 +468,7 @@ def _visit(q, scene, cap, exact, ws, rates, scale, refine, vout, perm):
                 v = max(v, _table_point(q, k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val))
             if v < lim * refine:
                 _groups(a, R, t, G, mark, gr_start, gr_c)
-                _group_bounds(kind, ob_T, ob_size, b, G, gr_r, pad, gr_start, a, bx, by, bz, br, gtmp)
+                _group_bounds(kind, ob_T, ob_size, b, planes, G, gr_r, pad, gr_start, a, bx, by, bz, br, gtmp)
                 v = np.inf
                 for g in range(gr_start[a], gr_start[a + 1]):
                     lb = gtmp[0, g] if gtmp[0, g] >= lim or kind != 0 else gtmp[1, g]

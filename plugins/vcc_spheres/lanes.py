@@ -36,7 +36,7 @@ from decimal import Decimal, getcontext
 import numpy as np
 from numba import njit, prange
 
-from .kernels import _joint_cell, _scratch, _sd, _visit
+from .kernels import _cell, _scratch, _sd, _table_point, _visit
 
 LANES = 64  # configurations per vector pass and thread block
 PROBES = 2  # fine spheres per unit tried against the upper field
@@ -202,13 +202,13 @@ def _certain(X, scene, dead):
         if off < 0:
             continue
         n1 = max(tb_n[k, 1] >> lev, 1)
-        j0, j1 = max(tb_dim[k, 0], 0), max(tb_dim[k, 1], 0)
+        j0, j1 = tb_dim[k, 0], tb_dim[k, 1]
         for lane in range(X.shape[1]):
             if dead[lane]:
                 continue
-            idx = _joint_cell(X[j0, lane], X[j1, lane], k, tb_dim, tb_lo, tb_inv, tb_n)
-            if idx >= 0:  # the finest level's (i0, i1), coarsened
-                i0, i1 = (idx // tb_n[k, 1], idx % tb_n[k, 1]) if tb_dim[k, 1] >= 0 else (idx, 0)
+            i0 = _cell(X[j0, lane], tb_lo[k, 0], tb_inv[k, 0], tb_n[k, 0]) if j0 >= 0 else 0
+            i1 = _cell(X[j1, lane], tb_lo[k, 1], tb_inv[k, 1], tb_n[k, 1]) if j1 >= 0 else 0
+            if i0 >= 0 and i1 >= 0:  # the finest level's cell, coarsened
                 dead[lane] = up_val[off + (i0 >> lev) * n1 + (i1 >> lev)] <= 0.0
 
 
@@ -237,17 +237,6 @@ def _probes(scene, groups, R, t, dead, cell):
             for lane in range(dead.shape[0]):
                 if cell[lane] >= 0.0 and gd_up[off + int(cell[lane])] <= reach:
                     dead[lane] = True
-
-
-@njit(cache=True, inline="always")
-def _table_lane(X, lane, k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val):
-    """:func:`vcc_spheres.kernels._table_point` at configuration X[:, lane] (no view of
-    X: a view costs a reference count)."""
-    if tb_off[k, 0] < 0:
-        return -np.inf
-    x0, x1 = X[max(tb_dim[k, 0], 0), lane], X[max(tb_dim[k, 1], 0), lane]
-    idx = _joint_cell(x0, x1, k, tb_dim, tb_lo, tb_inv, tb_n)
-    return -np.inf if idx < 0 else tb_val[tb_off[k, 0] + idx]
 
 
 @njit(cache=True, inline="always")
@@ -308,7 +297,7 @@ def _listed(X, scene, groups, C, clr, dead, todo, count, sel, v):
                 x, y, z = C[u, 0, lane], C[u, 1, lane], C[u, 2, lane]
                 w = _sd(kind, ob_T, ob_size, b, planes, p0, p1, x, y, z, _LIM + ra) - ra
                 if w < _LIM and tb_off[k, 0] >= 0:
-                    w = max(w, _table_lane(X, lane, k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val))
+                    w = max(w, _table_point(X[:, lane], k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val))
                 if w < _LIM:
                     _insert(todo, count, lane, k)
     for k in pairs:
@@ -325,7 +314,7 @@ def _listed(X, scene, groups, C, clr, dead, todo, count, sel, v):
             if w >= _LIM or dead[lane]:
                 continue
             if tb_off[k, 0] >= 0:
-                w = max(w, _table_lane(X, lane, k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val))
+                w = max(w, _table_point(X[:, lane], k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val))
             if w < _LIM:
                 _insert(todo, count, lane, k)
 

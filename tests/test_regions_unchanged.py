@@ -15,6 +15,9 @@ arm3 and the other IOS cases agree. So a CPU can have its own recording in
 ``regions_before/<cpu>/``, made with ``python tests/test_regions_unchanged.py --cpu
 NAME ...`` from code that reproduces the main recording on the CPU it came from (the
 znver5 one: fd5b367's code, which CI passed on Zen 1); the test uses it where it exists.
+A CPU with no recording of its own passes when it reproduces any recording: an AMD Zen 3
+host (``znver3``) reproduces the znver5 recording on every pipeline, fd5b367's code and
+today's alike, so the variants belong to CPU families, not to single models.
 """
 
 from __future__ import annotations
@@ -79,10 +82,13 @@ def run_regions(name: str):
     return result.regions
 
 
-def reference(name: str) -> Path:
-    """The recording of ``name`` for this host's CPU where there is one, else the main one."""
+def references(name: str) -> list[Path]:
+    """The recordings of ``name`` to compare with: this host's CPU's own where there is
+    one, else the main one and then every other CPU's."""
     own = DATA / host_cpu() / f"{name}.yaml"
-    return own if own.is_file() else DATA / f"{name}.yaml"
+    if own.is_file():
+        return [own]
+    return [DATA / f"{name}.yaml", *sorted(DATA.glob(f"*/{name}.yaml"))]
 
 
 def record() -> None:
@@ -111,11 +117,20 @@ SLOW = {"ur3-5dof", "iiwa7", "ios-iiwa7"}
 def test_regions_unchanged(name):
     from vcc_pipeline.results import load_regions_yaml
 
-    ref = reference(name)
-    before = list(load_regions_yaml(ref).values())
     after = run_regions(name)
-    where = f"against {ref.relative_to(ROOT)} on CPU {host_cpu()} (see the module docstring)"
-    assert len(after) == len(before), where
+    failures = []
+    for ref in references(name):
+        where = f"against {ref.relative_to(ROOT)} on CPU {host_cpu()} (see the module docstring)"
+        try:
+            _assert_same(after, list(load_regions_yaml(ref).values()), where)
+            return
+        except AssertionError as e:
+            failures.append(str(e))
+    raise AssertionError("\n\n".join(failures))
+
+
+def _assert_same(after, before, where: str) -> None:
+    assert len(after) == len(before), f"{len(after)} regions, recorded {len(before)}, {where}"
     for i, (a, b) in enumerate(zip(after, before)):
         assert a.A.shape == b.A.shape, f"region {i}, {where}"
         np.testing.assert_allclose(a.A, b.A, rtol=1e-7, atol=1e-9, err_msg=f"region {i}, {where}")

@@ -275,11 +275,11 @@ def test_robot_scenes_repair_by_default():
 
 def test_the_repair_only_shrinks_a_shipped_robot_pipelines_regions():
     pytest.importorskip("pydrake")
-    from tests.test_regions_unchanged import OVERRIDES, ROOT, reference
+    from tests.test_regions_unchanged import OVERRIDES, ROOT, references
     from vcc_pipeline.results import load_regions_yaml
     from vcc_pipeline.runner import Run
 
-    before = list(load_regions_yaml(reference("flipper3")).values())
+    before = list(load_regions_yaml(references("flipper3")[0]).values())
     sets = [s for s in OVERRIDES["flipper3"] if not s.startswith("pipeline.region_repair")]
     result = Run(load_pipeline(ROOT / "pipelines" / "flipper3.toml", sets)).execute()
     assert len(result.regions) == len(before)

@@ -1,7 +1,8 @@
 # ruff: noqa: E501  (URDF text)
 """Point checks with configurations in SIMD lanes (vcc_spheres.lanes): the same answer as
 the scalar kernel on every scene, near contacts included; its sine and cosine; its
-collision certificates (upper tables, probe spheres) fire, and only on collisions."""
+collision certificates (upper tables, probe spheres against the upper field and against
+exact obstacles) fire, and only on collisions."""
 
 from __future__ import annotations
 
@@ -89,12 +90,19 @@ def test_lanes_give_the_scalar_kernels_answer(name, tmp_path, cache):
 
 @njit
 def _certified(Q, scene, groups):
-    """Per configuration: whether the upper tables or the probe spheres show it colliding."""
-    N, n, L, nl = Q.shape[0], Q.shape[1], scene[0].shape[0], lanes.LANES
-    out = np.zeros(N, dtype=np.bool_)
+    """Per configuration: whether the upper tables, the probe spheres against the upper
+    field (column 0) or, during the listing, against exact obstacles (column 1) show it
+    colliding."""
+    N, n, L, nl, nc = Q.shape[0], Q.shape[1], scene[0].shape[0], lanes.LANES, scene[21].shape[0]
+    out = np.zeros((N, 2), dtype=np.bool_)
     X, cs, sn = np.empty((n, nl)), np.empty((n, nl)), np.empty((n, nl))
     R, t, C, clr = np.empty((L, 3, 3, nl)), np.empty((L, 3, nl)), np.empty((L, 3, nl)), np.empty((L, nl))
     dead, cell = np.empty(nl, dtype=np.bool_), np.empty(nl)
+    todo, count, sel = (
+        np.empty((nl, nc), dtype=np.int64),
+        np.empty(nl, dtype=np.int64),
+        np.empty(nl, dtype=np.int64),
+    )
     for i0 in range(0, N, nl):
         lanes._load(Q, i0, X)
         lanes._certain(X, scene, dead)
@@ -103,7 +111,10 @@ def _certified(Q, scene, groups):
         lanes._centres(scene, R, t, C, clr)
         lanes._probes(scene, groups, R, t, dead, cell)
         for lane in range(min(nl, N - i0)):
-            out[i0 + lane] = dead[lane]
+            out[i0 + lane, 0] = dead[lane]
+        lanes._listed(X, scene, groups, R, t, C, clr, dead, todo, count, sel, cell)
+        for lane in range(min(nl, N - i0)):
+            out[i0 + lane, 1] = dead[lane] and not out[i0 + lane, 0]
     return out
 
 
@@ -114,9 +125,10 @@ def test_collision_certificates_fire_only_on_collisions(name, tmp_path, cache):
     checker = _checker(name, tmp_path, cache)
     q = np.random.default_rng(22).uniform(checker.lower, checker.upper, size=(20_000, checker.dimension))
     scalar = kernels.gaps(q, checker.scene, 1e-9, False) > 0
-    certified = _certified(q, checker.scene, checker._check_groups)
-    assert not np.any(certified & scalar)
-    assert certified.sum() >= 0.2 * (~scalar).sum()
+    early, listing = _certified(q, checker.scene, checker._check_groups).T
+    assert not np.any((early | listing) & scalar)
+    assert early.sum() >= 0.2 * (~scalar).sum()
+    assert listing.sum() >= 0.1 * (~scalar & ~early).sum()
 
 
 # A slider (prismatic, along x) carrying a 2-joint arm among a post and a wall: none of

@@ -194,7 +194,7 @@ class PolytopeChecker(CollisionChecker):
         pts = self._as_points(points)
         k = pts.shape[0]
         self.segment_checks += k * (k - 1) // 2
-        inside = np.all((pts >= self.lower) & (pts <= self.upper), axis=1)
+        inside = self.within_limits(pts)
         idx = np.flatnonzero(inside)
         iu, ju = np.triu_indices(idx.size, 1)
         itype = np.int32 if k < 2**31 else np.int64

@@ -154,11 +154,7 @@ class SphereChecker(CollisionChecker):
         pts = self._as_points(points)
         k = pts.shape[0]
         self.segment_checks += k * (k - 1) // 2
-        inside = np.all((pts >= self.lower) & (pts <= self.upper), axis=1)
-        free = np.zeros(k, dtype=bool)
-        if inside.any():
-            free[inside] = self._points_free(pts[inside])
-        idx = np.flatnonzero(free)
+        idx = np.flatnonzero(self._free_within_limits(pts))
         if idx.size < 2:
             return sp.csr_array((k, k), dtype=bool)
         sub = np.ascontiguousarray(pts[idx], dtype=float)

@@ -16,15 +16,19 @@ over the lanes (structure of arrays), so the compiler vectorises it:
 3. per unit, the lanes its field does not clear take its obstacle checks' unit-level
    lower bounds of :func:`vcc_spheres.kernels._visit` (bounding spheres, the bounding
    centre's distance to the obstacle, the check's table), per unit pair all lanes; a
-   check none of them clears joins its lane's list.
+   check none of them clears joins its lane's list, unless it is a check against a
+   box, sphere, cylinder or capsule (whose distance is exact) that one of the unit's
+   probe spheres reaches: the lane then collides (this decides 45 % of the collisions
+   left on iiwa7 and 25 % on ur3: the largest fine sphere is often the one that hits).
 
 Cell indices are computed in float arithmetic and looked up in separate scalar loops:
 LLVM does not vectorise gathers for Zen, and a loop with one stays scalar whole.
 
 Each lane with a listed check then goes, alone, through ``_visit`` on just those checks
-(group and fine spheres), in the scene's order, stopping at the first collision. The
-lower bounds only decide what is skipped, and a collision is either shown by the fine
-spheres or implied by an upper bound, so the answer is the one of
+(group and fine spheres, of only the units they name), in the scene's order, stopping
+at the first collision. The lower bounds only decide what is skipped, and a collision
+is either shown by the fine spheres (a probe sphere is one, placed and measured as
+``_visit`` does) or implied by an upper bound, so the answer is the one of
 ``gaps(Q, scene, cap, False) > 0`` for any small cap (up to rounding at the contact).
 """
 
@@ -240,6 +244,26 @@ def _probes(scene, groups, R, t, dead, cell):
 
 
 @njit(cache=True, inline="always")
+def _probe_meets(scene, probes, R, t, u, lane, b, pad):
+    """Whether one of unit u's probe spheres ``probes`` (-1: none), padded by ``pad``,
+    meets obstacle b (a box, sphere, cylinder or capsule) at configuration ``lane``:
+    its centre placed as :func:`vcc_spheres.kernels._fine` does, its gap as
+    :func:`vcc_spheres.kernels._visit` measures it."""
+    sp_c, sp_r, ob_kind, ob_T, ob_size = scene[6], scene[7], scene[14], scene[15], scene[16]
+    for p in range(probes.shape[0]):
+        s = probes[p]
+        if s < 0:
+            continue
+        x, y, z = sp_c[s, 0], sp_c[s, 1], sp_c[s, 2]
+        c0 = R[u, 0, 0, lane] * x + R[u, 0, 1, lane] * y + R[u, 0, 2, lane] * z + t[u, 0, lane]
+        c1 = R[u, 1, 0, lane] * x + R[u, 1, 1, lane] * y + R[u, 1, 2, lane] * z + t[u, 1, lane]
+        c2 = R[u, 2, 0, lane] * x + R[u, 2, 1, lane] * y + R[u, 2, 2, lane] * z + t[u, 2, lane]
+        if _sd(ob_kind[b], ob_T, ob_size, b, scene[18], 0, 0, c0, c1, c2, np.inf) - (sp_r[s] + pad) <= 0.0:
+            return True
+    return False
+
+
+@njit(cache=True, inline="always")
 def _insert(todo, count, lane, k):
     """Add check k to lane's list, kept in the scene's order (lists are short)."""
     c = count[lane]
@@ -251,19 +275,20 @@ def _insert(todo, count, lane, k):
 
 
 @njit(cache=True, inline="always")
-def _listed(X, scene, groups, C, clr, dead, todo, count, sel, v):
+def _listed(X, scene, groups, R, t, C, clr, dead, todo, count, sel, v):
     """todo[l, :count[l]]: the checks whose unit-level lower bounds of
     :func:`vcc_spheres.kernels._visit` (field, bounding spheres, the bounding centre's
     distance to the obstacle, the check's table) leave configuration X[:, l] below the
-    limit; lanes already ``dead`` list nothing. A unit's field clears all its obstacle
-    checks in the lanes where it exceeds the largest of their paddings; only the other
-    lanes (in ``sel``) take them one by one (``sel``, ``v``: work arrays of one entry
-    per lane)."""
+    limit; lanes already ``dead`` list nothing, and a lane becomes dead when a probe
+    sphere meets an exact obstacle that it would list. A unit's field clears all its
+    obstacle checks in the lanes where it exceeds the largest of their paddings; only
+    the other lanes (in ``sel``) take them one by one (``sel``, ``v``: work arrays of
+    one entry per lane)."""
     lb_r = scene[13]
     ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[14:21]
     ck_a, ck_b, ck_pad = scene[22], scene[23], scene[24]
     tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val = scene[31:37]
-    start, unit_checks, unit_pad, pairs = groups[:4]
+    start, unit_checks, unit_pad, pairs, probes = groups[:5]
     nl = X.shape[1]
     for lane in range(nl):
         count[lane] = 0
@@ -291,14 +316,16 @@ def _listed(X, scene, groups, C, clr, dead, todo, count, sel, v):
                 continue
             kind, p0, p1 = ob_kind[b], ob_pl[b], ob_pl[b + 1]
             for j in range(m):
-                if v[j] >= _LIM:
-                    continue
                 lane = sel[j]
+                if v[j] >= _LIM or dead[lane]:
+                    continue
                 x, y, z = C[u, 0, lane], C[u, 1, lane], C[u, 2, lane]
                 w = _sd(kind, ob_T, ob_size, b, planes, p0, p1, x, y, z, _LIM + ra) - ra
                 if w < _LIM and tb_off[k, 0] >= 0:
                     w = max(w, _table_point(X[:, lane], k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val))
-                if w < _LIM:
+                if w < _LIM and kind != 4:  # exact distance: a probe sphere can show a collision
+                    dead[lane] = _probe_meets(scene, probes[u], R, t, u, lane, b, pad)
+                if w < _LIM and not dead[lane]:
                     _insert(todo, count, lane, k)
     for k in pairs:
         a, b, pad = ck_a[k], ck_b[k], ck_pad[k]
@@ -343,10 +370,16 @@ def check_groups(scene) -> tuple:
 
 
 @njit(cache=True, inline="always")
-def _lane_to_ws(lane, R, t, C, clr, ws):
-    """Place lane ``lane``'s configuration in the scalar work arrays ``ws``."""
+def _lane_to_ws(lane, perm, scene, R, t, C, clr, ws):
+    """Place lane ``lane``'s configuration in the scalar work arrays ``ws``, for the
+    units that the checks ``perm`` name (all that ``_visit`` reads of it)."""
+    ck_kind, ck_a, ck_b = scene[21], scene[22], scene[23]
     Rs, ts, Cs, mark, clrs = ws[0], ws[1], ws[2], ws[5], ws[7]
-    for u in range(Rs.shape[0]):
+    for kk in range(2 * perm.shape[0]):  # each check's first unit, then a pair's second
+        k = perm[kk >> 1]
+        if (kk & 1) == 1 and ck_kind[k] != 1:
+            continue
+        u = ck_b[k] if (kk & 1) == 1 else ck_a[k]
         for i in range(3):
             ts[u, i], Cs[u, i] = t[u, i, lane], C[u, i, lane]
             for j in range(3):
@@ -376,12 +409,12 @@ def points_free(Q, scene, groups):
         _fk_lanes(X, scene, R, t, cs, sn)
         _centres(scene, R, t, C, clr)
         _probes(scene, groups, R, t, dead, v)
-        _listed(X, scene, groups, C, clr, dead, todo, count, sel, v)
+        _listed(X, scene, groups, R, t, C, clr, dead, todo, count, sel, v)
         for lane in range(min(LANES, N - i0)):
             free = not dead[lane]
             if free and count[lane] > 0:
-                _lane_to_ws(lane, R, t, C, clr, ws)
                 perm = todo[lane, : count[lane]]
+                _lane_to_ws(lane, perm, scene, R, t, C, clr, ws)
                 free = _visit(Q[i0 + lane], scene, _LIM, False, ws, none, 0.0, 1.0, none, perm) > 0.0
             out[i0 + lane] = free
     return out

@@ -190,7 +190,7 @@ class RobotChecker(CollisionChecker):
         if workers <= 1 or iu.shape[0] < _PARALLEL_MIN_PAIRS:
             return super().visibility_graph(pts, progress=progress)
         self.segment_checks += iu.shape[0]
-        inside = np.all((pts >= self.lower) & (pts <= self.upper), axis=1)
+        inside = self.within_limits(pts)
         keep = inside[iu] & inside[ju]
         iu, ju = iu[keep], ju[keep]
         pool = self._pool.get(workers, _worker_init, self.rebuild_args())

@@ -105,10 +105,11 @@ def record() -> None:
         print(name, len(regions), out, flush=True)
 
 
-#: The longest cases (IRIS-NP on the 5- and 7-DOF arms: 75 s together alone, minutes under load)
-#: run with ``-m slow`` (``make test-all``); the default suite keeps flipper3, arm3 and
-#: ios-flipper3, which take the same path (Drake's graph, IRIS-NP, IOS) in seconds.
-SLOW = {"ur3-5dof", "iiwa7", "ios-iiwa7"}
+#: The longest cases (IRIS-NP on the 5- and 7-DOF arms: 75 s together alone, minutes under load;
+#: IOS on ur3-5dof: 64 s on a Zen 3 host) run with ``-m slow`` (``make test-all``); the default
+#: suite keeps flipper3, arm3 and ios-flipper3, which take the same path (Drake's graph,
+#: IRIS-NP, IOS) in seconds.
+SLOW = {"ur3-5dof", "iiwa7", "ios-iiwa7", "ios-ur3-5dof"}
 
 
 @pytest.mark.parametrize(

@@ -65,8 +65,10 @@ class CollisionChecker:
     def _free_within_limits(self, pts: np.ndarray) -> np.ndarray:
         """``_points_free`` on the configurations inside the limits, False elsewhere."""
         inside = self.within_limits(pts)
-        if inside.all():
-            return np.asarray(self._points_free(pts), dtype=bool) if pts.shape[0] else inside
+        if pts.shape[0] == 0:
+            return inside
+        if inside.all():  # no copy, but contiguous as the copy pts[inside] below is
+            return np.asarray(self._points_free(np.ascontiguousarray(pts)), dtype=bool)
         free = np.zeros(pts.shape[0], dtype=bool)
         if inside.any():
             free[inside] = self._points_free(pts[inside])

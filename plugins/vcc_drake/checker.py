@@ -139,10 +139,7 @@ class DrakeChecker(CollisionChecker):
         self.segment_checks += k * (k - 1) // 2
         if k == 0:
             return sp.csr_array((0, 0), dtype=bool)
-        inside = self.within_limits(pts)
-        idx = np.flatnonzero(inside)
-        if idx.size >= 2:
-            idx = idx[self._points_free(pts[idx])]
+        idx = np.flatnonzero(self._free_within_limits(pts))
         if idx.size < 2:
             return sp.csr_array((k, k), dtype=bool)
         sub = pts[idx]

@@ -375,16 +375,14 @@ def _lane_to_ws(lane, perm, scene, R, t, C, clr, ws):
     units that the checks ``perm`` name (all that ``_visit`` reads of it)."""
     ck_kind, ck_a, ck_b = scene[21], scene[22], scene[23]
     Rs, ts, Cs, mark, clrs = ws[0], ws[1], ws[2], ws[5], ws[7]
-    for kk in range(2 * perm.shape[0]):  # each check's first unit, then a pair's second
-        k = perm[kk >> 1]
-        if (kk & 1) == 1 and ck_kind[k] != 1:
-            continue
-        u = ck_b[k] if (kk & 1) == 1 else ck_a[k]
-        for i in range(3):
-            ts[u, i], Cs[u, i] = t[u, i, lane], C[u, i, lane]
-            for j in range(3):
-                Rs[u, i, j] = R[u, i, j, lane]
-        clrs[u] = clr[u, lane]
+    for k in perm:  # one loop body, not a helper inlined twice (numba got that wrong in prange)
+        for side in range(2 if ck_kind[k] == 1 else 1):  # a pair names two units
+            u = ck_b[k] if side == 1 else ck_a[k]
+            for i in range(3):
+                ts[u, i], Cs[u, i] = t[u, i, lane], C[u, i, lane]
+                for j in range(3):
+                    Rs[u, i, j] = R[u, i, j, lane]
+            clrs[u] = clr[u, lane]
     mark[-1] += 1  # no group or fine sphere placed yet
 
 

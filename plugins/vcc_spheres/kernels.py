@@ -518,15 +518,26 @@ def _visit(q, scene, cap, exact, ws, rates, scale, refine, vout, perm):
 
 
 @njit(cache=True, parallel=True)
-def gaps(Q, scene, cap, exact):
-    """Gap of every configuration Q (N, n), capped at ``cap``."""
+def _gap_rows(Q, scene, cap, exact, D, V, RHO):
+    """D[i]: :func:`_gap` of Q[i] with ``cap`` and ``exact``; with V and RHO not empty
+    also each check's gap V[i] and :func:`_rho` RHO[i]. One kernel serves :func:`gaps`
+    and :func:`point_data`: each parallel kernel costs about a minute to compile."""
     N = Q.shape[0]
-    out = np.empty(N)
     none, same = np.empty(0), np.empty(0, dtype=np.int64)
     for blk in prange((N + _BLOCK - 1) // _BLOCK):
         ws = _scratch(scene)
         for i in range(blk * _BLOCK, min(N, (blk + 1) * _BLOCK)):
-            out[i] = _gap(Q[i], scene, cap, exact, ws, none, 0.0, 1.0, none, same)
+            vout = V[i] if V.shape[0] > 0 else none
+            D[i] = _gap(Q[i], scene, cap, exact, ws, none, 0.0, 1.0, vout, same)
+            if RHO.shape[0] > 0:
+                _rho(scene, ws, RHO[i])
+
+
+def gaps(Q, scene, cap: float, exact: bool) -> np.ndarray:
+    """Gap of every configuration Q (N, n), capped at ``cap``."""
+    Q = np.ascontiguousarray(Q, dtype=np.float64)
+    out = np.empty(Q.shape[0])
+    _gap_rows(Q, scene, float(cap), bool(exact), out, np.empty((0, 0)), np.empty((0, 0, 0)))
     return out
 
 
@@ -562,18 +573,13 @@ def _rho(scene, ws, P):
             P[k, u] = math.sqrt(max(vx * vx + vy * vy + vz * vz - h * h, 0.0)) + spread[u]
 
 
-@njit(cache=True, parallel=True)
-def point_data(Q, scene):
+def point_data(Q, scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per configuration: its exact gap (N,), each check's gap (N, C) and the axis
     distances of :func:`_rho` (N, n, U); what the certified segments reuse at their ends."""
+    Q = np.ascontiguousarray(Q, dtype=np.float64)
     N, nc, n, U = Q.shape[0], scene[21].shape[0], Q.shape[1], scene[0].shape[0]
     D, V, RHO = np.empty(N), np.empty((N, nc)), np.empty((N, n, U))
-    none, same = np.empty(0), np.empty(0, dtype=np.int64)
-    for blk in prange((N + _BLOCK - 1) // _BLOCK):
-        ws = _scratch(scene)
-        for i in range(blk * _BLOCK, min(N, (blk + 1) * _BLOCK)):
-            D[i] = _gap(Q[i], scene, np.inf, True, ws, none, 0.0, 1.0, V[i], same)
-            _rho(scene, ws, RHO[i])
+    _gap_rows(Q, scene, np.inf, True, D, V, RHO)
     return D, V, RHO
 
 
@@ -772,15 +778,12 @@ def _sampled(P, i, j, d0, d1, step, scene, ws, q):
     return checked + 1
 
 
+# Each edge mode has its own parallel kernel, so a run compiles only the one it uses.
 @njit(cache=True, parallel=True)
-def segments(P, ii, jj, D, V, RHO, w, scene, certified, step, max_evals, refine):
-    """Status of the segments P[ii[k]] -> P[jj[k]] (end data D, V, RHO from
-    :func:`point_data`): > 0 free, <= 0 colliding, -2**40 undecided (certified mode
-    only); the size is the number of configurations checked (+ 1 when free).
-    ``refine``: see :func:`_gap` (1: refine every bound below its limit)."""
-    M, n, nc, U = ii.shape[0], P.shape[1], scene[21].shape[0], scene[0].shape[0]
-    out = np.empty(M, dtype=np.int64)
-    for blk in prange((M + _BLOCK - 1) // _BLOCK):
+def _certified_rows(P, ii, jj, D, V, RHO, w, scene, max_evals, refine, out):
+    """out[k] = :func:`_certify` of segment k, in parallel."""
+    n, nc, U = P.shape[1], scene[21].shape[0], scene[0].shape[0]
+    for blk in prange((ii.shape[0] + _BLOCK - 1) // _BLOCK):
         ws = _scratch(scene)
         q, dq = np.empty(n), np.empty(n)
         Vm, Pm = np.empty(nc), np.empty((n, U))
@@ -788,31 +791,31 @@ def segments(P, ii, jj, D, V, RHO, w, scene, certified, step, max_evals, refine)
         rates = np.empty(nc)
         stk = np.empty((_PIECES + 2, 2))
         keys, perm = np.empty(nc), np.empty(nc, dtype=np.int64)
-        for k in range(blk * _BLOCK, min(M, (blk + 1) * _BLOCK)):
+        for k in range(blk * _BLOCK, min(ii.shape[0], (blk + 1) * _BLOCK)):
             i, j = ii[k], jj[k]
-            if certified:
-                out[k] = _certify(
-                    P,
-                    i,
-                    j,
-                    D,
-                    V,
-                    RHO,
-                    w,
-                    scene,
-                    max_evals,
-                    refine,
-                    ws,
-                    q,
-                    dq,
-                    Vm,
-                    Pm,
-                    Qs,
-                    rates,
-                    stk,
-                    keys,
-                    perm,
-                )
-            else:
-                out[k] = _sampled(P, i, j, D[i], D[j], step, scene, ws, q)
+            out[k] = _certify(
+                P, i, j, D, V, RHO, w, scene, max_evals, refine, ws, q, dq, Vm, Pm, Qs, rates, stk, keys, perm
+            )
+
+
+@njit(cache=True, parallel=True)
+def _sampled_rows(P, ii, jj, D, scene, step, out):
+    """out[k] = :func:`_sampled` of segment k, in parallel."""
+    for blk in prange((ii.shape[0] + _BLOCK - 1) // _BLOCK):
+        ws, q = _scratch(scene), np.empty(P.shape[1])
+        for k in range(blk * _BLOCK, min(ii.shape[0], (blk + 1) * _BLOCK)):
+            i, j = ii[k], jj[k]
+            out[k] = _sampled(P, i, j, D[i], D[j], step, scene, ws, q)
+
+
+def segments(P, ii, jj, D, V, RHO, w, scene, certified, step, max_evals, refine) -> np.ndarray:
+    """Status of the segments P[ii[k]] -> P[jj[k]] (end data D, V, RHO from
+    :func:`point_data`): > 0 free, <= 0 colliding, -2**40 undecided (certified mode
+    only); the size is the number of configurations checked (+ 1 when free).
+    ``refine``: see :func:`_gap` (1: refine every bound below its limit)."""
+    out = np.empty(len(ii), dtype=np.int64)
+    if certified:
+        _certified_rows(P, ii, jj, D, V, RHO, w, scene, int(max_evals), float(refine), out)
+    else:
+        _sampled_rows(P, ii, jj, D, scene, float(step), out)
     return out

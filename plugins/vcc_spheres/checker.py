@@ -123,7 +123,7 @@ class SphereChecker(CollisionChecker):
         """Per configuration, the smallest gap (metres) between robot spheres and the
         obstacles or the other checked links, minus the pair's padding; negative in
         collision (a lower bound against mesh obstacles). Joint limits are not applied."""
-        return kernels.gaps(np.ascontiguousarray(self._as_points(points)), self.scene, np.inf, True)
+        return kernels.gaps(self._as_points(points), self.scene, np.inf, True)
 
     def _segments_free(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
         M = starts.shape[0]

@@ -534,7 +534,7 @@ def _gap_rows(Q, scene, cap, exact, D, V, RHO):
 
 
 def gaps(Q, scene, cap: float, exact: bool) -> np.ndarray:
-    """Gap of every configuration Q (N, n), capped at ``cap``."""
+    """Gap of every configuration Q (N, n; made contiguous float64 here), capped at ``cap``."""
     Q = np.ascontiguousarray(Q, dtype=np.float64)
     out = np.empty(Q.shape[0])
     _gap_rows(Q, scene, float(cap), bool(exact), out, np.empty((0, 0)), np.empty((0, 0, 0)))

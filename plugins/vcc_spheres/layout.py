@@ -564,7 +564,7 @@ def _cell_bounds(scene, k, J, N, lower, upper, cache: Path) -> np.ndarray:
     Q = np.tile(0.5 * (lower + upper), (N ** len(J), 1))
     for j, g in zip(J, np.meshgrid(*axes, indexing="ij")):
         Q[:, j] = g.ravel()
-    v = kernels.gaps(np.ascontiguousarray(Q), one, _TABLE_CAP, False)
+    v = kernels.gaps(Q, one, _TABLE_CAP, False)
     cache.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".{os.getpid()}.tmp.npy")
     np.save(tmp, v)

@@ -5,6 +5,8 @@ BIN    := $(VENV)/bin
 PIPELINE ?= pipelines/village.toml
 OUT    ?= runs/village
 ARGS   ?=
+# pytest-xdist workers for `make test` (auto: one per core; 0 runs in this process).
+JOBS   ?= auto
 
 .PHONY: run test test-all lint bench table1 install clean
 
@@ -23,7 +25,7 @@ run: $(BIN)/vcc
 
 ## Run the fast test suite.
 test: $(BIN)/vcc
-	$(BIN)/python -m pytest -q $(ARGS)
+	$(BIN)/python -m pytest -q -n $(JOBS) $(ARGS)
 
 ## The quality gate: ruff (lint and format), mypy on the core, import-linter contracts.
 lint: $(BIN)/vcc
@@ -31,7 +33,7 @@ lint: $(BIN)/vcc
 
 ## Run every test, the slow end-to-end ones included.
 test-all: $(BIN)/vcc
-	$(BIN)/python -m pytest -q -m "slow or not slow" $(ARGS)
+	$(BIN)/python -m pytest -q -n $(JOBS) -m "slow or not slow" $(ARGS)
 
 bench: $(BIN)/vcc
 	$(BIN)/python benchmarks/bench_visibility.py

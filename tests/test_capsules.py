@@ -15,6 +15,9 @@ from vcc_urdf.urdf import load_urdf_model
 
 from .test_spheres_bad_input import FLIPPER
 
+# One xdist worker runs every test that compiles the sphere kernels (pyproject.toml, addopts).
+pytestmark = pytest.mark.xdist_group("spheres")
+
 # Moving capsules on every link (one coaxial with its joint, one tilted, two on a link,
 # the Drake-namespace spelling), a fixed capsule post, a fixed box and a ball.
 CAPSULE_URDF = """<?xml version="1.0"?>

@@ -16,6 +16,9 @@ from vcc_drake.checker import DrakeChecker  # noqa: E402
 from vcc_pipeline.cli import main  # noqa: E402
 from vcc_urdf.urdf import load_urdf_model  # noqa: E402
 
+# One xdist worker runs every test that compiles the sphere kernels (pyproject.toml, addopts).
+pytestmark = pytest.mark.xdist_group("spheres")
+
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "scenes" / "iiwa7_paper.urdf"
 PIPELINE = ROOT / "pipelines" / "iiwa7-paper.toml"

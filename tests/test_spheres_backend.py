@@ -16,6 +16,9 @@ pytest.importorskip("numba")
 from vcc_spheres.plugin import SpheresParams, SpheresVisibility, vcc_register_backends  # noqa: E402
 from vcc_urdf.urdf import UrdfSceneOptions  # noqa: E402
 
+# One xdist worker runs every test that compiles the sphere kernels (pyproject.toml, addopts).
+pytestmark = pytest.mark.xdist_group("spheres")
+
 ROOT = Path(__file__).resolve().parents[1]
 
 ARM = """<?xml version="1.0"?>

@@ -15,6 +15,9 @@ from vcc_pipeline.cli import main
 
 pytest.importorskip("numba")
 
+# One xdist worker runs every test that compiles the sphere kernels (pyproject.toml, addopts).
+pytestmark = pytest.mark.xdist_group("spheres")
+
 ROOT = Path(__file__).resolve().parents[1]
 FLIPPER = ROOT / "pipelines" / "flipper3.toml"
 

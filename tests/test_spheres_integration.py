@@ -16,6 +16,9 @@ from vcc_pipeline.context import RunContext
 pytest.importorskip("numba")
 pytest.importorskip("pydrake")
 
+# One xdist worker runs every test that compiles the sphere kernels (pyproject.toml, addopts).
+pytestmark = pytest.mark.xdist_group("spheres")
+
 ROOT = Path(__file__).resolve().parents[1]
 FLIPPER = ROOT / "pipelines" / "flipper3.toml"
 

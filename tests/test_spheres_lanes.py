@@ -19,6 +19,9 @@ from test_spheres_soundness import _pair  # noqa: E402
 
 from vcc_spheres import kernels, lanes  # noqa: E402
 
+# One xdist worker runs every test that compiles the sphere kernels (pyproject.toml, addopts).
+pytestmark = pytest.mark.xdist_group("spheres")
+
 SCENES = ["test", "flipper3", "ur3_shelf", "iiwa7_shelves", "iiwa7_paper"]
 
 

@@ -20,6 +20,9 @@ from vcc_spheres.checker import SphereChecker  # noqa: E402
 from vcc_spheres.layout import single_check  # noqa: E402
 from vcc_urdf.urdf import UrdfSceneOptions, load_urdf_model  # noqa: E402
 
+# One xdist worker runs every test that compiles the sphere kernels (pyproject.toml, addopts).
+pytestmark = pytest.mark.xdist_group("spheres")
+
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ["ur3_shelf", "iiwa7_shelves", "iiwa7_paper", "flipper3"]
 # test_spheres_soundness's sets

@@ -14,6 +14,9 @@ from vcc_urdf.urdf import Geometry, load_urdf_model
 pytest.importorskip("numba")
 from vcc_spheres.model import build_link_spheres, enclose, protrusion, write_sphere_urdf  # noqa: E402
 
+# One xdist worker runs every test that compiles the sphere kernels (pyproject.toml, addopts).
+pytestmark = pytest.mark.xdist_group("spheres")
+
 ROOT = Path(__file__).resolve().parents[1]
 
 SMALL_URDF = """<?xml version="1.0"?>

@@ -17,6 +17,9 @@ from vcc_drake.scene import DrakeSceneOptions  # noqa: E402
 from vcc_spheres.checker import SphereChecker  # noqa: E402
 from vcc_urdf.urdf import UrdfSceneOptions, load_urdf_model  # noqa: E402
 
+# One xdist worker runs every test that compiles the sphere kernels (pyproject.toml, addopts).
+pytestmark = pytest.mark.xdist_group("spheres")
+
 ROOT = Path(__file__).resolve().parents[1]
 
 # A 3-joint arm among a fixed box, cylinder and sphere (fixed links) and an extra box.

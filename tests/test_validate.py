@@ -82,6 +82,7 @@ def test_validate_robot_scene_names_dofs_links_and_boxes(capsys):
     assert elapsed < 20
 
 
+@pytest.mark.xdist_group("spheres")
 def test_validate_a_conservative_checker_against_its_exact_view(capsys):
     # spheres gives up some free space; validate measures how much on its own samples,
     # so a user choosing visibility.protrusion sees the price before a run.

@@ -138,6 +138,7 @@ def _box(lower, upper, lo_share, hi_share) -> Region:
     return Region(np.vstack([np.eye(n), -np.eye(n)]), np.concatenate([hi, -lo]))
 
 
+@pytest.mark.xdist_group("spheres")
 def test_verify_of_a_spheres_pipeline_checks_with_drake(tmp_path, capsys):
     """A conservative visibility checker (spheres) is verified with its exact
     counterpart (drake) by default: the report names it, and its numbers are those of

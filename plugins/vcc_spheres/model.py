@@ -2,21 +2,24 @@
 
 Construction (exact containment, no sampling bound needed): a solid S that is a convex
 polytope {x : A x <= b} (a box, a mesh's convex hull, a cylinder replaced by the prism
-of a regular polygon circumscribed about its circle, so the prism contains it) is split
-into k convex cells by the Voronoi diagram of k centres (k-means on points sampled
-inside S). Each cell C_j = S ∩ Voronoi(c_j) is a polytope whose vertices are computed by
-halfspace intersection (qhull); sphere j is a ball around all vertices of C_j, so it
-contains C_j (a ball is convex), and the union of the cells is S. Every radius gets
-``_SLACK`` (1e-7 m) for the vertices' rounding. Spheres are themselves; a capsule of
-radius r and length l is covered by m spheres on its axis at spacing d = l/(m-1) of
-radius sqrt(r^2 + (d/2)^2) (each covers the piece of the cylinder within d/2 of it,
-the end ones the caps).
+of a regular polygon circumscribed about its circle, so the prism contains it) is cut
+into the cells of a grid, each cell S ∩ box a polytope whose vertices qhull computes
+(from an interior point: the cells' Chebyshev centres, one LP for all of them). A greedy
+set cover picks balls B(c, depth(c) + target) centred at the cells' centroids and at
+those points pushed onto the medial surface (depth: the distance to the nearest face);
+a ball covers a cell when it holds all the cell's vertices, so it contains the cell (a
+ball is convex). A cell no candidate holds is split in 8 (twice at most); one still left
+gets the ball around its own vertices. Every radius gets ``_SLACK`` (1e-7 m) for the
+vertices' rounding. Spheres are themselves; a capsule of radius r and length l is
+covered by m spheres on its axis at spacing d = l/(m-1) of radius sqrt(r^2 + (d/2)^2)
+(each covers the piece of the cylinder within d/2 of it, the end ones the caps).
 
 Protrusion of a set (how far it sticks out of S) is measured along the solid's face
 normals: max over spheres and faces of ``n . c + r - b`` (for cylinders and capsules
-with the true round surface). ``protrusion`` asks for the smallest k from a fixed
-ladder whose set reaches it; ``spheres_per_link`` fixes the count instead (split over
-the link's geometries by volume).
+with the true round surface). ``protrusion`` asks for the cover at that protrusion
+(an error when it needs more than ``max_spheres``); ``spheres_per_link`` fixes the count
+instead (split over the link's geometries by volume) and takes the smallest protrusion
+of a fixed ladder whose cover fits in it.
 
 Sets are cached on disk (``$VCC_CACHE_DIR/spheres`` or ``~/.cache/vcc_pipeline/spheres``,
 or ``cache_dir``), keyed by a hash of the geometry's content and the request.
@@ -43,7 +46,7 @@ __all__ = [
     "sphere_cache_dir",
 ]
 
-_VERSION = "4"
+_VERSION = "5"  # 5: the cells' interior points from one LP (radii move by < 1e-12 m)
 _progress = logging.getLogger(PROGRESS_LOGGER)
 _SLACK = 1e-7
 _PRISM_SIDES = 24
@@ -111,6 +114,29 @@ def _chebyshev(A, b) -> tuple[np.ndarray, float]:
     return res.x[:3], float(res.x[3])
 
 
+def _chebyshev_many(systems) -> tuple[np.ndarray, np.ndarray]:
+    """Chebyshev centres and radii of the polytopes ``systems`` [(A, b), ...], as one
+    block-diagonal LP (the blocks share no variable, so each block's part of the optimum
+    is its own centre; one solve avoids the per-call overhead of thousands of small LPs).
+    A radius below zero means the polytope is empty; ``t`` is free so every block is feasible."""
+    from scipy.optimize import linprog
+    from scipy.sparse import block_diag
+
+    blocks = [np.column_stack([A, np.linalg.norm(A, axis=1)]) for A, _ in systems]
+    c = np.tile([0.0, 0.0, 0.0, -1.0], len(systems))
+    res = linprog(
+        c,
+        A_ub=block_diag(blocks, format="csr"),
+        b_ub=np.concatenate([b for _, b in systems]),
+        bounds=(None, None),
+    )
+    if res.status != 0:
+        out = [_chebyshev(A, b) for A, b in systems]
+        return np.array([x for x, _ in out]), np.array([t for _, t in out])
+    x = res.x.reshape(-1, 4)
+    return x[:, :3], x[:, 3]
+
+
 def _ball(points: np.ndarray) -> tuple[np.ndarray, float]:
     """A small ball containing ``points`` (Badoiu-Clarkson iterations; the radius is the
     exact largest distance from the final centre, so containment is exact)."""
@@ -125,33 +151,40 @@ def _box_halfspaces(lo, hi) -> tuple[np.ndarray, np.ndarray]:
     return np.vstack([np.eye(3), -np.eye(3)]), np.concatenate([hi, -lo])
 
 
-def _cells(A, b, lo, hi, size) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """(vertices, box lo, box hi) of every non-flat cell S ∩ (grid box) of a grid of
-    ``size`` boxes over [lo, hi]; the cells together are the whole of S ∩ [lo, hi]."""
-    from scipy.spatial import HalfspaceIntersection
-
+def _grid(lo, hi, size) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper corners of a grid of boxes of side at most ``size`` over [lo, hi]."""
     n = np.maximum(1, np.ceil((hi - lo) / size - 1e-9)).astype(int)
     step = (hi - lo) / n
     idx = np.stack(np.meshgrid(*[np.arange(k) for k in n], indexing="ij"), -1).reshape(-1, 3)
+    return lo + idx * step, lo + (idx + 1) * step
+
+
+def _cells(A, b, los, his) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """(vertices, box lo, box hi) of every non-flat cell S ∩ box of the boxes [los, his];
+    the cells together are the whole of S within the boxes. The boxes that faces of S cut
+    get their interior points from one LP (``_chebyshev_many``)."""
+    from scipy.spatial import HalfspaceIntersection
+
     corner = np.stack(np.meshgrid([0, 1], [0, 1], [0, 1], indexing="ij"), -1).reshape(-1, 3)
     cells = []
-    los, his = lo + idx * step, lo + (idx + 1) * step
     pts_all = los[:, None, :] + corner[None] * (his - los)[:, None, :]  # (N, 8, 3)
     out_all = np.einsum("nkj,fj->nkf", pts_all, A) > b  # corner k outside face f
     gone = np.any(np.all(out_all, axis=1), axis=1)  # one face has the whole box outside
+    systems = []  # (cell, A, b) of the boxes that faces of S cut
     for c in np.flatnonzero(~gone):
-        clo, chi, pts = los[c], his[c], pts_all[c]
         cut = np.any(out_all[c], axis=0)  # the faces that cut the box (the rest hold on it)
         if not cut.any():
-            cells.append((pts, clo, chi))
+            cells.append((c, pts_all[c]))
             continue
-        Bb, bb = _box_halfspaces(clo, chi)
-        Ac, bc = np.vstack([A[cut], Bb]), np.concatenate([b[cut], bb])
-        x, t = _chebyshev(Ac, bc)
-        if t < 1e-9:  # an empty or flat cell: its neighbours cover it
-            continue
-        cells.append((HalfspaceIntersection(np.column_stack([Ac, -bc]), x).intersections, clo, chi))
-    return cells
+        Bb, bb = _box_halfspaces(los[c], his[c])
+        systems.append((c, np.vstack([A[cut], Bb]), np.concatenate([b[cut], bb])))
+    if systems:
+        X, T = _chebyshev_many([(Ac, bc) for _, Ac, bc in systems])
+        for (c, Ac, bc), x, t in zip(systems, X, T):
+            if t >= 1e-9:  # an empty or flat cell is skipped: its neighbours cover it
+                cells.append((c, HalfspaceIntersection(np.column_stack([Ac, -bc]), x).intersections))
+    cells.sort(key=lambda cell: cell[0])
+    return [(v, los[c], his[c]) for c, v in cells]
 
 
 def _covers(cand, rad, cells) -> np.ndarray:
@@ -195,7 +228,7 @@ def _cover_polytope(A, b, target: float, size: float, limit: int = 1 << 30):
     candidates); one still left gets the ball around its own vertices. None when the
     cover needs more than ``limit`` balls."""
     verts = _vertices(A, b)
-    cells = _cells(A, b, verts.min(axis=0), verts.max(axis=0), size)
+    cells = _cells(A, b, *_grid(verts.min(axis=0), verts.max(axis=0), size))
     cand = np.empty((0, 3))
     chosen: list[int] = []
     for level in range(3):
@@ -207,11 +240,10 @@ def _cover_polytope(A, b, target: float, size: float, limit: int = 1 << 30):
             return None
         if left.size == 0 or level == 2:
             break
-        cells = [
-            sub
-            for i in left
-            for sub in _cells(A, b, cells[i][1], cells[i][2], 0.5 * float(np.max(cells[i][2] - cells[i][1])))
+        split = [
+            _grid(cells[i][1], cells[i][2], 0.5 * float(np.max(cells[i][2] - cells[i][1]))) for i in left
         ]
+        cells = _cells(A, b, np.vstack([lo for lo, _ in split]), np.vstack([hi for _, hi in split]))
         # the chosen balls stay chosen; the sub-cells are what is left to cover
     centres = [cand[j] for j in chosen]
     radii = [rad[j] + _SLACK for j in chosen]

@@ -5,8 +5,8 @@ BIN    := $(VENV)/bin
 PIPELINE ?= pipelines/village.toml
 OUT    ?= runs/village
 ARGS   ?=
-# pytest-xdist workers for `make test` (auto: one per core; 0 runs in this process).
-JOBS   ?= auto
+# pytest-xdist workers for `make test` (logical: one per logical CPU; 0 runs in this process).
+JOBS   ?= logical
 
 .PHONY: run test test-all lint bench table1 install clean
 

@@ -5,6 +5,7 @@
     python benchmarks/bench_spheres.py speed [--configs 20000] [--repeats 5]
     python benchmarks/bench_spheres.py graph [--k-iiwa 1500] [--k-ur3 1000] [--edge-mode certified]
         [--refine 0.75]
+    python benchmarks/bench_spheres.py fit [--scenes ...] [--urdf FILE ...] [--protrusion 0.004]
 
 soundness: random configurations (uniform in the limits): spheres-free but Drake-colliding
 must be 0; the free-space loss is the fraction of Drake-free configurations spheres calls
@@ -14,6 +15,8 @@ Drake at 0.005 rad steps. speed: point checks per second on iiwa7, spheres and D
 CheckConfigsCollisionFree on the same configurations, measured in turn --repeats times
 (medians; the ratio's range over the repeats, and the CPU numba compiled for). graph:
 the visibility graph of K spheres-free samples (time, edges, configurations checked).
+fit: the first-use sphere model of every moving link (no cache), its time and sphere
+count, for the scenes and for any URDF given with --urdf (a robot of one's own).
 """
 
 from __future__ import annotations
@@ -187,9 +190,26 @@ def graph(name, k, args) -> dict:
     )
 
 
+def fit(file: Path, protrusion: float) -> dict:
+    from vcc_spheres.model import build_link_spheres
+    from vcc_urdf.urdf import load_urdf_model
+
+    model = load_urdf_model(file)
+    t = time.perf_counter()
+    spheres = build_link_spheres(
+        model, model.group != model.group[0], protrusion_target=protrusion, use_cache=False
+    )
+    return {
+        "fit": str(file),
+        "protrusion": protrusion,
+        "spheres": len(spheres.radius),
+        "fit_s": round(time.perf_counter() - t, 2),
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("what", choices=["soundness", "speed", "graph"])
+    ap.add_argument("what", choices=["soundness", "speed", "graph", "fit"])
     ap.add_argument("--scenes", nargs="+", default=list(SCENES), choices=list(SCENES))
     ap.add_argument("--configs", type=int, default=100_000)
     ap.add_argument("--segments", type=int, default=10_000)
@@ -203,11 +223,15 @@ def main() -> None:
     )
     ap.add_argument("--repeats", type=int, default=5, help="speed: interleaved repeats (median)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--urdf", nargs="+", type=Path, default=[], help="fit: URDF files besides the scenes")
     args = ap.parse_args()
     if args.what == "soundness":
         jobs = [lambda s=s: soundness(s, args) for s in args.scenes]
     elif args.what == "speed":
         jobs = [lambda: speed(args)]
+    elif args.what == "fit":
+        files = [ROOT / "scenes" / f"{SCENES[s]}.urdf" for s in args.scenes if s != "test"] + args.urdf
+        jobs = [lambda f=f: fit(f, 0.004 if args.protrusion is None else args.protrusion) for f in files]
     else:
         jobs = [lambda: graph("iiwa7", args.k_iiwa, args), lambda: graph("ur3", args.k_ur3, args)]
         jobs = [j for j, k in zip(jobs, (args.k_iiwa, args.k_ur3)) if k > 0]

@@ -16,7 +16,8 @@ CheckConfigsCollisionFree on the same configurations, measured in turn --repeats
 (medians; the ratio's range over the repeats, and the CPU numba compiled for). graph:
 the visibility graph of K spheres-free samples (time, edges, configurations checked).
 fit: the first-use sphere model of every moving link (no cache), its time and sphere
-count, for the scenes and for any URDF given with --urdf (a robot of one's own).
+count, for the scenes (not `test`, which is written by the suite) and any URDF given with
+--urdf (a robot of one's own).
 """
 
 from __future__ import annotations
@@ -42,7 +43,8 @@ SCENES = {
     "flipper3": "flipper3",
     "test": "test",
 }
-PROTRUSION = dict.fromkeys(SCENES, 0.004)  # the default
+DEFAULT_PROTRUSION = 0.004  # the checker's default
+PROTRUSION = dict.fromkeys(SCENES, DEFAULT_PROTRUSION)
 
 
 def build(
@@ -231,7 +233,8 @@ def main() -> None:
         jobs = [lambda: speed(args)]
     elif args.what == "fit":
         files = [ROOT / "scenes" / f"{SCENES[s]}.urdf" for s in args.scenes if s != "test"] + args.urdf
-        jobs = [lambda f=f: fit(f, 0.004 if args.protrusion is None else args.protrusion) for f in files]
+        p = DEFAULT_PROTRUSION if args.protrusion is None else args.protrusion
+        jobs = [lambda f=f: fit(f, p) for f in files]
     else:
         jobs = [lambda: graph("iiwa7", args.k_iiwa, args), lambda: graph("ur3", args.k_ur3, args)]
         jobs = [j for j, k in zip(jobs, (args.k_iiwa, args.k_ur3)) if k > 0]

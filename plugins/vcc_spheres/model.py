@@ -166,25 +166,25 @@ def _cells(A, b, los, his) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     from scipy.spatial import HalfspaceIntersection
 
     corner = np.stack(np.meshgrid([0, 1], [0, 1], [0, 1], indexing="ij"), -1).reshape(-1, 3)
-    cells = []
     pts_all = los[:, None, :] + corner[None] * (his - los)[:, None, :]  # (N, 8, 3)
     out_all = np.einsum("nkj,fj->nkf", pts_all, A) > b  # corner k outside face f
-    gone = np.any(np.all(out_all, axis=1), axis=1)  # one face has the whole box outside
-    systems = []  # (cell, A, b) of the boxes that faces of S cut
-    for c in np.flatnonzero(~gone):
-        cut = np.any(out_all[c], axis=0)  # the faces that cut the box (the rest hold on it)
-        if not cut.any():
-            cells.append((c, pts_all[c]))
+    live = np.flatnonzero(~np.any(np.all(out_all, axis=1), axis=1))  # no face has the box outside
+    cut = np.any(out_all[live], axis=1)  # the faces that cut each box (the rest hold on it)
+    systems = []
+    for c, f in zip(live, cut):
+        if f.any():
+            Bb, bb = _box_halfspaces(los[c], his[c])
+            systems.append((np.vstack([A[f], Bb]), np.concatenate([b[f], bb])))
+    centres = iter(zip(systems, *_chebyshev_many(systems))) if systems else iter(())
+    cells = []
+    for c, f in zip(live, cut):
+        if not f.any():
+            cells.append((pts_all[c], los[c], his[c]))
             continue
-        Bb, bb = _box_halfspaces(los[c], his[c])
-        systems.append((c, np.vstack([A[cut], Bb]), np.concatenate([b[cut], bb])))
-    if systems:
-        X, T = _chebyshev_many([(Ac, bc) for _, Ac, bc in systems])
-        for (c, Ac, bc), x, t in zip(systems, X, T):
-            if t >= 1e-9:  # an empty or flat cell is skipped: its neighbours cover it
-                cells.append((c, HalfspaceIntersection(np.column_stack([Ac, -bc]), x).intersections))
-    cells.sort(key=lambda cell: cell[0])
-    return [(v, los[c], his[c]) for c, v in cells]
+        (Ac, bc), x, t = next(centres)
+        if t >= 1e-9:  # an empty or flat cell is skipped: its neighbours cover it
+            cells.append((HalfspaceIntersection(np.column_stack([Ac, -bc]), x).intersections, los[c], his[c]))
+    return cells
 
 
 def _covers(cand, rad, cells) -> np.ndarray:

@@ -100,7 +100,7 @@ def _certified(Q, scene, groups):
     out = np.zeros((N, 2), dtype=np.bool_)
     X, cs, sn = np.empty((n, nl)), np.empty((n, nl)), np.empty((n, nl))
     R, t, C, clr = np.empty((L, 3, 3, nl)), np.empty((L, 3, nl)), np.empty((L, 3, nl)), np.empty((L, nl))
-    dead, cell = np.empty(nl, dtype=np.bool_), np.empty(nl)
+    dead, work, cell = np.empty(nl, dtype=np.bool_), np.empty(nl), np.empty((L, nl))
     todo, count, sel = (
         np.empty((nl, nc), dtype=np.int64),
         np.empty(nl, dtype=np.int64),
@@ -111,11 +111,11 @@ def _certified(Q, scene, groups):
         lanes._certain(X, scene, dead)
         lanes._trig(X, cs, sn)
         lanes._fk_lanes(X, scene, R, t, cs, sn)
-        lanes._centres(scene, R, t, C, clr)
-        lanes._probes(scene, groups, R, t, dead, cell)
+        lanes._centres(scene, R, t, C, clr, cell)
+        lanes._probes(scene, groups, R, t, dead, work)
         for lane in range(min(nl, N - i0)):
             out[i0 + lane, 0] = dead[lane]
-        lanes._listed(X, scene, groups, R, t, C, clr, dead, todo, count, sel, cell)
+        lanes._listed(X, scene, groups, R, t, C, clr, cell, dead, todo, count, sel, work)
         for lane in range(min(nl, N - i0)):
             out[i0 + lane, 1] = dead[lane] and not out[i0 + lane, 0]
     return out

@@ -289,6 +289,52 @@ def test_obstacle_fields_are_lower_bounds_and_upper_fields_upper_bounds(name, ca
         assert np.mean(exact - field) < 0.1 and np.mean(up[idx] - exact) < 0.1  # and not vacuous
 
 
+@pytest.mark.parametrize("name", ["ur3_shelf", "iiwa7_shelves"])
+def test_near_masks_name_every_obstacle_a_unit_can_reach_from_its_cell(name, cache):
+    """An obstacle left out of a field cell's near mask is farther than every unit of the
+    grid can reach from any point of the cell (its bounding radius, its largest padding
+    and the slack); and the masks leave out most obstacles where the field does not
+    clear the unit (random points in random cells, exact distances)."""
+    checker = _checker(name, cache)
+    sc = checker.scene
+    off, lo, inv, n, val, near = *sc[37:42], sc[45]
+    rng = np.random.default_rng(16)
+    skipped = []
+    for o in np.unique(off[off >= 0]):
+        units = np.flatnonzero(off == o)
+        obs = np.unique(sc[23][(sc[21] == 0) & (sc[22] == units[0])])
+        reach = max(sc[13][u] + sc[24][(sc[21] == 0) & (sc[22] == u)].max() for u in units)
+        cells = rng.integers(0, n, size=(4000, 3))
+        x = np.ascontiguousarray(lo + (cells + rng.uniform(0, 1, size=cells.shape)) / inv)
+        idx = o + (cells[:, 0] * n[1] + cells[:, 1]) * n[2] + cells[:, 2]
+        close = val[idx] < reach  # the field does not clear every unit of the grid here
+        for i, b in enumerate(obs):
+            bit = (near[idx, i // layout.NEAR_BITS] >> (i % layout.NEAR_BITS)) & 1
+            d = kernels.obstacle_distance(x, sc, np.array([b], dtype=np.int64))
+            assert np.all(d[bit == 0] >= reach + layout.NEAR_SLACK), (
+                f"{name}: obstacle {b} left out of a mask"
+            )
+            skipped.append(bit[close] == 0)
+    assert np.mean(np.concatenate(skipped)) > 0.5
+
+
+def test_upper_tables_start_from_the_deepest_collision_at_the_cell_centre(cache):
+    """A table's colliding cell keeps the exact (deepest) gap at its centre, not the first
+    collision found, so its upper bound can prove the cell colliding (iiwa7)."""
+    checker = _checker("iiwa7_shelves", cache)
+    sc = checker.scene
+    upper_checks = np.flatnonzero(sc[42][:, 0] >= 0)
+    assert upper_checks.size > 0
+    for k in upper_checks:
+        J, N = sc[31][k][sc[31][k] >= 0], int(sc[34][k, 0])
+        v = layout._cell_bounds(sc, k, J, N, checker.lower, checker.upper, cache)
+        q = layout.cell_centres(J, N, checker.lower, checker.upper)
+        hit = np.flatnonzero(v <= 0.0)
+        assert hit.size > 0
+        exact = kernels.gaps(q[hit], single_check(sc, k), layout._TABLE_CAP, True)
+        np.testing.assert_array_equal(v[hit], exact)
+
+
 def test_fields_change_no_answer(cache):
     """The same points are free, the same clearances found and the same segments free
     with and without the obstacle fields (iiwa7)."""

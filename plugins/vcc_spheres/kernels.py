@@ -27,7 +27,10 @@ the kernels index it by position, see ``_S_*`` in the checker):
   per cell and their pyramid level (at most 64 cells per joint; -1: none), the values
   (a cell whose bound is not positive collides everywhere), and per obstacle field cell
   an upper bound of the distance from any point of it to the unit's checked obstacles
-  (same offsets as the field).
+  (same offsets as the field);
+- near masks (entry 45, int32 words), which only :mod:`vcc_spheres.lanes` reads: per
+  obstacle field cell (same offsets), the unit's obstacles (sorted, bit i % 31 of word
+  i // 31) that a unit of the grid may come within 1e-6 m of from that cell.
 
 ``gap`` is the smallest (sphere surface to obstacle) or (sphere to sphere) distance
 minus the padding, negative in collision; against boxes, spheres, cylinders and
@@ -155,7 +158,7 @@ def _scratch(scene):
     (coordinate-major, (3, S), so the fine loops run over contiguous rows), the
     per-configuration marks of placed links and groups (the last entry: the mark
     counter), a row of temporaries (one per fine sphere of the largest group), the
-    units' field bounds and two rows of temporaries (one per group)."""
+    units' field bounds and a row of temporaries (one per group)."""
     L, ng, ns = scene[0].shape[0], scene[9].shape[0], scene[6].shape[0]
     mark = np.zeros(L + ng + 1, dtype=np.int64)
     gr_sp = scene[11]
@@ -171,7 +174,7 @@ def _scratch(scene):
         mark,
         np.empty(big),
         np.empty(L),
-        np.empty((2, ng)),
+        np.empty(ng),
     )
 
 
@@ -317,18 +320,18 @@ def _box_row(T, size, b, W, s0, s1, sp_r, pad, tmp):
 
 @njit(cache=True, inline="always")
 def _group_bounds(kind, T, size, b, planes, G, gr_r, pad, gr_start, a, bx, by, bz, br, out):
-    """out[0, g]: the bounding sphere bound of group g (radius + pad) of unit a against
-    obstacle b, and for a box out[1, g] its exact gap to it (the values :func:`_visit`
-    picks from)."""
+    """out[g]: for each group g (radius + pad) of unit a, its exact gap to box b, or
+    against another kind of obstacle its bounding-sphere bound (what :func:`_visit`
+    starts from)."""
     g0, g1 = gr_start[a], gr_start[a + 1]
+    if kind == 0:
+        for g in range(g0, g1):  # _sd of a box has no branch: vectorised
+            rg = gr_r[g] + pad
+            out[g] = _sd(0, T, size, b, planes, 0, 0, G[g, 0], G[g, 1], G[g, 2], np.inf) - rg
+        return
     for g in range(g0, g1):  # no branch: vectorised
         gx, gy, gz, rg = G[g, 0], G[g, 1], G[g, 2], gr_r[g] + pad
-        out[0, g] = math.sqrt((gx - bx) ** 2 + (gy - by) ** 2 + (gz - bz) ** 2) - br - rg
-    if kind != 0:
-        return
-    for g in range(g0, g1):  # _sd of a box has no branch: vectorised
-        rg = gr_r[g] + pad
-        out[1, g] = _sd(0, T, size, b, planes, 0, 0, G[g, 0], G[g, 1], G[g, 2], np.inf) - rg
+        out[g] = math.sqrt((gx - bx) ** 2 + (gy - by) ** 2 + (gz - bz) ** 2) - br - rg
 
 
 @njit(cache=True, inline="always")
@@ -471,7 +474,7 @@ def _visit(q, scene, cap, exact, ws, rates, scale, refine, vout, perm):
                 _group_bounds(kind, ob_T, ob_size, b, planes, G, gr_r, pad, gr_start, a, bx, by, bz, br, gtmp)
                 v = np.inf
                 for g in range(gr_start[a], gr_start[a + 1]):
-                    lb = gtmp[0, g] if gtmp[0, g] >= lim or kind != 0 else gtmp[1, g]
+                    lb = gtmp[g]
                     if lb < lim and kind != 0:
                         gx, gy, gz, rg = G[g, 0], G[g, 1], G[g, 2], gr_r[g] + pad
                         lb = _sd(kind, ob_T, ob_size, b, planes, p0, p1, gx, gy, gz, lim + rg) - rg

@@ -13,9 +13,10 @@ over the lanes (structure of arrays), so the compiler vectorises it:
 2. forward kinematics, each unit's bounding centre and its obstacle field cell, and
    each unit's ``PROBES`` largest fine spheres against the upper field (entry 44): a
    probe it shows reaching an obstacle makes the lane collide;
-3. per unit, the lanes its field does not clear take its obstacle checks' unit-level
-   lower bounds of :func:`vcc_spheres.kernels._visit` (bounding spheres, the bounding
-   centre's distance to the obstacle, the check's table), per unit pair all lanes; a
+3. per unit, the lanes its field does not clear take the unit-level lower bounds of
+   :func:`vcc_spheres.kernels._visit` (bounding spheres, the bounding centre's distance
+   to the obstacle, the check's table) of the obstacle checks that their field cell's
+   near mask (entry 45) names, per unit pair all lanes; a
    check none of them clears joins its lane's list, unless it is a check against a
    box, sphere, cylinder or capsule (whose distance is exact) that one of the unit's
    probe spheres reaches: the lane then collides (this decides 45 % of the collisions
@@ -41,10 +42,13 @@ import numpy as np
 from numba import njit, prange
 
 from .kernels import _cell, _scratch, _sd, _table_point, _visit
+from .layout import NEAR_BITS
 
 LANES = 64  # configurations per vector pass and thread block
 PROBES = 2  # fine spheres per unit tried against the upper field
-_LIM = 1e-9  # a gap at least this large is free (as the checker's point queries)
+_LIM = 1e-9  # a gap at least this large is free (as the checker's point queries; at
+# most layout.NEAR_SLACK, which the near masks allow for)
+_BITS = NEAR_BITS
 
 
 def _pi_halves() -> tuple[float, float]:
@@ -168,9 +172,10 @@ def _field_cell(x, y, z, lo, inv, n):
 
 
 @njit(cache=True, inline="always")
-def _centres(scene, R, t, C, clr):
-    """C[u, :, l]: unit u's bounding centre; clr[u, l]: its field's lower bound of the
-    distance to its obstacles (as :func:`vcc_spheres.kernels._begin`)."""
+def _centres(scene, R, t, C, clr, cell):
+    """C[u, :, l]: unit u's bounding centre; cell[u, l]: its field cell (-1: none or
+    outside); clr[u, l]: its field's lower bound of the distance to its obstacles (as
+    :func:`vcc_spheres.kernels._begin`)."""
     lb_c, lb_r = scene[12], scene[13]
     gd_off, gd_lo, gd_inv, gd_n, gd_val = scene[37], scene[38], scene[39], scene[40], scene[41]
     nl = C.shape[2]
@@ -184,12 +189,12 @@ def _centres(scene, R, t, C, clr):
         off = gd_off[u]
         if off < 0:
             for lane in range(nl):
-                clr[u, lane] = -np.inf
+                clr[u, lane], cell[u, lane] = -np.inf, -1.0
             continue
         for lane in range(nl):  # vectorised; the lookups below are not
-            clr[u, lane] = _field_cell(C[u, 0, lane], C[u, 1, lane], C[u, 2, lane], gd_lo, gd_inv, gd_n)
+            cell[u, lane] = _field_cell(C[u, 0, lane], C[u, 1, lane], C[u, 2, lane], gd_lo, gd_inv, gd_n)
         for lane in range(nl):
-            i = clr[u, lane]
+            i = cell[u, lane]
             clr[u, lane] = gd_val[off + int(i)] - lb_r[u] if i >= 0.0 else -np.inf
 
 
@@ -275,21 +280,23 @@ def _insert(todo, count, lane, k):
 
 
 @njit(cache=True, inline="always")
-def _listed(X, scene, groups, R, t, C, clr, dead, todo, count, sel, v):
+def _listed(X, scene, groups, R, t, C, clr, cell, dead, todo, count, sel, v):
     """todo[l, :count[l]]: the checks whose unit-level lower bounds of
     :func:`vcc_spheres.kernels._visit` (field, bounding spheres, the bounding centre's
     distance to the obstacle, the check's table) leave configuration X[:, l] below the
     limit; lanes already ``dead`` list nothing, and a lane becomes dead when a probe
     sphere meets an exact obstacle that it would list. A unit's field clears all its
-    obstacle checks in the lanes where it exceeds the largest of their paddings; only
-    the other lanes (in ``sel``) take them one by one (``sel``, ``v``: work arrays of
-    one entry per lane)."""
+    obstacle checks in the lanes where it exceeds the largest of their paddings; in the
+    other lanes (in ``sel``) only the obstacles its cell's mask names as near are taken
+    one by one (``sel``, ``v``: work arrays of one entry per lane)."""
     lb_r = scene[13]
     ob_kind, ob_T, ob_size, ob_pl, planes, ob_bc, ob_br = scene[14:21]
     ck_a, ck_b, ck_pad = scene[22], scene[23], scene[24]
     tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val = scene[31:37]
-    start, unit_checks, unit_pad, pairs, probes = groups[:5]
-    nl = X.shape[1]
+    gd_off = scene[37]
+    start, _, unit_pad, pairs, probes = groups[:5]
+    bit_check, near = groups[6], groups[7]
+    nl, words = X.shape[1], near.shape[1]
     for lane in range(nl):
         count[lane] = 0
     for u in range(start.shape[0] - 1):
@@ -300,33 +307,29 @@ def _listed(X, scene, groups, R, t, C, clr, dead, todo, count, sel, v):
             if clr[u, lane] - unit_pad[u] < _LIM and not dead[lane]:
                 sel[m] = lane
                 m += 1
-        if m == 0:
-            continue
-        for i in range(start[u], start[u + 1]):
-            k = unit_checks[i]
-            b, pad = ck_b[k], ck_pad[k]
-            bx, by, bz, br, ra = ob_bc[b, 0], ob_bc[b, 1], ob_bc[b, 2], ob_br[b], lb_r[u] + pad
-            low = False
-            for j in range(m):
-                lane = sel[j]
-                d2 = (C[u, 0, lane] - bx) ** 2 + (C[u, 1, lane] - by) ** 2 + (C[u, 2, lane] - bz) ** 2
-                v[j] = max(clr[u, lane] - pad, math.sqrt(d2) - br - ra)
-                low |= v[j] < _LIM
-            if not low:
-                continue
-            kind, p0, p1 = ob_kind[b], ob_pl[b], ob_pl[b + 1]
-            for j in range(m):
-                lane = sel[j]
-                if v[j] >= _LIM or dead[lane]:
-                    continue
-                x, y, z = C[u, 0, lane], C[u, 1, lane], C[u, 2, lane]
-                w = _sd(kind, ob_T, ob_size, b, planes, p0, p1, x, y, z, _LIM + ra) - ra
-                if w < _LIM and tb_off[k, 0] >= 0:
-                    w = max(w, _table_point(X[:, lane], k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val))
-                if w < _LIM and kind != 4:  # exact distance: a probe sphere can show a collision
-                    dead[lane] = _probe_meets(scene, probes[u], R, t, u, lane, b, pad)
-                if w < _LIM and not dead[lane]:
-                    _insert(todo, count, lane, k)
+        for j in range(m):
+            lane = sel[j]
+            row = gd_off[u] + int(cell[u, lane]) if cell[u, lane] >= 0.0 else near.shape[0] - 1
+            for wd in range(words):
+                w, i = near[row, wd], wd * _BITS
+                while w != 0 and not dead[lane]:
+                    k = bit_check[u, i] if w & 1 else -1
+                    w, i = w >> 1, i + 1
+                    if k < 0:
+                        continue
+                    b, pad = ck_b[k], ck_pad[k]
+                    x, y, z, ra = C[u, 0, lane], C[u, 1, lane], C[u, 2, lane], lb_r[u] + pad
+                    d2 = (x - ob_bc[b, 0]) ** 2 + (y - ob_bc[b, 1]) ** 2 + (z - ob_bc[b, 2]) ** 2
+                    if max(clr[u, lane] - pad, math.sqrt(d2) - ob_br[b] - ra) >= _LIM:
+                        continue
+                    kind, p0, p1 = ob_kind[b], ob_pl[b], ob_pl[b + 1]
+                    e = _sd(kind, ob_T, ob_size, b, planes, p0, p1, x, y, z, _LIM + ra) - ra
+                    if e < _LIM and tb_off[k, 0] >= 0:
+                        e = max(e, _table_point(X[:, lane], k, tb_dim, tb_lo, tb_inv, tb_n, tb_off, tb_val))
+                    if e < _LIM and kind != 4:  # exact distance: a probe sphere can show a collision
+                        dead[lane] = _probe_meets(scene, probes[u], R, t, u, lane, b, pad)
+                    if e < _LIM and not dead[lane]:
+                        _insert(todo, count, lane, k)
     for k in pairs:
         a, b, pad = ck_a[k], ck_b[k], ck_pad[k]
         low = False
@@ -366,7 +369,25 @@ def check_groups(scene) -> tuple:
         big = s0 + np.argsort(-radius[s0:s1], kind="stable")[:PROBES]
         probes[u, : big.size] = big
     pairs = np.flatnonzero(kind == 1).astype(np.int64)
-    return start, np.ascontiguousarray(by_unit, dtype=np.int64), most, pairs, probes, least
+    bit_check, near = _near_masks(scene, by_unit, start)
+    return start, np.ascontiguousarray(by_unit, dtype=np.int64), most, pairs, probes, least, bit_check, near
+
+
+def _near_masks(scene, by_unit, start) -> tuple[np.ndarray, np.ndarray]:
+    """Per unit, bit i of the near masks -> its check against the i-th of its obstacles
+    (sorted, as :mod:`vcc_spheres.layout` numbers them; -1: none), and the scene's near
+    masks with one more row naming every obstacle (for units without a field cell)."""
+    U, obstacle, grid = scene[0].shape[0], scene[23], scene[45]
+    counts = np.diff(start)
+    words = max(grid.shape[1], -(-int(counts.max(initial=0)) // _BITS))
+    bit_check = np.full((U, words * _BITS), -1, dtype=np.int64)
+    for u in range(U):
+        checks = by_unit[start[u] : start[u + 1]]
+        bit_check[u, : len(checks)] = checks[np.argsort(obstacle[checks], kind="stable")]
+    near = np.zeros((grid.shape[0] + 1, words), dtype=np.int32)
+    near[:-1, : grid.shape[1]] = grid
+    near[-1] = 2**_BITS - 1
+    return bit_check, near
 
 
 @njit(cache=True, inline="always")
@@ -398,16 +419,16 @@ def points_free(Q, scene, groups):
         ws = _scratch(scene)
         X, cs, sn = np.empty((n, LANES)), np.empty((n, LANES)), np.empty((n, LANES))
         R, t = np.empty((L, 3, 3, LANES)), np.empty((L, 3, LANES))
-        C, clr = np.empty((L, 3, LANES)), np.empty((L, LANES))
+        C, clr, cell = np.empty((L, 3, LANES)), np.empty((L, LANES)), np.empty((L, LANES))
         todo, count = np.empty((LANES, nc), dtype=np.int64), np.zeros(LANES, dtype=np.int64)
         sel, v, dead = np.empty(LANES, dtype=np.int64), np.empty(LANES), np.empty(LANES, dtype=np.bool_)
         _load(Q, i0, X)
         _certain(X, scene, dead)
         _trig(X, cs, sn)
         _fk_lanes(X, scene, R, t, cs, sn)
-        _centres(scene, R, t, C, clr)
+        _centres(scene, R, t, C, clr, cell)
         _probes(scene, groups, R, t, dead, v)
-        _listed(X, scene, groups, R, t, C, clr, dead, todo, count, sel, v)
+        _listed(X, scene, groups, R, t, C, clr, cell, dead, todo, count, sel, v)
         for lane in range(min(LANES, N - i0)):
             free = not dead[lane]
             if free and count[lane] > 0:

@@ -410,8 +410,13 @@ def single_check(scene, k: int) -> tuple:
 # nearest of the unit's checked obstacles (the kernels' distance at the cell's centre
 # minus half the cell's diagonal: it is 1-Lipschitz). Units checked against the same
 # obstacles share a grid. One lookup per unit and configuration then clears all of the
-# unit's obstacle checks whose padding it exceeds by the limit.
+# unit's obstacle checks whose padding it exceeds by the limit. Per cell also a mask of
+# the grid's obstacles (sorted, bit i % NEAR_BITS of word i // NEAR_BITS) that a unit of
+# the grid may come within NEAR_SLACK of from that cell (its bounding radius plus its
+# largest padding): the checks against the others are clear there.
 _FIELD_CELLS = 64  # per axis
+NEAR_BITS = 31  # obstacles per int32 word of a near mask (kept non-negative)
+NEAR_SLACK = 1e-6  # metres; at least the limit of any query that skips by the masks
 
 
 def _no_fields(U: int) -> tuple:
@@ -422,7 +427,7 @@ def _no_fields(U: int) -> tuple:
 def _fields(scene, reach) -> tuple:
     """The obstacle field arrays of ``scene`` (``reach``: per unit a ball holding it),
     then the upper field (per cell an upper bound of the distance from any point of it
-    to the unit's checked obstacles)."""
+    to the unit's checked obstacles) and the near masks."""
     U = len(scene[0])
     p0, rad = reach
     sets: dict[tuple, list[int]] = {}
@@ -431,7 +436,7 @@ def _fields(scene, reach) -> tuple:
         if obs and np.isfinite(rad[u]):
             sets.setdefault(tuple(obs), []).append(u)
     if not sets:
-        return _no_fields(U) + (np.zeros(0),)
+        return _no_fields(U) + _no_upper(0)[2:]
     units = [u for us in sets.values() for u in us]
     lo = np.min(p0[units] - rad[units, None], axis=0)
     hi = np.max(p0[units] + rad[units, None], axis=0)
@@ -441,11 +446,21 @@ def _fields(scene, reach) -> tuple:
     pts = np.ascontiguousarray(np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3))
     half = 0.5 * float(np.linalg.norm(h)) * (1 + 1e-9) + 1e-9
     off, values = np.full(U, -1, dtype=np.int64), []
+    words = max(-(-len(obs) // NEAR_BITS) for obs in sets)
+    near = np.zeros((len(sets) * len(pts), words), dtype=np.int32)
     for k, (obs, us) in enumerate(sets.items()):
         off[us] = k * len(pts)
-        values.append(kernels.obstacle_distance(pts, scene, np.array(obs, dtype=np.int64)))
+        pad = np.array([np.max(scene[24][(scene[21] == 0) & (scene[22] == u)]) for u in us])
+        far = half + float(np.max(scene[13][us] + pad)) + NEAR_SLACK
+        centre = np.full(len(pts), np.inf)
+        for i, b in enumerate(obs):
+            d = kernels.obstacle_distance(pts, scene, np.array([b], dtype=np.int64))
+            centre = np.minimum(centre, d)
+            bit = np.int32(1 << (i % NEAR_BITS))
+            near[k * len(pts) : (k + 1) * len(pts), i // NEAR_BITS] |= np.where(d < far, bit, np.int32(0))
+        values.append(centre)
     centre = np.concatenate(values)
-    return off, lo, 1.0 / h, n, np.ascontiguousarray(centre - half), np.ascontiguousarray(centre + half)
+    return off, lo, 1.0 / h, n, np.ascontiguousarray(centre - half), np.ascontiguousarray(centre + half), near
 
 
 # -- tables ---------------------------------------------------------------------------
@@ -464,8 +479,8 @@ _TABLE_MAX_CELLS = 1024
 _TABLE_LOST = 0.02
 _TABLE_CAP = 0.1
 _LEVELS = 13  # log2(4096) + 1
-_TABLE_VERSION = "1"
-_UPPER_CELLS = 64  # upper tables: at most this many cells per joint
+_TABLE_VERSION = "2"
+_UPPER_CELLS = 128  # upper tables: at most this many cells per joint
 
 
 def _no_tables(nc: int) -> tuple:
@@ -481,15 +496,16 @@ def _no_tables(nc: int) -> tuple:
 
 
 def _no_upper(nc: int) -> tuple:
-    """Upper table and upper field arrays (see :mod:`vcc_spheres.kernels`) for nc checks
-    and no fields."""
-    return np.full((nc, 2), -1, dtype=np.int64), np.zeros(0), np.zeros(0)
+    """Upper table, upper field and near mask arrays (see :mod:`vcc_spheres.kernels`) for
+    nc checks and no fields."""
+    return np.full((nc, 2), -1, dtype=np.int64), np.zeros(0), np.zeros(0), np.zeros((0, 1), dtype=np.int32)
 
 
 def _tables(scene, lower, upper, cache: Path) -> tuple:
     """The table arrays of every check of ``scene`` with at most 2 joints, then its upper
-    table arrays (the finest level's cell centre gaps plus what the rates let them rise
-    within the cell: upper bounds of the gap anywhere in the cell)."""
+    table arrays (the finest level's cell centre gaps, the deepest one at a colliding
+    centre, plus what the rates let them rise within the cell: upper bounds of the gap
+    anywhere in the cell)."""
     nc = len(scene[21])
     dim, lo, inv, cells, off = (np.array(a) for a in _no_tables(nc)[:5])
     up_off, values, up_values = np.array(_no_upper(nc)[0]), [], []
@@ -545,6 +561,16 @@ def _pyramid(base: np.ndarray) -> list[np.ndarray]:
     return levels
 
 
+def cell_centres(J, N, lower, upper) -> np.ndarray:
+    """The configurations at the centres of a table's N^len(J) cells over joints J (the
+    other joints at the middle of their limits), in the table's order."""
+    axes = [lower[j] + (np.arange(N) + 0.5) * (upper[j] - lower[j]) / N for j in J]
+    Q = np.tile(0.5 * (lower + upper), (N ** len(J), 1))
+    for j, g in zip(J, np.meshgrid(*axes, indexing="ij")):
+        Q[:, j] = g.ravel()
+    return Q
+
+
 def _cell_bounds(scene, k, J, N, lower, upper, cache: Path) -> np.ndarray:
     """Check k's gap (capped) at the centres of the N^len(J) cells, cached on disk."""
     one = single_check(scene, k)
@@ -560,11 +586,11 @@ def _cell_bounds(scene, k, J, N, lower, upper, cache: Path) -> np.ndarray:
                 return v
         except (OSError, ValueError):
             pass  # a damaged entry: recompute it
-    axes = [lower[j] + (np.arange(N) + 0.5) * (upper[j] - lower[j]) / N for j in J]
-    Q = np.tile(0.5 * (lower + upper), (N ** len(J), 1))
-    for j, g in zip(J, np.meshgrid(*axes, indexing="ij")):
-        Q[:, j] = g.ravel()
+    Q = cell_centres(J, N, lower, upper)
     v = kernels.gaps(Q, one, _TABLE_CAP, False)
+    # the first collision found is as shallow as any: the upper table needs the deepest
+    hit = np.flatnonzero(v <= 0.0)
+    v[hit] = kernels.gaps(Q[hit], one, _TABLE_CAP, True)
     cache.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".{os.getpid()}.tmp.npy")
     np.save(tmp, v)

@@ -48,7 +48,6 @@ LANES = 64  # configurations per vector pass and thread block
 PROBES = 2  # fine spheres per unit tried against the upper field
 _LIM = 1e-9  # a gap at least this large is free (as the checker's point queries; at
 # most layout.NEAR_SLACK, which the near masks allow for)
-_BITS = NEAR_BITS
 
 
 def _pi_halves() -> tuple[float, float]:
@@ -311,7 +310,7 @@ def _listed(X, scene, groups, R, t, C, clr, cell, dead, todo, count, sel, v):
             lane = sel[j]
             row = gd_off[u] + int(cell[u, lane]) if cell[u, lane] >= 0.0 else near.shape[0] - 1
             for wd in range(words):
-                w, i = near[row, wd], wd * _BITS
+                w, i = near[row, wd], wd * NEAR_BITS
                 while w != 0 and not dead[lane]:
                     k = bit_check[u, i] if w & 1 else -1
                     w, i = w >> 1, i + 1
@@ -353,7 +352,7 @@ def check_groups(scene) -> tuple:
     """What :func:`points_free` needs beside the scene: per unit its obstacle checks
     (start offsets, check indices) and their largest padding, the unit pair checks, and
     per unit its ``PROBES`` largest fine spheres (-1: none) and the smallest padding of
-    its obstacle checks."""
+    its obstacle checks, then :func:`_near_masks`."""
     kind, unit, pad = scene[21], scene[22], scene[24]
     gr_start, gr_sp, radius = scene[8], scene[11], scene[7]
     U = scene[0].shape[0]
@@ -379,14 +378,14 @@ def _near_masks(scene, by_unit, start) -> tuple[np.ndarray, np.ndarray]:
     masks with one more row naming every obstacle (for units without a field cell)."""
     U, obstacle, grid = scene[0].shape[0], scene[23], scene[45]
     counts = np.diff(start)
-    words = max(grid.shape[1], -(-int(counts.max(initial=0)) // _BITS))
-    bit_check = np.full((U, words * _BITS), -1, dtype=np.int64)
+    words = max(grid.shape[1], -(-int(counts.max(initial=0)) // NEAR_BITS))
+    bit_check = np.full((U, words * NEAR_BITS), -1, dtype=np.int64)
     for u in range(U):
         checks = by_unit[start[u] : start[u + 1]]
         bit_check[u, : len(checks)] = checks[np.argsort(obstacle[checks], kind="stable")]
     near = np.zeros((grid.shape[0] + 1, words), dtype=np.int32)
     near[:-1, : grid.shape[1]] = grid
-    near[-1] = 2**_BITS - 1
+    near[-1] = 2**NEAR_BITS - 1
     return bit_check, near
 
 

@@ -456,8 +456,8 @@ def _fields(scene, reach) -> tuple:
         for i, b in enumerate(obs):
             d = kernels.obstacle_distance(pts, scene, np.array([b], dtype=np.int64))
             centre = np.minimum(centre, d)
-            bit = np.int32(1 << (i % NEAR_BITS))
-            near[k * len(pts) : (k + 1) * len(pts), i // NEAR_BITS] |= np.where(d < far, bit, np.int32(0))
+            bit = np.where(d >= far, 0, 1 << (i % NEAR_BITS)).astype(np.int32)  # NaN: near
+            near[k * len(pts) : (k + 1) * len(pts), i // NEAR_BITS] |= bit
         values.append(centre)
     centre = np.concatenate(values)
     return off, lo, 1.0 / h, n, np.ascontiguousarray(centre - half), np.ascontiguousarray(centre + half), near
@@ -572,7 +572,8 @@ def cell_centres(J, N, lower, upper) -> np.ndarray:
 
 
 def _cell_bounds(scene, k, J, N, lower, upper, cache: Path) -> np.ndarray:
-    """Check k's gap (capped) at the centres of the N^len(J) cells, cached on disk."""
+    """Check k's gap (capped; where the centre collides, the deepest) at the centres of
+    the N^len(J) cells, cached on disk."""
     one = single_check(scene, k)
     h = hashlib.sha256(f"{_TABLE_VERSION}|{N}|{_TABLE_CAP}|{J.tolist()}".encode())
     for a in one[:31]:

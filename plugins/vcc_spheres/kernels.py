@@ -24,7 +24,7 @@ the kernels index it by position, see ``_S_*`` in the checker):
   a lower bound of the distance from any point of it to the unit's checked obstacles;
 - upper bounds (entries 42-44), which only :mod:`vcc_spheres.lanes` reads: per check
   with a table that can show a collision, the offset of its upper bounds of the gap
-  per cell and their pyramid level (at most 64 cells per joint; -1: none), the values
+  per cell and their pyramid level (at most 128 cells per joint; -1: none), the values
   (a cell whose bound is not positive collides everywhere), and per obstacle field cell
   an upper bound of the distance from any point of it to the unit's checked obstacles
   (same offsets as the field);

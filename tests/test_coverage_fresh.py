@@ -101,6 +101,16 @@ def test_closing_line_is_unchanged_when_fresh_coverage_reaches_alpha():
     assert stopped_short_text({}, 0.9) == ""
 
 
+def test_closing_line_shows_a_fresh_coverage_just_below_alpha_as_below_it():
+    fresh = {"fraction": 0.6997, "interval": [0.691, 0.709], "confidence": 0.95, "num_samples": 10000}
+    text = stopped_short_text({"fresh_coverage": fresh, "stopped_short": True}, 0.7)
+    assert "fresh coverage 0.6997 (95% interval 0.691 - 0.709" in text and "< alpha 0.7" in text
+    fresh["fraction"] = 0.6856
+    assert "fresh coverage 0.686 (" in stopped_short_text(
+        {"fresh_coverage": fresh, "stopped_short": True}, 0.7
+    )
+
+
 def test_fresh_coverage_counts_and_interval():
     box = Region(np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]), np.array([0.5, 0.0, 1.0, 0.0]))
     pts = np.column_stack([np.linspace(0.0, 0.99, 100), np.full(100, 0.5)])

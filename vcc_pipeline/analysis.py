@@ -359,8 +359,11 @@ def stopped_short_text(analysis: dict, alpha: float) -> str:
         return ""
     lo, hi = fresh["interval"]
     pct = round(100 * fresh["confidence"])
+    digits = 3  # more where 3 would print 0.6997 as alpha's 0.700
+    while round(fresh["fraction"], digits) >= alpha and digits < 6:
+        digits += 1
     return (
         f"; stopped short by the independent measure: fresh coverage "
-        f"{fresh['fraction']:.3f} ({pct}% interval {lo:.3f} - {hi:.3f}, "
+        f"{fresh['fraction']:.{digits}f} ({pct}% interval {lo:.3f} - {hi:.3f}, "
         f"{fresh['num_samples']} samples) < alpha {alpha}"
     )

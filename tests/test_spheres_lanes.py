@@ -171,3 +171,33 @@ def test_lanes_give_the_scalar_kernels_answer_with_a_prismatic_joint(tmp_path, c
     scalar = kernels.gaps(q, checker.scene, 1e-9, False) > 0
     assert 0.05 < scalar.mean() < 0.95
     np.testing.assert_array_equal(lanes.points_free(q, checker.scene, checker._check_groups), scalar)
+
+
+def test_lanes_give_the_scalar_kernels_answer_with_more_obstacles_than_a_mask_word(tmp_path, cache):
+    """44 obstacles (the base, three fixed links, a ring of 40 small boxes in reach): the near
+    masks take two int32 words per cell, and the answers stay the scalar kernel's."""
+    from test_spheres_soundness import TEST_URDF
+
+    from vcc_spheres.checker import SphereChecker
+    from vcc_urdf.urdf import UrdfSceneOptions, load_urdf_model
+
+    file = tmp_path / "arm.urdf"
+    file.write_text(TEST_URDF)
+    a = np.arange(40) * 2 * np.pi / 40
+    ring = tuple(
+        (0.38 * np.cos(t), 0.38 * np.sin(t), 0.45 + 0.08 * np.sin(3 * t), 0.05, 0.05, 0.05, 0.0, 0.0, t)
+        for t in a
+    )
+    model = load_urdf_model(file, UrdfSceneOptions(boxes=ring))
+    checker = SphereChecker(model, protrusion=0.02, cache_dir=cache)
+    assert checker.scene[45].shape[1] >= 2, "the test needs masks of more than one word"
+    rng = np.random.default_rng(29)
+    q = np.vstack(
+        [
+            rng.uniform(checker.lower, checker.upper, size=(20_000, checker.dimension)),
+            _near_contact(checker, rng, 2000),
+        ]
+    )
+    scalar = kernels.gaps(q, checker.scene, 1e-9, False) > 0
+    assert 0.05 < scalar.mean() < 0.95
+    np.testing.assert_array_equal(lanes.points_free(q, checker.scene, checker._check_groups), scalar)

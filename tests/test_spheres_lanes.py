@@ -70,11 +70,10 @@ def _near_contact(checker, rng, n: int) -> np.ndarray:
     return np.vstack([a, b])
 
 
-@pytest.mark.parametrize("name", SCENES)
-def test_lanes_give_the_scalar_kernels_answer(name, tmp_path, cache):
-    """Random configurations, configurations near a contact and every block size."""
-    checker = _checker(name, tmp_path, cache)
-    rng = np.random.default_rng(21)
+def _assert_lanes_match_scalar(checker, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """20,000 random configurations and 2,000 near a contact, mixed free and colliding:
+    the lanes kernel gives the scalar kernel's answers. Returns them and those answers."""
+    rng = np.random.default_rng(seed)
     q = np.vstack(
         [
             rng.uniform(checker.lower, checker.upper, size=(20_000, checker.dimension)),
@@ -84,6 +83,14 @@ def test_lanes_give_the_scalar_kernels_answer(name, tmp_path, cache):
     scalar = kernels.gaps(q, checker.scene, 1e-9, False) > 0
     assert 0.05 < scalar.mean() < 0.95
     np.testing.assert_array_equal(lanes.points_free(q, checker.scene, checker._check_groups), scalar)
+    return q, scalar
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_lanes_give_the_scalar_kernels_answer(name, tmp_path, cache):
+    """Random configurations, configurations near a contact and every block size."""
+    checker = _checker(name, tmp_path, cache)
+    q, scalar = _assert_lanes_match_scalar(checker, 21)
     for n in (1, lanes.LANES - 1, lanes.LANES + 1):  # a partly filled last block
         np.testing.assert_array_equal(
             lanes.points_free(np.ascontiguousarray(q[-n:]), checker.scene, checker._check_groups), scalar[-n:]
@@ -164,13 +171,7 @@ def test_lanes_give_the_scalar_kernels_answer_with_a_prismatic_joint(tmp_path, c
     file.write_text(SLIDER_URDF)
     checker = SphereChecker(load_urdf_model(file, UrdfSceneOptions()), protrusion=0.01, cache_dir=cache)
     assert 2 in checker.scene[2]  # the slider is a prismatic unit
-    rng = np.random.default_rng(23)
-    q = np.vstack(
-        [rng.uniform(checker.lower, checker.upper, size=(20_000, 3)), _near_contact(checker, rng, 2000)]
-    )
-    scalar = kernels.gaps(q, checker.scene, 1e-9, False) > 0
-    assert 0.05 < scalar.mean() < 0.95
-    np.testing.assert_array_equal(lanes.points_free(q, checker.scene, checker._check_groups), scalar)
+    _assert_lanes_match_scalar(checker, 23)
 
 
 def test_lanes_give_the_scalar_kernels_answer_with_more_obstacles_than_a_mask_word(tmp_path, cache):
@@ -191,13 +192,4 @@ def test_lanes_give_the_scalar_kernels_answer_with_more_obstacles_than_a_mask_wo
     model = load_urdf_model(file, UrdfSceneOptions(boxes=ring))
     checker = SphereChecker(model, protrusion=0.02, cache_dir=cache)
     assert checker.scene[45].shape[1] >= 2, "the test needs masks of more than one word"
-    rng = np.random.default_rng(29)
-    q = np.vstack(
-        [
-            rng.uniform(checker.lower, checker.upper, size=(20_000, checker.dimension)),
-            _near_contact(checker, rng, 2000),
-        ]
-    )
-    scalar = kernels.gaps(q, checker.scene, 1e-9, False) > 0
-    assert 0.05 < scalar.mean() < 0.95
-    np.testing.assert_array_equal(lanes.points_free(q, checker.scene, checker._check_groups), scalar)
+    _assert_lanes_match_scalar(checker, 29)

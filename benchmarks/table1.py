@@ -74,7 +74,8 @@ DRAKE = "visibility.backend=drake"
 AUTHORS_VILLAGE = ["visibility.padding=0.1", "inflator.padded_obstacles=false"]
 
 # The paper's algorithms, whatever the pipelines' defaults: no pruning or overshoot
-# (issue 17 made them the defaults) and, for VCC on the Village, one IRIS iteration.
+# (issue 17 made them the defaults) and, for VCC on the Village and iiwa7, one IRIS
+# iteration per clique.
 _PLAIN = ["pipeline.prune=none", "pipeline.overshoot=0"]
 PAPER_ALGORITHM = {
     env: {"vcc": _PLAIN, "ios": _PLAIN}
@@ -90,6 +91,7 @@ PAPER_ALGORITHM = {
     )
 }
 PAPER_ALGORITHM["village"] = {"vcc": [*_PLAIN, "inflator.iterations=1"], "ios": _PLAIN}
+PAPER_ALGORITHM["iiwa7-spheres"] = {"vcc": [*_PLAIN, "inflator.iteration_limit=1"], "ios": _PLAIN}
 
 # Our settings. ``vcc`` / ``ios``: overrides of the pipelines (the reasons for each
 # reduction: DISCUSSION_DOC). ``verify``: free samples and samples per region of the

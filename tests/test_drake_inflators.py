@@ -102,3 +102,30 @@ def test_worker_processes_match_in_process(ctx):
     for r, s in zip(local, pooled):
         np.testing.assert_allclose(r.A, s.A, atol=1e-9)
         np.testing.assert_allclose(r.b, s.b, atol=1e-9)
+
+
+def test_iris_np_iterations_after_the_first_grow_a_region_seeded_by_a_large_ellipsoid(ctx):
+    # A clique's enclosing ellipsoid is larger than the region's inscribed one, so a
+    # single IrisNp call stopped after one iteration whatever iteration_limit said.
+    ells = [
+        Ellipsoid(center=e.center, matrix=np.eye(3) * 0.25) for e in _ellipsoids(ctx.checker, count=2, seed=1)
+    ]
+    one = IrisNpInflator(IrisNpParams(num_workers=1)).inflate(ctx, ells, np.zeros((0, 3)), [])
+    three = IrisNpInflator(IrisNpParams(num_workers=1, iteration_limit=3)).inflate(
+        ctx, ells, np.zeros((0, 3)), []
+    )
+    assert len(one) == len(three) == 2
+    rng = np.random.default_rng(6)
+    for r1, r3, e in zip(one, three, ells):
+        v1 = _inscribed_volume(r1)
+        v3 = _inscribed_volume(r3)
+        assert v3 > 1.02 * v1
+        assert r3.contains(e.center, tol=1e-6).all()
+        pts = _interior(r3, ctx.checker.lower, ctx.checker.upper, rng)
+        assert ctx.checker.check_points(pts).mean() >= 0.97
+
+
+def _inscribed_volume(region) -> float:
+    from pydrake.geometry.optimization import HPolyhedron
+
+    return HPolyhedron(region.A, region.b).MaximumVolumeInscribedEllipsoid().CalcVolume()

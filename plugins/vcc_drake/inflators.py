@@ -6,6 +6,15 @@ the checker's joint-limit box (the ``[scene]`` overrides included). The paper ru
 IRIS iteration per clique, so every inflator defaults to one iteration (IrisZo's and
 IrisNp2's own default is 3).
 
+More iterations. Drake stops iterating when an iteration's inscribed ellipsoid has not
+grown past the one before; before the second iteration that is the starting ellipse,
+here the clique's *enclosing* ellipsoid, which is nearly always the larger. So one call
+with ``iteration_limit = 3`` stops after one iteration. ``iris-np`` therefore runs the
+first iteration alone and the others in a second call from the first region's
+inscribed ellipsoid, with the clique's centre still the seed (:func:`_iris_np`).
+``iris-zo`` and ``iris-np2`` keep Drake's single call: their seed is the starting
+ellipse's centre, so a second call would move it off the clique.
+
 Parallelism. With ``num_workers > 1`` the cliques are inflated in worker processes
 (spawned once per inflator and reused across iterations); each worker rebuilds the
 scene from the scene file and the ``[scene]`` options, since Drake objects do not
@@ -107,12 +116,19 @@ class _Common:
 class IrisNpParams(_Common):
     """``iris-np``: Drake's IrisNp (nonlinear programs find the collisions)."""
 
-    iteration_limit: int = param(1, "IRIS iterations per clique (the paper: 1)", ge=1)
+    iteration_limit: int = param(
+        1,
+        "IRIS iterations per clique (the paper: 1); the thresholds below apply from the "
+        "second on, against the first region's inscribed ellipsoid",
+        ge=1,
+    )
     num_collision_infeasible_samples: int = param(
         5, "random restarts of the collision search per obstacle pair", ge=1
     )
-    termination_threshold: float = param(0.02, "stop when volume grows less than this", ge=0)
-    relative_termination_threshold: float = param(1e-3, "relative version of the above", ge=0)
+    termination_threshold: float = param(
+        0.02, "stop when the inscribed ellipsoid's volume grows less than this (negative: never)"
+    )
+    relative_termination_threshold: float = param(1e-3, "relative version of the above (negative: never)")
     require_sample_point_is_contained: bool = param(True, "the region must contain the seed")
     mixing_steps: int = param(10, "hit-and-run mixing steps for the random initial guesses", ge=1)
     containment: bool = param(
@@ -131,7 +147,12 @@ class IrisNpParams(_Common):
 
 @dataclass(frozen=True)
 class _Sampled(_Common):
-    max_iterations: int = param(1, "IRIS iterations per clique (the paper: 1; Drake's default 3)", ge=1)
+    max_iterations: int = param(
+        1,
+        "IRIS iterations per clique (the paper: 1; Drake's default 3); Drake goes on after "
+        "the first only where the region's inscribed ellipsoid is larger than the clique's",
+        ge=1,
+    )
     num_particles: int = param(1000, "particles per separating-plane round", ge=1)
     tau: float = param(0.5, "decision threshold of the probabilistic test", gt=0, lt=1)
     delta: float = param(0.05, "admissible uncertainty (1 - confidence)", gt=0, lt=1)
@@ -271,18 +292,11 @@ def inflate_one(
     domain = HPolyhedron.MakeBox(checker.lower, checker.upper)
     ellipse = _starting_ellipse(center, np.asarray(matrix, dtype=float))
     if kind == "iris-np":
-        from pydrake.geometry.optimization import IrisNp
-
-        diagram, plant = checker.drake_plant()
         opts = drake_iris_options(kind, p, seed, threads)
-        opts.starting_ellipse = ellipse
         opts.bounding_region = domain
         if len(obstacles):
             opts.configuration_obstacles = [HPolyhedron(np.asfortranarray(oa), ob) for oa, ob in obstacles]
-        context = diagram.CreateDefaultContext()
-        plant_context = plant.GetMyMutableContextFromRoot(context)
-        plant.SetPositions(plant_context, center)
-        region = IrisNp(plant, plant_context, opts)
+        region = _iris_np(checker, opts, center, ellipse)
     elif kind == "iris-zo":
         from pydrake.planning import IrisZo
 
@@ -304,6 +318,35 @@ def inflate_one(
         if notes is not None:
             notes.extend(containment_problems(info))
     return A, b
+
+
+def _iris_np(checker: DrakeChecker, opts, center: np.ndarray, ellipse):
+    """IrisNp from ``ellipse`` around the seed ``center``, ``opts.iteration_limit``
+    iterations. The first runs alone: Drake's termination thresholds compare each
+    iteration's inscribed ellipsoid with the one before, and the first one before is the
+    clique's *enclosing* ellipsoid, nearly always the larger, so a single call would stop
+    after one iteration whatever the limit. The later iterations start from the first
+    region's inscribed ellipsoid; when one of them cuts the seed off (with
+    ``require_sample_point_is_contained``), the region before it is kept, as IrisNp does."""
+    from pydrake.geometry.optimization import IrisNp
+
+    diagram, plant = checker.drake_plant()
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.SetPositions(plant_context, center)
+    limit = opts.iteration_limit
+    opts.starting_ellipse = ellipse
+    opts.iteration_limit = 1
+    region = IrisNp(plant, plant_context, opts)
+    if limit > 1:
+        opts.starting_ellipse = region.MaximumVolumeInscribedEllipsoid()
+        opts.iteration_limit = limit - 1
+        try:
+            region = IrisNp(plant, plant_context, opts)
+        except RuntimeError as exc:
+            if "seed point exited" not in str(exc):
+                raise
+    return region
 
 
 def contain_by_repair(checker, p, A, b, center, matrix, keep, seed: int):

@@ -18,6 +18,13 @@ znver5 one: fd5b367's code, which CI passed on Zen 1); the test uses it where it
 A CPU with no recording of its own passes when it reproduces any recording: an AMD Zen 3
 host (``znver3``) reproduces the znver5 recording on every pipeline, fd5b367's code and
 today's alike, so the variants belong to CPU families, not to single models.
+
+The three IOS robot recordings (ios-flipper3, ios-ur3-5dof, ios-iiwa7) were made again
+when ``iris-np`` came to run its iterations after the first in a second IrisNp call
+(docs/architecture.md, "IRIS iterations per clique"): that call starts without the first
+iteration's counter-examples as initial guesses, so IOS's five-iteration regions get
+other facets. ``iiwa7`` keeps its recording with ``inflator.iteration_limit=1``, the
+pipeline's value when it was made.
 """
 
 from __future__ import annotations
@@ -64,6 +71,7 @@ OVERRIDES: dict[str, list[str]] = {
     "iiwa7": _ROBOT
     + [
         "visibility.backend=drake",
+        "inflator.iteration_limit=1",  # recorded before the pipeline took three
         "sampler.num_samples=50",
         "clique_cover.min_clique_size=6",
         "visibility.edge_step=0.3",

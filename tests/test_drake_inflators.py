@@ -129,3 +129,25 @@ def _inscribed_volume(region) -> float:
     from pydrake.geometry.optimization import HPolyhedron
 
     return HPolyhedron(region.A, region.b).MaximumVolumeInscribedEllipsoid().CalcVolume()
+
+
+def test_iris_np_keeps_the_first_region_when_a_later_iteration_cuts_the_seed_off(ctx, monkeypatch):
+    import pydrake.geometry.optimization as opt
+
+    ells = _ellipsoids(ctx.checker, count=1, seed=1)
+    (first,) = IrisNpInflator(IrisNpParams(num_workers=1)).inflate(ctx, ells, np.zeros((0, 3)), [])
+    real, calls = opt.IrisNp, []
+
+    def iris_np(plant, context, options):
+        calls.append(options.iteration_limit)
+        if len(calls) == 2:
+            raise RuntimeError("IrisInConfigurationSpace: ... the seed point exited the initial region ...")
+        return real(plant, context, options)
+
+    monkeypatch.setattr(opt, "IrisNp", iris_np)
+    (kept,) = IrisNpInflator(IrisNpParams(num_workers=1, iteration_limit=3)).inflate(
+        ctx, ells, np.zeros((0, 3)), []
+    )
+    assert calls == [1, 2]
+    np.testing.assert_array_equal(kept.A, first.A)
+    np.testing.assert_array_equal(kept.b, first.b)

@@ -322,12 +322,9 @@ def inflate_one(
 
 def _iris_np(checker: DrakeChecker, opts, center: np.ndarray, ellipse):
     """IrisNp from ``ellipse`` around the seed ``center``, ``opts.iteration_limit``
-    iterations. The first runs alone: Drake's termination thresholds compare each
-    iteration's inscribed ellipsoid with the one before, and the first one before is the
-    clique's *enclosing* ellipsoid, nearly always the larger, so a single call would stop
-    after one iteration whatever the limit. The later iterations start from the first
-    region's inscribed ellipsoid; when one of them cuts the seed off (with
-    ``require_sample_point_is_contained``), the region before it is kept, as IrisNp does."""
+    iterations: the first alone, the rest from its region's inscribed ellipsoid (why: the
+    module docstring, "More iterations"). When a later one cuts the seed off, the first
+    region is kept, as IrisNp keeps the region before."""
     from pydrake.geometry.optimization import IrisNp
 
     diagram, plant = checker.drake_plant()
